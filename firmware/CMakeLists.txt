@@ -35,7 +35,6 @@ foreach(part core can bus telemetry app bench)
   endif()
 endforeach()
 
-# The plant simulator's native force callback (a host library, not firmware).
-if(EXISTS ${MIC_REPO_ROOT}/plant_sim/native/CMakeLists.txt)
-  add_subdirectory(${MIC_REPO_ROOT}/plant_sim/native ${CMAKE_BINARY_DIR}/plant_native)
-endif()
+# The native plant (plugin, sampler, node): a host program beside the firmware, on the same bus
+# and telemetry libraries.
+add_subdirectory(${MIC_REPO_ROOT}/plant ${CMAKE_BINARY_DIR}/plant_build)

@@ -7,9 +7,7 @@ of ``--runs`` runs, each from a state with random velocities (the RCC and every 
 force active, the 1 kHz sample/command cadence of the bus layer emulated: one ``sample()``
 and one ``apply_command()`` per millisecond). Momentum drift: free floating run of 10 s
 with random velocities, obstacle moved away; relative change of the linear momentum and of
-the angular momentum about the system CM. The real-time factors are measured with the
-native force callback (plant_sim/native, when built) and, as the baseline in the same run,
-with the Python reference callback; both give the same trajectory bit for bit.
+the angular momentum about the system CM. The forces are the mic.forces engine plugin (plant/).
 """
 from __future__ import annotations
 
@@ -22,13 +20,13 @@ import time
 import numpy as np
 
 from . import scenario
-from .plant import Plant, forces_implementation
+from .plant import Plant
 
 
-def rtf_runs(name: str, runs: int, sim_s: float, cadence: bool, forces: str | None = None) -> list[float]:
+def rtf_runs(name: str, runs: int, sim_s: float, cadence: bool) -> list[float]:
     out = []
     for r in range(runs):
-        p = Plant(scenario.load(name), watchdog=False, forces=forces)
+        p = Plant(scenario.load(name), watchdog=False)
         p.set_velocity(np.random.default_rng(r).normal(0, 0.3, p.model.nv))
         n = int(round(sim_s * 1000))
         t0 = time.perf_counter()
@@ -66,14 +64,10 @@ def main() -> None:
     a = ap.parse_args()
     bare = rtf_runs(a.scenario, a.runs, a.sim_s, cadence=False)
     cad = rtf_runs(a.scenario, a.runs, a.sim_s, cadence=True)
-    bare_py = rtf_runs(a.scenario, a.runs, a.sim_s, cadence=False, forces="python")
-    cad_py = rtf_runs(a.scenario, a.runs, a.sim_s, cadence=True, forces="python")
     print(json.dumps({
-        "scenario": a.scenario, "load_average": os.getloadavg(), "forces": forces_implementation(),
+        "scenario": a.scenario, "load_average": os.getloadavg(), "forces": "mic.forces plugin",
         "rtf_step_to_median": statistics.median(bare), "rtf_step_to_runs": bare,
         "rtf_1kHz_sample_command_median": statistics.median(cad), "rtf_1kHz_runs": cad,
-        "python_forces_rtf_step_to_median": statistics.median(bare_py),
-        "python_forces_rtf_1kHz_sample_command_median": statistics.median(cad_py),
         "momentum_drift": momentum_drift(a.scenario),
     }, indent=2))
 

@@ -73,7 +73,11 @@ def object_inertial(scn: Scenario) -> tuple[float, tuple[float, float], float]:
     return m, cm, izz
 
 
-def build_mjcf(scn: Scenario, with_object: bool = True) -> str:
+def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> str:
+    """The MJCF of the scenario. with_object and plant (the default): the plant's complete
+    description (plugin, sensors, keyframe, custom data; needs the mic.forces plugin loaded to
+    compile, see plant_sim.native). plant=False: the bodies, joints and actuators only."""
+    plant = plant and with_object
     b = scn.base
     dt = 1.0 / scn.plant.physics_rate_Hz
     out: list[str] = []
@@ -83,6 +87,9 @@ def build_mjcf(scn: Scenario, with_object: bool = True) -> str:
     w(f'  <option timestep="{_f(dt)}" gravity="0 0 0" integrator="RK4" density="0" viscosity="0">')
     w('    <flag contact="disable" gravity="disable"/>')
     w('  </option>')
+    if plant:
+        w(f'  <size nuser_sensor="{NUSER_SENSOR}"/>')
+        _write_extension(scn, w)
     w('  <default><geom contype="0" conaffinity="0" group="1" rgba="0.6 0.6 0.7 1"/></default>')
     w('  <worldbody>')
     w('    <body name="base" pos="0 0 0">')
@@ -146,17 +153,17 @@ def build_mjcf(scn: Scenario, with_object: bool = True) -> str:
             w(f'    <motor name="{ap.name}_joint{i + 1}_motor" joint="{ap.name}_joint{i + 1}" '
               f'gear="1" ctrlrange="{_v(-lim, lim)}"/>')
     w('  </actuator>')
-    if with_object:
-        w('  <sensor>')
-        w('    <force name="pivot_force" site="object_grasp1"/>')
-        w('    <torque name="pivot_torque" site="object_grasp1"/>')
-        w('  </sensor>')
+    if plant:
+        _write_plant_parts(scn, w)
     w('</mujoco>')
     return "\n".join(out) + "\n"
 
 
-def build_model(scn: Scenario, with_object: bool = True) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(build_mjcf(scn, with_object))
+def build_model(scn: Scenario, with_object: bool = True, plant: bool = True) -> mujoco.MjModel:
+    if plant and with_object:
+        from .native import load_plugin
+        load_plugin()
+    return mujoco.MjModel.from_xml_string(build_mjcf(scn, with_object, plant))
 
 
 def q_joint_names(scn: Scenario) -> list[str]:
@@ -193,3 +200,118 @@ def initial_qpos(model: mujoco.MjModel, scn: Scenario) -> list[float]:
         rel = scn.derived.object_angle_rad - a
         out[object_index(model)] = math.atan2(math.sin(rel), math.cos(rel))
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# The plant's complete description (with_object=True): the scenario compiled into one MJCF
+# that the native plant node and the reference Plant both load, the way mic.h is the compiled DBC.
+# --------------------------------------------------------------------------------------------
+
+PLUGIN = "mic.forces"            # plant/plugin/mic_forces.c
+PLUGIN_INSTANCE = "forces"
+KEYFRAME = "t0"                  # the initial state
+NUSER_SENSOR = 9                 # (bias, noise std, quantum) x 3 components per sensor
+# <custom> numerics and texts the plant node reads (names "mic_" + key)
+CUSTOM_NUMERIC = ("seed", "command_timeout_s", "duration_s", "control_rate_Hz")
+CUSTOM_TEXT = ("scenario",)
+# components of the plugin's diagnostics sensor (not on the bus; ground truth)
+DIAG_COMPONENTS = ("rcc_dx_m", "rcc_dy_m", "rcc_vx_m_per_s", "rcc_vy_m_per_s",
+                   "wall_penetration_m", "wall_fx_N", "dist_base_on", "dist_arm_on")
+UNUSED = "_"                     # a sensor component that fills no signal
+
+
+def joint_signal_names(scn: Scenario) -> list[tuple[str, str, str]]:
+    """(joint, angle signal, rate signal) per joint in q order: Th<a><k>_rad, DTh<a><k>_rad_per_s,
+    a = appendage number (1-based, scenario order), k = joint within it (the DBC's naming)."""
+    out = []
+    for ia, ap in enumerate(scn.appendages):
+        for k in range(ap.n_links):
+            tag = f"{ia + 1}{k + 1}"
+            out.append((f"{ap.name}_joint{k + 1}", f"Th{tag}_rad", f"DTh{tag}_rad_per_s"))
+    return out
+
+
+def _user(specs) -> str:
+    """user data of a sensor: (bias, std, quantum) per component; None = unused component."""
+    vals = []
+    for sp in specs:
+        vals += [0.0, 0.0, 0.0] if sp is None else list(sp)
+    return _v(*vals)
+
+
+def _write_extension(scn: Scenario, w) -> None:
+    rcc_arm, da = scn.rcc_arm, scn.disturbance.arm
+    db, ob = scn.disturbance.base, scn.obstacle
+    cfg = {
+        "rcc_site": "rcc_centre", "grasp_site": "object_grasp2", "object_body": "object",
+        "rcc_body": f"{rcc_arm.name}_link{rcc_arm.n_links}", "base_body": "base",
+        "trigger_joint": "base_x", "base_dist_site": "base_disturbance",
+        "arm_dist_site": f"{da.appendage}_joint{da.joint}",
+        "arm_dist_body": f"{da.appendage}_link{da.joint}",     # joint k is this body's origin
+        "rcc_stiffness": _v(*scn.rcc.stiffness_N_per_m), "rcc_damping": _v(*scn.rcc.damping_Ns_per_m),
+        "wall_x": _f(ob.x_m), "wall_stiffness": _f(ob.stiffness_N_per_m),
+        "base_dist_enabled": "1" if db.enabled else "0", "base_dist_force": _v(*db.force_N),
+        "base_dist_torque": _f(db.torque_Nm), "base_dist_trigger_x": _f(db.trigger_base_x_m),
+        "arm_dist_enabled": "1" if da.enabled else "0", "arm_dist_force": _v(*da.force_N),
+        "arm_dist_trigger_x": _f(da.trigger_base_x_m),
+    }
+    w('  <extension>')
+    w(f'    <plugin plugin="{PLUGIN}">')
+    w(f'      <instance name="{PLUGIN_INSTANCE}">')
+    for k, v in cfg.items():
+        w(f'        <config key="{k}" value="{v}"/>')
+    w('      </instance>')
+    w('    </plugin>')
+    w('  </extension>')
+
+
+def _write_plant_parts(scn: Scenario, w) -> None:
+    """Tendon (object angle), sensors named after the DBC signals, keyframe, custom data."""
+    S = scn.sensors
+    g = lambda name, i: (S[name].bias[i], S[name].noise_std[i], S[name].quantum[i])  # noqa: E731
+    piv = scn.pivot_arm
+    w('  <tendon>')
+    w('    <fixed name="object_angle">')
+    for j in ["base_psi"] + [f"{piv.name}_joint{k + 1}" for k in range(piv.n_links)] + ["object_pivot"]:
+        w(f'      <joint joint="{j}" coef="1"/>')
+    w('    </fixed>')
+    w('  </tendon>')
+    w('  <sensor>')
+    for i, (j, sig) in enumerate((("base_x", "BaseX_m"), ("base_y", "BaseY_m"), ("base_psi", "BasePsi_rad"))):
+        w(f'    <jointpos name="{sig}" joint="{j}" user="{_user([g("base_pose", i)])}"/>')
+    for i, (j, sig) in enumerate((("base_x", "BaseVx_m_per_s"), ("base_y", "BaseVy_m_per_s"),
+                                  ("base_psi", "BaseOmega_rad_per_s"))):
+        w(f'    <jointvel name="{sig}" joint="{j}" user="{_user([g("base_rate", i)])}"/>')
+    for i, (j, ang, _) in enumerate(joint_signal_names(scn)):
+        w(f'    <jointpos name="{ang}" joint="{j}" user="{_user([g("joint_angle", i)])}"/>')
+    for i, (j, _, rate) in enumerate(joint_signal_names(scn)):
+        w(f'    <jointvel name="{rate}" joint="{j}" user="{_user([g("joint_rate", i)])}"/>')
+    w(f'    <framepos name="ObjX_m+ObjY_m+{UNUSED}" objtype="site" objname="object_cm" '
+      f'user="{_user([g("object_pose", 0), g("object_pose", 1), None])}"/>')
+    w(f'    <tendonpos name="ObjTheta_rad" tendon="object_angle" user="{_user([g("object_pose", 2)])}"/>')
+    w(f'    <framelinvel name="ObjVx_m_per_s+ObjVy_m_per_s+{UNUSED}" objtype="site" objname="object_cm" '
+      f'user="{_user([g("object_rate", 0), g("object_rate", 1), None])}"/>')
+    w(f'    <tendonvel name="ObjOmega_rad_per_s" tendon="object_angle" '
+      f'user="{_user([g("object_rate", 2)])}"/>')
+    # EE1: the pivot reaction (arm 1 on the object), site frame in MuJoCo, rotated by the sampler
+    w(f'    <force name="Ee1Fx_N+Ee1Fy_N+{UNUSED}" site="object_grasp1" '
+      f'user="{_user([g("ee_force", 0), g("ee_force", 1), None])}"/>')
+    w(f'    <torque name="{UNUSED}+{UNUSED}+Ee1Nz_Nm" site="object_grasp1" '
+      f'user="{_user([None, None, g("ee_force", 2)])}"/>')
+    # EE2: the RCC force on the object, and the plugin's diagnostics (ground truth only)
+    w(f'    <plugin name="Ee2Fx_N+Ee2Fy_N+Ee2Nz_Nm" instance="{PLUGIN_INSTANCE}" '
+      f'user="{_user([g("ee_force", 0), g("ee_force", 1), g("ee_force", 2)])}"/>')
+    w(f'    <plugin name="{"+".join(DIAG_COMPONENTS)}" instance="{PLUGIN_INSTANCE}"/>')
+    w('  </sensor>')
+    w('  <keyframe>')
+    # qpos layout of the tree (MuJoCo's depth-first dof order) from the model without these parts
+    bare = mujoco.MjModel.from_xml_string(build_mjcf(scn, with_object=True, plant=False))
+    w(f'    <key name="{KEYFRAME}" qpos="{_v(*initial_qpos(bare, scn))}"/>')
+    w('  </keyframe>')
+    w('  <custom>')
+    nums = {"seed": scn.plant.seed, "command_timeout_s": scn.plant.command_timeout_s,
+            "duration_s": scn.scenario.duration_s, "control_rate_Hz": scn.controller.rate_Hz}
+    for k in CUSTOM_NUMERIC:
+        w(f'    <numeric name="mic_{k}" data="{_f(nums[k])}"/>')
+    w(f'    <text name="mic_scenario" data="{scn.scenario.name}"/>')
+    w('  </custom>')

@@ -76,28 +76,43 @@ def test_default_sensor_sample_shape(make_plant):
     assert len(s.ee_force) == 2 and all(len(f) == 3 for f in s.ee_force)
 
 
-def test_vectorised_sample_is_quantise_true_plus_bias_plus_noise(make_plant):
-    """sample() = quantise(true + bias + std * z) channel by channel, z the seeded generator's
-    standard normals in channel order (group by group, EE1 then EE2): recomputed here from
-    ground_truth() and a second generator with the same seed, over more samples than the noise
-    buffer holds (its refill must continue the same stream)."""
-    from plant_sim.plant import NOISE_BUFFER
+def test_sample_is_quantise_true_plus_bias_plus_noise_in_dbc_order(make_plant):
+    """sensor_values() = quantise(true + bias + std * z) signal by signal in DBC order, z the
+    seeded generator's standard normals in that order: recomputed here from ground_truth() and a
+    second sampler with the same seed (its normal() stream), for the scenario's bias, std and
+    quantum per signal."""
+    from plant_sim.native import Sampler
     std, bias, q = [0.01, 0.02, 0.005], [0.003, -0.004, 0.001], [1e-3, 0.0, 2e-3]
     p = make_plant(_noisy(std, bias, q))
-    rng = np.random.default_rng(p.scn.plant.seed)
+    twin = Sampler(p.model, p.data, p.signals, p.scn.plant.seed)
     g = p.ground_truth()
-    true = np.concatenate([g["q"][0:3], g["qdot"][0:3], g["q"][3:], g["qdot"][3:],
-                           g["object_pose"], g["object_rate"], *g["ee_force_on_object"]])
     S = p.scn.sensors
-    groups = ("base_pose", "base_rate", "joint_angle", "joint_rate", "object_pose", "object_rate",
-              "ee_force", "ee_force")
-    b = np.concatenate([S[k].bias for k in groups])
-    s = np.concatenate([S[k].noise_std for k in groups])
-    qn = np.concatenate([S[k].quantum for k in groups])
-    for _ in range(NOISE_BUFFER + 5):
-        x = p.sample()
-        got = np.array([*x.base_pose, *x.base_rate, *x.joint_angle, *x.joint_rate, *x.object_pose,
-                        *x.object_rate, *x.ee_force[0], *x.ee_force[1]])
-        v = true + b + rng.standard_normal(28) * s
-        v = np.where(qn > 0, np.round(v / np.where(qn > 0, qn, 1.0)) * qn, v)
-        assert np.allclose(got, v, rtol=0, atol=1e-9)
+    by_group = {"base_pose": g["q"][0:3], "base_rate": g["qdot"][0:3], "joint_angle": g["q"][3:],
+                "joint_rate": g["qdot"][3:], "object_pose": g["object_pose"],
+                "object_rate": g["object_rate"], "ee1": g["ee_force_on_object"][0],
+                "ee2": g["ee_force_on_object"][1]}
+    true, b, sd, qn = {}, {}, {}, {}
+    for grp, names in p._groups.items():
+        spec = S["ee_force" if grp.startswith("ee") else grp]
+        for i, n in enumerate(names):
+            true[n], b[n], sd[n], qn[n] = by_group[grp][i], spec.bias[i], spec.noise_std[i], spec.quantum[i]
+    assert sorted(true) == sorted(p.signals)
+    for _ in range(300):
+        got = p.sensor_values()
+        for k, n in enumerate(p.signals):
+            v = true[n] + b[n] + twin.normal() * sd[n]
+            v = np.round(v / qn[n]) * qn[n] if qn[n] > 0 else v
+            assert got[k] == pytest.approx(v, rel=0, abs=1e-9), n
+
+
+def test_sampler_normals_are_standard(make_plant):
+    """The portable generator's normals (PCG32 + Box-Muller): mean 0 and variance 1 within 5
+    standard errors over 20000 draws, and uncorrelated pairs (the two halves of Box-Muller)."""
+    from plant_sim.native import Sampler
+    p = make_plant()
+    s = Sampler(p.model, p.data, p.signals, 7)
+    z = np.array([s.normal() for _ in range(20000)])
+    n = len(z)
+    assert abs(z.mean()) < 5 / np.sqrt(n)
+    assert abs(z.var(ddof=1) - 1) < 5 * np.sqrt(2 / n)
+    assert abs(np.corrcoef(z[0::2], z[1::2])[0, 1]) < 5 / np.sqrt(n / 2)
