@@ -117,7 +117,42 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
+def _cmd_mjcf(args) -> int:
+    """Write the plant's compiled MJCF (the native node's only input), checked by compiling it."""
+    from pathlib import Path
+
+    import mujoco
+
+    from . import model as mdl
+    from .native import NativeLibraryError, load_plugin
+    from .scenario import load
+    scn = load(args.scenario)
+    xml = mdl.build_mjcf(scn)
+    try:
+        load_plugin()
+        mujoco.MjModel.from_xml_string(xml)
+    except NativeLibraryError as e:
+        print(f"plant_sim mjcf: error: {e}", file=sys.stderr)
+        return 2
+    except ValueError as e:
+        print(f"plant_sim mjcf: error: {scn.source}: the MJCF written from it does not compile: {e}",
+              file=sys.stderr)
+        return 2
+    if args.out == "-":
+        sys.stdout.write(xml)
+    else:
+        Path(args.out).write_text(xml)
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
+    x = sub.add_parser("mjcf", help="write the plant's compiled MJCF (the native plant node's input)",
+                       description="Compile the scenario into the plant's one MJCF file: bodies, "
+                                   "inertias, actuator ctrlrange, keyframe t0, sensors named after "
+                                   "the DBC signals, the mic.forces plugin and its constants.")
+    x.add_argument("--scenario", required=True, help="scenario name (scenarios/NAME.toml) or path")
+    x.add_argument("-o", "--out", required=True, help="output file ('-' = stdout)")
+    x.set_defaults(func=_cmd_mjcf)
     d = sub.add_parser("describe", help="print the resolved scenario and the initial state as JSON",
                        description="Print the resolved scenario (after extends) and the initial "
                                    "state of the generated MuJoCo model as JSON: every body's CM, "

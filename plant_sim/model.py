@@ -28,9 +28,10 @@ Contract with the controller team (they cross-check their C++ model against this
 * Integrator RK4 at ``plant.physics_rate_Hz``.
 
 Names: bodies ``base``, ``<appendage>_link<k>``, ``object``; joints ``base_x``, ``base_y``,
-``base_psi``, ``<appendage>_joint<k>``, ``object_pivot``; actuators ``thrust_x``,
-``thrust_y`` (body-fixed, site transmission at the base CM), ``base_torque``,
-``<appendage>_joint<k>_motor``; sites ``base_cm``, ``base_disturbance``,
+``base_psi``, ``<appendage>_joint<k>``, ``object_pivot``; actuators named after
+the DBC command signals: ``BaseFx_N``, ``BaseFy_N`` (body-fixed, site transmission at the base
+CM), ``BaseTau_Nm``, ``TauTh<a><k>_Nm`` (appendage a, joint k); sensors named after the DBC sensor
+signals (see ``_write_plant_parts``); sites ``base_cm``, ``base_disturbance``,
 ``<appendage>_tip``, ``<appendage>_joint<k>`` (joint points), ``rcc_centre``,
 ``object_grasp1``, ``object_cm``, ``object_grasp2``.
 """
@@ -143,14 +144,15 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
     w('  </worldbody>')
     w('  <actuator>')
     tx, ty = b.thrust_limit_N
-    w(f'    <motor name="thrust_x" site="base_cm" gear="1 0 0 0 0 0" ctrlrange="{_v(-tx, tx)}"/>')
-    w(f'    <motor name="thrust_y" site="base_cm" gear="0 1 0 0 0 0" ctrlrange="{_v(-ty, ty)}"/>')
-    w(f'    <motor name="base_torque" joint="base_psi" gear="1" '
+    # actuators named after the DBC command signals they take (CMD_ACTUATORS)
+    w(f'    <motor name="BaseFx_N" site="base_cm" gear="1 0 0 0 0 0" ctrlrange="{_v(-tx, tx)}"/>')
+    w(f'    <motor name="BaseFy_N" site="base_cm" gear="0 1 0 0 0 0" ctrlrange="{_v(-ty, ty)}"/>')
+    w(f'    <motor name="BaseTau_Nm" joint="base_psi" gear="1" '
       f'ctrlrange="{_v(-b.torque_limit_Nm, b.torque_limit_Nm)}"/>')
-    for ap in scn.appendages:
+    for ia, ap in enumerate(scn.appendages):
         for i in range(ap.n_links):
             lim = ap.joint_torque_limit_Nm[i]
-            w(f'    <motor name="{ap.name}_joint{i + 1}_motor" joint="{ap.name}_joint{i + 1}" '
+            w(f'    <motor name="TauTh{ia + 1}{i + 1}_Nm" joint="{ap.name}_joint{i + 1}" '
               f'gear="1" ctrlrange="{_v(-lim, lim)}"/>')
     w('  </actuator>')
     if plant:
@@ -212,7 +214,7 @@ PLUGIN_INSTANCE = "forces"
 KEYFRAME = "t0"                  # the initial state
 NUSER_SENSOR = 9                 # (bias, noise std, quantum) x 3 components per sensor
 # <custom> numerics and texts the plant node reads (names "mic_" + key)
-CUSTOM_NUMERIC = ("seed", "command_timeout_s", "duration_s", "control_rate_Hz")
+CUSTOM_NUMERIC = ("seed", "command_timeout_s", "duration_s", "control_rate_Hz", "momentum_source_Nms")
 CUSTOM_TEXT = ("scenario",)
 # components of the plugin's diagnostics sensor (not on the bus; ground truth)
 DIAG_COMPONENTS = ("rcc_dx_m", "rcc_dy_m", "rcc_vx_m_per_s", "rcc_vy_m_per_s",
@@ -310,7 +312,8 @@ def _write_plant_parts(scn: Scenario, w) -> None:
     w('  </keyframe>')
     w('  <custom>')
     nums = {"seed": scn.plant.seed, "command_timeout_s": scn.plant.command_timeout_s,
-            "duration_s": scn.scenario.duration_s, "control_rate_Hz": scn.controller.rate_Hz}
+            "duration_s": scn.scenario.duration_s, "control_rate_Hz": scn.controller.rate_Hz,
+            "momentum_source_Nms": scn.object.momentum_source.angular_momentum_Nms}
     for k in CUSTOM_NUMERIC:
         w(f'    <numeric name="mic_{k}" data="{_f(nums[k])}"/>')
     w(f'    <text name="mic_scenario" data="{scn.scenario.name}"/>')

@@ -30,6 +30,8 @@ from .bus import load_database
 from .native import Sampler, load_plugin
 from .scenario import Scenario
 
+SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
 # Signals of a sensor frame that the node fills, not the sensors.
 FRAME_SIGNALS = ("E2eCrc", "E2eCounter", "Saturated", "Cycle", "SampleTime_s")
 
@@ -218,7 +220,10 @@ class Plant:
             chunk = n
             if self.watchdog and not self.watchdog_tripped and self._k < timeout_k:
                 chunk = min(n, timeout_k - self._k)
+            # sensors are read only at sample time: skip them inside the steps (no feedback)
+            m.opt.disableflags |= SENSORS_OFF
             mujoco.mj_step(m, d, nstep=chunk)
+            m.opt.disableflags &= ~SENSORS_OFF
             self._k += chunk
             n -= chunk
 

@@ -1,0 +1,644 @@
+// mic::plant::PlantNode: the plant's side of the cycle contract (docs/cycle-contract.md) over the
+// bus seam, on the plant's compiled MJCF (plant_sim/model.py) with its mic.forces plugin and the
+// sensor sampler (plant/sampler). The Python reference plant (plant_sim/plant.py) runs the same
+// MJCF, plugin and sampler with the same stepping rules; tests/node checks the bus payloads agree.
+//
+//   SYNC (valid E2E)   lockstep: step to (SYNCs so far - 1) * Period_s; real time: answer from
+//                      the state the plant has (the idle loop keeps it within one physics step of
+//                      the wall clock since the first SYNC). Sample, send SENSOR_* (Cycle = the
+//                      SYNC's, SampleTime_s = plant time), HB_PLANT every round(100 ms / T) cycles
+//                      (Cycle % N == 0), then ground truth (every SYNC) and health.
+//   CMD_ACTUATORS      real time: step to the arrival time first; applied at once (ZOH).
+//   HB_CONTROLLER      peer state.
+//   anything else      counted (E2E by kind; driver-level garbage in the driver's stats).
+//   watchdogs          plant time since the last command (both modes, at step boundaries); in
+//                      lockstep also wall time since the last command or SYNC while no SYNC comes,
+//                      undone when the next SYNC continues the cycle sequence (late, not lost).
+//
+// Start-up (configure) may allocate and fail with a message; on_frame()/tick() do not allocate
+// and do not throw. Time is passed in (monotonic ns); the node never reads a clock.
+#pragma once
+
+#include <mujoco/mujoco.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "mic/bus/codec.hpp"
+#include "mic/bus/driver.hpp"
+#include "mic_lcm/node_health_t.hpp"
+#include "mic_lcm/plant_truth_t.hpp"
+#include "mic_sampler.h"
+
+namespace mic::plant {
+
+namespace db = mic::can::db;
+
+/// NodeState of the DBC (VAL_TABLE_ NodeState), from the generated choices.
+enum class NodeState : std::uint8_t {
+  kInit = MIC_HB_PLANT_STATE_INIT_CHOICE,
+  kRun = MIC_HB_PLANT_STATE_RUN_CHOICE,
+  kHold = MIC_HB_PLANT_STATE_HOLD_CHOICE,
+  kSafe = MIC_HB_PLANT_STATE_SAFE_CHOICE,
+  kFault = MIC_HB_PLANT_STATE_FAULT_CHOICE,
+  kStopped = MIC_HB_PLANT_STATE_STOPPED_CHOICE,
+};
+
+constexpr bool streq(const char* a, const char* b) {
+  int i = 0;
+  while (a[i] != '\0' && a[i] == b[i]) ++i;
+  return a[i] == b[i];
+}
+
+/// Signals of a sensor frame the node fills itself (the sampler fills the rest).
+constexpr bool is_frame_signal(const char* n) {
+  return streq(n, "Saturated") || streq(n, "Cycle") || streq(n, "SampleTime_s");
+}
+
+// The sensor frames' sampler-filled signals, in DBC order (the sampler's request order).
+#define MIC_PLANT_NAME(msg, field, Name) #Name,
+inline constexpr const char* kAllSensorSignals[] = {
+    MIC_CAN_SIGNALS_SENSOR_NAV(MIC_PLANT_NAME) MIC_CAN_SIGNALS_SENSOR_ARMS(MIC_PLANT_NAME)};
+inline constexpr const char* kCommandSignals[] = {MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_NAME)};
+#undef MIC_PLANT_NAME
+
+struct NodeConfig {
+  bool lockstep = true;
+  double duration_s = 20.0;
+  double command_timeout_s = 0.02;
+  double control_rate_Hz = 1000.0;   ///< used only when a SYNC carries Period_s = 0
+  std::uint64_t seed = 1;
+  bool telemetry = true;
+};
+
+/// Counters and timing of the run (the summary line).
+struct NodeCounters {
+  std::uint64_t syncs = 0, frames_rx = 0, frames_tx = 0, tx_errors = 0;
+  std::uint64_t commands_applied = 0, command_cycle_mismatch = 0;
+  std::uint64_t wall_watchdog_trips = 0, wall_watchdog_resumed = 0, sync_missing_episodes = 0;
+  std::uint64_t sensor_saturated_frames = 0, physics_errors = 0, idle_steps = 0;
+  std::uint64_t truth_published = 0, truth_dropped = 0, health_dropped = 0;
+  std::uint64_t foreign_frames = 0;   ///< valid frames of IDs the plant does not take
+};
+
+/// Telemetry sink (a lock-free queue in the node binary, a vector in tests).
+class TelemetrySink {
+ public:
+  virtual ~TelemetrySink() = default;
+  virtual bool push(const mic_lcm::plant_truth_t& t) noexcept = 0;
+  virtual bool push(const mic_lcm::node_health_t& h) noexcept = 0;
+};
+
+class PlantNode {
+ public:
+  static constexpr std::int64_t kSyncMissingNs = 100'000'000;   ///< no SYNC this long: SyncMissing
+  static constexpr std::int64_t kHbMissingNs = 100'000'000;     ///< heartbeat period meanwhile
+  static constexpr std::int64_t kTruthIdleNs = 10'000'000;      ///< real time without SYNC: truth period
+  static constexpr std::int64_t kEndGraceNs = 300'000'000;      ///< lockstep: final SYNC wait after the last command
+  static constexpr std::int64_t kEndWaitNs = 2'000'000'000;     ///< ... and after the last SYNC
+  static constexpr int kMaxSignals = MIC_SAMPLER_MAX_SIGNALS;
+
+  PlantNode(mjModel* m, mjData* d, mic::bus::Driver& bus, TelemetrySink* sink)
+      : m_(m), m_mut_(m), d_(d), bus_(bus), sink_(sink) {}
+
+  /// Start-up: find sensors, actuators and custom data in the model. Empty string or an error.
+  std::string configure(const NodeConfig& cfg, std::int8_t transport) {
+    cfg_ = cfg;
+    transport_ = transport;
+    n_sensor_ = 0;
+    for (const char* n : kAllSensorSignals) {
+      if (!is_frame_signal(n)) names_[n_sensor_++] = n;
+    }
+    char err[256] = {0};
+    if (mic_sampler_init(&sampler_, m_, names_.data(), n_sensor_, cfg.seed, err, sizeof err) != 0)
+      return std::string("sampler: ") + err;
+    // actuators named after the command signals
+    n_cmd_ = 0;
+    for (const char* n : kCommandSignals) {
+      if (std::strcmp(n, "Cycle") == 0) continue;
+      const int a = mj_name2id(m_, mjOBJ_ACTUATOR, n);
+      if (a < 0) return std::string("no actuator named after command signal ") + n;
+      act_[n_cmd_++] = a;
+    }
+    if (n_cmd_ != m_->nu) return "the model has actuators the command frame does not drive";
+    for (int i = 0; i < m_->nu; ++i) limit_[static_cast<std::size_t>(i)] = m_->actuator_ctrlrange[2 * i + 1];
+    key_ = mj_name2id(m_, mjOBJ_KEY, "t0");
+    if (key_ < 0) return "no keyframe t0 (the initial state)";
+    // truth: q = the joints of the jointpos sensors, in DBC order (x0, y0, psi0, th11, ..., th31)
+    n_q_ = 0;
+    for (int k = 0; k < n_sensor_; ++k) {
+      const int id = mj_name2id(m_, mjOBJ_SENSOR, names_[static_cast<std::size_t>(k)]);
+      if (id < 0 || m_->sensor_type[id] != mjSENS_JOINTPOS) continue;
+      if (n_q_ == 8) return "more than 8 joint position sensors (q has 8 coordinates)";
+      qadr_[static_cast<std::size_t>(n_q_++)] = m_->jnt_qposadr[m_->sensor_objid[id]];
+    }
+    if (n_q_ != 8) return "expected 8 joint position sensors for q (3 base + 5 joints)";
+    s_cm_ = mj_name2id(m_, mjOBJ_SITE, "object_cm");
+    s_g1_ = mj_name2id(m_, mjOBJ_SITE, "object_grasp1");
+    if (s_cm_ < 0 || s_g1_ < 0) return "no site object_cm / object_grasp1";
+    const char* diag[] = {"rcc_dx_m", "wall_penetration_m", "dist_base_on", "Ee2Fx_N", "ObjTheta_rad",
+                          "ObjOmega_rad_per_s", "ObjVx_m_per_s", "Ee1Fx_N"};
+    int* out[] = {&a_rcc_, &a_wall_, &a_dist_, &a_ee2_, &a_theta_, &a_omega_, &a_vel_, &a_ee1_};
+    for (std::size_t i = 0; i < 8; ++i) {
+      if (mic_sensor_component(m_, diag[i], out[i]) != 0) return std::string("no sensor component ") + diag[i];
+    }
+    const int id = mj_name2id(m_, mjOBJ_SENSOR, "Ee1Fx_N+Ee1Fy_N+_");
+    if (id < 0) return "no EE1 force sensor";
+    ee1_vec_ = m_->sensor_adr[id];
+    for (int i = 0; i < 4; ++i) dist_[i] = 0.0;
+    reset();
+    return {};
+  }
+
+  /// Back to t0 (keyframe, sampler seed, zero actuators).
+  void reset() noexcept {
+    mj_resetDataKeyframe(m_, d_, key_);
+    k_ = 0;
+    mic_sampler_reseed(&sampler_);
+    std::fill(requested_.begin(), requested_.end(), 0.0);
+    std::fill(applied_.begin(), applied_.end(), 0.0);
+    cmd_k_ = 0;
+    tripped_ = false;
+    mj_forward(m_, d_);
+  }
+
+  double dt() const noexcept { return m_->opt.timestep; }
+  double t_s() const noexcept { return static_cast<double>(k_) * dt(); }
+  bool finished() const noexcept { return finished_; }
+  const NodeCounters& counters() const noexcept { return c_; }
+  const mic::bus::E2EMonitor& monitor() const noexcept { return monitor_; }
+  bool command_timeout() const noexcept {
+    return tripped_ || wall_watchdog_ ||
+           (cmd_seen_ && !cfg_.lockstep && t_s() - static_cast<double>(cmd_k_) * dt() >= cfg_.command_timeout_s);
+  }
+  std::uint32_t last_cycle() const noexcept { return cycle_; }
+  NodeState state() const noexcept { return state_; }
+  double max_lag_s() const noexcept { return max_lag_s_; }
+
+  /// Handle one received frame (rx_ns: its reception time).
+  void on_frame(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
+    ++c_.frames_rx;
+    int idx = -1;
+    const mic::bus::E2EResult r = monitor_.check(f, &idx);
+    if (r != mic::bus::E2EResult::kOk) {
+      e2e_flag_ = true;
+      return;
+    }
+    if (f.id == db::sync::kId) {
+      mic_sync_t s{};
+      mic_sync_unpack(&s, f.data.data(), f.len);
+      on_sync(s.cycle, mic_sync_period_s_decode(s.period_s), rx_ns);
+    } else if (f.id == db::cmd_actuators::kId) {
+      on_cmd(f, rx_ns);
+    } else if (f.id == db::hb_controller::kId) {
+      mic_hb_controller_t h{};
+      mic_hb_controller_unpack(&h, f.data.data(), f.len);
+      peer_state_ = static_cast<std::int8_t>(h.state);
+      peer_hb_ns_ = rx_ns;
+    } else {
+      ++c_.foreign_frames;
+    }
+  }
+
+  /// Time-driven duties; returns the absolute deadline (ns) until which the caller may wait for
+  /// the next frame.
+  std::int64_t tick(std::int64_t now) noexcept {
+    const bool ending = final_wait_ns_ != 0;
+    if (!ending && last_sync_ns_ != 0 && now - last_sync_ns_ >= kSyncMissingNs) {
+      if (!sync_missing_) {
+        sync_missing_ = true;
+        ++c_.sync_missing_episodes;
+        next_missing_hb_ns_ = now;
+        for (std::size_t i = 0; i < db::kMessageCount; ++i) {  // a restarted controller resynchronises
+          if (db::kMessages[i].sender == db::Node::kController) monitor_.resync(i);
+        }
+      }
+      if (now >= next_missing_hb_ns_) {
+        heartbeat(now, true);
+        next_missing_hb_ns_ = now + kHbMissingNs;
+      }
+    }
+    if (!cfg_.lockstep && cfg_.telemetry && last_sync_ns_ != 0 && !ending && now - last_sync_ns_ >= kTruthIdleNs &&
+        now >= next_idle_truth_ns_) {
+      publish_truth();
+      next_idle_truth_ns_ = now + kTruthIdleNs;
+    }
+    if (cfg_.lockstep && cmd_seen_ && !wall_watchdog_ && !ending &&
+        now - std::max(last_cmd_ns_, last_sync_ns_) >= static_cast<std::int64_t>(cfg_.command_timeout_s * 1e9)) {
+      wall_watchdog_ = true;
+      ++c_.wall_watchdog_trips;
+      held_applied_ = applied_;
+      held_tripped_ = tripped_;
+      have_held_ = true;
+      zero_actuators();
+      tripped_ = true;
+    }
+    if (final_wait_ns_ != 0 && now >= final_wait_ns_) {
+      step_to(cfg_.duration_s);
+      finish(now);
+      return now;
+    }
+    if (!cfg_.lockstep && t0_ns_ != 0) {
+      const double wall_t = static_cast<double>(now - t0_ns_) * 1e-9;
+      if (wall_t >= cfg_.duration_s + 0.5 * period_s_) {
+        step_to(std::max(t_s(), cfg_.duration_s));
+        finish(now);
+        return now;
+      }
+      // the physics follows the wall clock one step at a time, looking at the bus between steps
+      const std::int64_t k_end = static_cast<std::int64_t>(std::llround(cfg_.duration_s / dt()));
+      if (k_ < k_end && wall_t >= (static_cast<double>(k_) + 0.5) * dt()) {
+        const double lag = wall_t - t_s();
+        if (lag > max_lag_s_) max_lag_s_ = lag;
+        advance(1);
+        ++c_.idle_steps;
+        return now;  // poll, then the next step
+      }
+      const double next_t = k_ < k_end ? (static_cast<double>(k_) + 0.5) * dt() : cfg_.duration_s + 0.5 * period_s_;
+      return t0_ns_ + static_cast<std::int64_t>(next_t * 1e9);
+    }
+    return now + 10'000'000;
+  }
+
+  /// At the end of the run (finished, or stopped by a signal): STOPPED heartbeat.
+  void stop(std::int64_t now) noexcept {
+    if (c_.syncs != 0) {
+      state_ = NodeState::kStopped;
+      heartbeat(now, true);
+    }
+  }
+
+  std::uint64_t rejected() const noexcept { return monitor_.total_rejected(); }
+
+ private:
+  // ------------------------------------------------------------------ physics
+  void zero_actuators() noexcept {
+    std::fill(applied_.begin(), applied_.end(), 0.0);
+    for (int i = 0; i < m_->nu; ++i) d_->ctrl[i] = 0.0;
+  }
+
+  void step_to(double t) noexcept {
+    const auto target = static_cast<std::int64_t>(std::llround(t / dt()));
+    if (target > k_) advance(target - k_);
+  }
+
+  /// n physics steps; the plant-time watchdog at step boundaries (as plant_sim/plant.py).
+  void advance(std::int64_t n) noexcept {
+    const auto timeout_k = static_cast<std::int64_t>(
+        std::floor((static_cast<double>(cmd_k_) * dt() + cfg_.command_timeout_s) / dt() + 1e-9));
+    while (n > 0) {
+      if (!tripped_ && k_ >= timeout_k && any_applied()) {
+        zero_actuators();
+        tripped_ = true;
+      }
+      std::int64_t chunk = n;
+      if (!tripped_ && k_ < timeout_k) chunk = std::min(n, timeout_k - k_);
+      // sensors are read only at sample time: skip them inside the steps (they do not feed back)
+      m_mut_->opt.disableflags |= mjDSBL_SENSOR;
+      for (std::int64_t i = 0; i < chunk; ++i) mj_step(m_, d_);
+      m_mut_->opt.disableflags &= ~mjDSBL_SENSOR;
+      k_ += chunk;
+      n -= chunk;
+    }
+  }
+
+  bool any_applied() const noexcept {
+    for (int i = 0; i < m_->nu; ++i) {
+      if (applied_[static_cast<std::size_t>(i)] != 0.0) return true;
+    }
+    return false;
+  }
+
+  // ------------------------------------------------------------------ events
+  void on_sync(std::uint32_t cyc, double period, std::int64_t rx_ns) noexcept {
+    ++c_.syncs;
+    if (wall_watchdog_ && have_held_ && c_.syncs > 1 && cyc == cycle_ + 1u) {
+      applied_ = held_applied_;  // late, not lost: the held command again
+      for (int i = 0; i < m_->nu; ++i) d_->ctrl[i] = requested_ctrl(i);
+      tripped_ = held_tripped_;
+      wall_watchdog_ = false;
+      ++c_.wall_watchdog_resumed;
+    }
+    have_held_ = false;
+    cycle_ = cyc;
+    last_sync_ns_ = rx_ns;
+    if (period_s_ <= 0.0) period_s_ = period > 0.0 ? period : 1.0 / cfg_.control_rate_Hz;
+    if (cfg_.lockstep) {
+      step_to(std::min(static_cast<double>(c_.syncs - 1) * period_s_, cfg_.duration_s));
+    } else if (t0_ns_ == 0) {
+      t0_ns_ = rx_ns;
+    } else {
+      const double lag = static_cast<double>(rx_ns - t0_ns_) * 1e-9 - t_s();
+      if (lag > max_lag_s_) max_lag_s_ = lag;
+    }
+    mj_forward(m_, d_);
+    mic_sampler_sample(&sampler_, m_, d_, values_.data());
+    const double t = t_s();
+    bool finite = true;
+    for (int i = 0; i < n_sensor_; ++i) finite = finite && std::isfinite(values_[static_cast<std::size_t>(i)]);
+    if (!finite) {
+      ++c_.physics_errors;
+    } else {
+      send_sensors(cyc, t);
+    }
+    sync_missing_ = false;
+    if (state_ == NodeState::kInit) state_ = NodeState::kRun;
+    if (hb_every_ == 0) {
+      hb_every_ = static_cast<std::uint32_t>(
+          std::max(1L, std::lround(db::hb_plant::kCycleTime_ms * 1e-3 / period_s_)));
+    }
+    const bool hb = cyc % hb_every_ == 0;
+    if (hb) heartbeat(rx_ns, false);
+    if (cfg_.telemetry && finite) publish_truth();
+    if (hb) publish_health(rx_ns);
+    if (cfg_.lockstep) {
+      if (t >= cfg_.duration_s - 1e-9) {
+        finish(rx_ns);
+      } else if (t + period_s_ >= cfg_.duration_s - 1e-9) {
+        final_after_cmd_ = cyc;
+        have_final_ = true;
+        final_wait_ns_ = rx_ns + kEndWaitNs;
+      }
+    } else if (t >= cfg_.duration_s - 1e-9) {
+      finish(rx_ns);
+    }
+  }
+
+  double requested_ctrl(int i) const noexcept {
+    const double v = requested_[static_cast<std::size_t>(i)];
+    return std::isfinite(v) ? v : 0.0;
+  }
+
+  void on_cmd(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
+    if (!cfg_.lockstep && t0_ns_ != 0) {
+      step_to(std::max(t_s(), std::min(static_cast<double>(rx_ns - t0_ns_) * 1e-9, cfg_.duration_s)));
+    }
+    mic_cmd_actuators_t c{};
+    mic_cmd_actuators_unpack(&c, f.data.data(), f.len);
+    int i = 0;
+#define MIC_PLANT_CMD(msg, field, Name) \
+  if (!streq(#Name, "Cycle")) requested_[static_cast<std::size_t>(act_[i++])] = mic_##msg##_##field##_decode(c.field);
+    MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_CMD)
+#undef MIC_PLANT_CMD
+    for (int a = 0; a < m_->nu; ++a) {
+      const double v = requested_ctrl(a);
+      d_->ctrl[a] = v;  // MuJoCo clamps to ctrlrange
+      const double lim = limit_[static_cast<std::size_t>(a)];
+      applied_[static_cast<std::size_t>(a)] = std::min(std::max(v, -lim), lim);
+    }
+    cmd_k_ = k_;
+    tripped_ = false;
+    wall_watchdog_ = false;
+    ++c_.commands_applied;
+    cmd_seen_ = true;
+    last_cmd_ns_ = rx_ns;
+    if (c.cycle != cycle_) ++c_.command_cycle_mismatch;
+    if (have_final_ && c.cycle == final_after_cmd_) final_wait_ns_ = std::min(final_wait_ns_, rx_ns + kEndGraceNs);
+  }
+
+  void finish(std::int64_t now) noexcept {
+    (void)now;
+    finished_ = true;
+  }
+
+  // ------------------------------------------------------------------ frames
+  template <typename Msg>
+  void send(std::uint32_t id, const Msg& msg, int (*pack)(std::uint8_t*, const Msg*, std::size_t)) noexcept {
+    mic::bus::Frame f;
+    if (!mic::bus::pack_frame(f, id, msg, pack, protector_)) {
+      ++c_.tx_errors;
+      bus_flag_ = true;
+      return;
+    }
+    if (bus_.send(f) == mic::bus::Status::kOk) {
+      ++c_.frames_tx;
+    } else {
+      ++c_.tx_errors;
+      bus_flag_ = true;
+    }
+  }
+
+  void send_sensors(std::uint32_t cyc, double t) noexcept {
+    int i = 0;
+    bool sat_any = false;
+#define MIC_PLANT_FILL(msg, field, Name)                                                         \
+  if (!is_frame_signal(#Name)) {                                                                 \
+    msg.field = mic_##msg##_##field##_encode(                                                    \
+        mic::bus::saturate(values_[static_cast<std::size_t>(i++)], db::msg::k##Name, sat));      \
+  }
+    {
+      mic_sensor_nav_t sensor_nav{};
+      bool sat = false;
+      MIC_CAN_SIGNALS_SENSOR_NAV(MIC_PLANT_FILL)
+      sensor_nav.cycle = cyc;
+      sensor_nav.sample_time_s = mic_sensor_nav_sample_time_s_encode(std::fmod(t, 4294.967296));
+      sensor_nav.saturated = sat ? 1u : 0u;
+      sat_any = sat_any || sat;
+      send(db::sensor_nav::kId, sensor_nav, mic_sensor_nav_pack);
+    }
+    {
+      mic_sensor_arms_t sensor_arms{};
+      bool sat = false;
+      MIC_CAN_SIGNALS_SENSOR_ARMS(MIC_PLANT_FILL)
+      sensor_arms.cycle = cyc;
+      sensor_arms.sample_time_s = mic_sensor_arms_sample_time_s_encode(std::fmod(t, 4294.967296));
+      sensor_arms.saturated = sat ? 1u : 0u;
+      sat_any = sat_any || sat;
+      send(db::sensor_arms::kId, sensor_arms, mic_sensor_arms_pack);
+    }
+#undef MIC_PLANT_FILL
+    if (sat_any) {
+      ++c_.sensor_saturated_frames;
+      sat_flag_ = true;
+    }
+  }
+
+  std::uint32_t fault_bits() const noexcept {
+    const bool bits[] = {command_timeout(), e2e_flag_, bus_flag_, sat_flag_, c_.physics_errors > 0, false,
+                         sync_missing_};
+    std::uint32_t mask = 0;
+    for (std::size_t i = 0; i < sizeof bits / sizeof bits[0]; ++i) mask |= (bits[i] ? 1u : 0u) << i;
+    return mask;
+  }
+
+  void heartbeat(std::int64_t now, bool with_health) noexcept {
+    if (c_.physics_errors != 0) {
+      state_ = NodeState::kFault;
+    } else if (state_ != NodeState::kInit && state_ != NodeState::kStopped) {
+      state_ = command_timeout() ? NodeState::kSafe : NodeState::kRun;
+    }
+    mic_hb_plant_t h{};
+    h.state = static_cast<std::uint8_t>(state_);
+    h.command_timeout = command_timeout() ? 1u : 0u;
+    h.e2e_error = e2e_flag_ ? 1u : 0u;
+    h.bus_error = bus_flag_ ? 1u : 0u;
+    h.sensor_saturated = sat_flag_ ? 1u : 0u;
+    h.physics_error = c_.physics_errors > 0 ? 1u : 0u;
+    h.config_error = 0u;
+    h.sync_missing = sync_missing_ ? 1u : 0u;
+    h.e2e_rejects = static_cast<std::uint16_t>(std::min<std::uint64_t>(monitor_.total_rejected(), 65535u));
+    health_bits_ = fault_bits();
+    send(db::hb_plant::kId, h, mic_hb_plant_pack);
+    e2e_flag_ = bus_flag_ = sat_flag_ = false;
+    if (with_health) publish_health(now);
+  }
+
+  void publish_health(std::int64_t now) noexcept {
+    if (!cfg_.telemetry || sink_ == nullptr) return;
+    mic_lcm::node_health_t& h = health_;
+    h.utime = static_cast<std::int64_t>(std::llround(t_s() * 1e6));
+    h.node = mic_lcm::node_health_t::NODE_PLANT;
+    h.state = static_cast<std::int8_t>(state_);
+    h.transport = transport_;
+    h.fault_bits = static_cast<std::int32_t>(health_bits_);
+    h.frames_tx = static_cast<std::int64_t>(c_.frames_tx);
+    h.frames_rx = static_cast<std::int64_t>(c_.frames_rx);
+    h.frames_rejected = static_cast<std::int64_t>(monitor_.total_rejected());
+    h.tx_errors = static_cast<std::int64_t>(c_.tx_errors);
+    h.peer_state = peer_state_;
+    h.peer_heartbeat_age_s = peer_hb_ns_ == 0 ? -1.0 : static_cast<double>(now - peer_hb_ns_) * 1e-9;
+    h.bus_load_percent = -1.0;
+    if (!sink_->push(h)) ++c_.health_dropped;
+  }
+
+  void publish_truth() noexcept {
+    if (sink_ == nullptr) return;
+    mic_lcm::plant_truth_t& t = truth_;
+    const mjtNum* qpos = d_->qpos;
+    const mjtNum* qvel = d_->qvel;
+    const mjtNum* sd = d_->sensordata;
+    t.utime = static_cast<std::int64_t>(std::llround(t_s() * 1e6));
+    t.sync_cycle = c_.syncs == 0 ? -1 : static_cast<std::int64_t>(cycle_);
+    for (int i = 0; i < 8; ++i) {
+      t.q[i] = qpos[qadr_[static_cast<std::size_t>(i)]];
+      t.qdot[i] = qvel[qadr_[static_cast<std::size_t>(i)]];
+    }
+    const mjtNum* cm = d_->site_xpos + 3 * s_cm_;
+    t.object_position_m[0] = cm[0];
+    t.object_position_m[1] = cm[1];
+    t.object_angle_rad = sd[a_theta_];
+    t.object_rate_rad_per_s = sd[a_omega_];
+    t.object_velocity_m_per_s[0] = sd[a_vel_];
+    t.object_velocity_m_per_s[1] = sd[a_vel_ + 1];
+    const mjtNum* af = d_->actuator_force;
+    t.base_force_applied_N[0] = af[act_[0]];
+    t.base_force_applied_N[1] = af[act_[1]];
+    t.base_torque_applied_Nm = af[act_[2]];
+    for (int i = 0; i < 5; ++i) t.joint_torque_applied_Nm[i] = af[act_[static_cast<std::size_t>(3 + i)]];
+    int mask = 0;
+    for (int i = 0; i < n_cmd_; ++i) {
+      const double r = requested_[static_cast<std::size_t>(act_[static_cast<std::size_t>(i)])];
+      if (!(std::fabs(r) <= limit_[static_cast<std::size_t>(act_[static_cast<std::size_t>(i)])])) mask |= 1 << i;
+    }
+    t.saturation_mask = static_cast<std::int16_t>(mask);
+    t.watchdog_tripped = tripped_;
+    const double pen = sd[a_wall_], fw = sd[a_wall_ + 1];
+    t.in_contact = fw != 0.0;
+    t.contact_force_N[0] = fw;
+    t.contact_force_N[1] = 0.0;
+    t.contact_penetration_m = pen;
+    const mjtNum* R = d_->site_xmat + 9 * s_g1_;
+    const mjtNum* f1 = sd + ee1_vec_;
+    t.ee_force_true_N[0][0] = R[0] * f1[0] + R[1] * f1[1] + R[2] * f1[2];
+    t.ee_force_true_N[0][1] = R[3] * f1[0] + R[4] * f1[1] + R[5] * f1[2];
+    t.ee_force_true_N[1][0] = sd[a_ee2_];
+    t.ee_force_true_N[1][1] = sd[a_ee2_ + 1];
+    t.rcc_force_N[0] = sd[a_ee2_];
+    t.rcc_force_N[1] = sd[a_ee2_ + 1];
+    t.rcc_deflection_m[0] = sd[a_rcc_];
+    t.rcc_deflection_m[1] = sd[a_rcc_ + 1];
+    const bool bon = sd[a_dist_] != 0.0, aon = sd[a_dist_ + 1] != 0.0;
+    t.disturbance_active = bon || aon;
+    // disturbance magnitudes: the plugin's config, read once
+    if (!dist_read_) read_disturbances();
+    t.base_disturbance_force_N[0] = bon ? dist_[0] : 0.0;
+    t.base_disturbance_force_N[1] = bon ? dist_[1] : 0.0;
+    t.base_disturbance_torque_Nm = bon ? dist_[2] : 0.0;
+    t.arm_disturbance_force_N[0] = aon ? dist_[3] : 0.0;
+    t.arm_disturbance_force_N[1] = aon ? dist_[4] : 0.0;
+    // momentum and energy body by body, from the com-based spatial velocities
+    const int root = m_->body_rootid[1];
+    const double c0x = d_->subtree_com[3 * root], c0y = d_->subtree_com[3 * root + 1];
+    double px = 0, py = 0, L = 0, E = 0;
+    for (int b = 1; b < m_->nbody; ++b) {
+      const mjtNum* cv = d_->cvel + 6 * b;
+      const mjtNum* xi = d_->xipos + 3 * b;
+      const double w = cv[2];
+      const double vx = cv[3] - w * (xi[1] - c0y), vy = cv[4] + w * (xi[0] - c0x);
+      const double mb = m_->body_mass[b], izz = m_->body_inertia[3 * b + 2];
+      px += mb * vx;
+      py += mb * vy;
+      L += mb * (xi[0] * vy - xi[1] * vx) + izz * w;
+      E += 0.5 * (mb * (vx * vx + vy * vy) + izz * w * w);
+    }
+    t.linear_momentum_Ns[0] = px;
+    t.linear_momentum_Ns[1] = py;
+    t.angular_momentum_Nms = L + ls_;
+    t.kinetic_energy_J = E;
+    if (sink_->push(t)) {
+      ++c_.truth_published;
+    } else {
+      ++c_.truth_dropped;
+    }
+  }
+
+  void read_disturbances() noexcept {
+    dist_read_ = true;
+    const char* keys[] = {"base_dist_force", "base_dist_torque", "arm_dist_force"};
+    double* out[] = {&dist_[0], &dist_[2], &dist_[3]};
+    for (std::size_t i = 0; i < 3; ++i) {
+      const char* v = mj_getPluginConfig(m_, 0, keys[i]);
+      if (v == nullptr) continue;
+      char* end = nullptr;
+      out[i][0] = std::strtod(v, &end);
+      if (i != 1) out[i][1] = std::strtod(end, nullptr);
+    }
+    const int id = mj_name2id(m_, mjOBJ_NUMERIC, "mic_momentum_source_Nms");
+    ls_ = id >= 0 ? m_->numeric_data[m_->numeric_adr[id]] : 0.0;
+  }
+
+  const mjModel* m_;
+  mjModel* m_mut_;  ///< only for opt.disableflags (sensors off while stepping)
+  mjData* d_;
+  mic::bus::Driver& bus_;
+  TelemetrySink* sink_;
+  NodeConfig cfg_;
+  std::int8_t transport_ = 0;
+  mic_sampler sampler_{};
+  std::array<const char*, kMaxSignals> names_{};
+  int n_sensor_ = 0;
+  std::array<double, kMaxSignals> values_{};
+  std::array<int, 16> act_{};
+  int n_cmd_ = 0;
+  std::array<double, 16> limit_{}, requested_{}, applied_{}, held_applied_{};
+  int key_ = -1;
+  std::array<int, 8> qadr_{};
+  int n_q_ = 0;
+  int s_cm_ = -1, s_g1_ = -1, a_rcc_ = 0, a_wall_ = 0, a_dist_ = 0, a_ee2_ = 0, a_theta_ = 0, a_omega_ = 0;
+  int a_vel_ = 0, a_ee1_ = 0, ee1_vec_ = 0;
+  double dist_[5] = {0, 0, 0, 0, 0};
+  double ls_ = 0.0;
+  bool dist_read_ = false;
+  mic::bus::E2EMonitor monitor_;
+  mic::bus::E2EProtector protector_;
+  mic_lcm::plant_truth_t truth_{};
+  mic_lcm::node_health_t health_{};
+  // run state
+  std::int64_t k_ = 0, cmd_k_ = 0;
+  bool tripped_ = false, cmd_seen_ = false, wall_watchdog_ = false, have_held_ = false, held_tripped_ = false;
+  bool sync_missing_ = false, finished_ = false, have_final_ = false;
+  bool e2e_flag_ = false, bus_flag_ = false, sat_flag_ = false;
+  std::uint32_t cycle_ = 0, final_after_cmd_ = 0, hb_every_ = 0, health_bits_ = 0;
+  double period_s_ = 0.0, max_lag_s_ = 0.0;
+  std::int64_t t0_ns_ = 0, last_sync_ns_ = 0, last_cmd_ns_ = 0, final_wait_ns_ = 0;
+  std::int64_t next_missing_hb_ns_ = 0, next_idle_truth_ns_ = 0, peer_hb_ns_ = 0;
+  std::int8_t peer_state_ = -1;
+  NodeState state_ = NodeState::kInit;
+  NodeCounters c_{};
+};
+
+}  // namespace mic::plant

@@ -1,0 +1,425 @@
+// mic_plant: the native plant node. Loads the plant's compiled MJCF (written by
+// `python -m plant_sim mjcf`) and its mic.forces plugin, then runs mic::plant::PlantNode on the
+// bus until the end of the run. Contract: docs/cycle-contract.md.
+//
+//   mic_plant --model RUN/plant.xml [--plugin LIB] [--bus auto|udp|vcan0|IF]
+//             [--mode realtime|lockstep] [--duration S] [--lcm-url URL] [--no-telemetry]
+//             [--rt-priority P] [--cpu N]
+//
+// Start-up (may allocate; on error one line on stderr naming the file or flag, exit 2): flags,
+// library/header version check, plugin, model, bus, LCM, SCHED_FIFO + mlockall (real time). Then
+// the loop allocates nothing and throws nothing: driver receive/send, MuJoCo steps on a
+// preallocated mjData, lock-free telemetry queues. Exit 0 at the end of the run, 130 on
+// SIGINT/SIGTERM; a `summary {json}` line on stdout at exit.
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <lcm/lcm-cpp.hpp>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "mic/bus/factory.hpp"
+#include "mic/plant/node.hpp"
+#include "mic_lcm_channels.h"
+#include "spsc_queue.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); }
+
+constexpr const char* kUsage =
+    "usage: mic_plant --model PLANT.xml [--plugin LIB] [--bus auto|udp|vcan0|IF] [--mode realtime|lockstep]\n"
+    "                 [--duration S] [--lcm-url URL] [--no-telemetry] [--rt-priority P] [--cpu N]\n"
+    "  --model        the plant's MJCF, compiled from a scenario by `python -m plant_sim mjcf`\n"
+    "  --plugin       the mic.forces plugin library (default: libmic_forces.so beside this binary)\n"
+    "  --mode         realtime (default: plant time follows the wall clock) or lockstep\n"
+    "  --duration     plant seconds (default: the model's mic_duration_s)\n"
+    "  --lcm-url      default udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304\n"
+    "  --rt-priority  real time: SCHED_FIFO priority, below the controller's 80 (default 70; 0 = none)\n"
+    "  --cpu          real time: pin to CPU N\n";
+
+int startup_error(const std::string& what) {
+  std::fprintf(stderr, "mic_plant: error: %s\n", what.c_str());
+  return 2;
+}
+
+struct Options {
+  std::string model, plugin, bus = "auto", lcm_url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
+  bool lockstep = false, telemetry = true;
+  double duration_s = 0.0;
+  int rt_priority = 70, cpu = -1;
+};
+
+std::string parse(int argc, char** argv, Options& o) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](std::string& out) -> bool {
+      if (i + 1 >= argc) return false;
+      out = argv[++i];
+      return true;
+    };
+    std::string v;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      std::exit(0);
+    } else if (a == "--no-telemetry") {
+      o.telemetry = false;
+    } else if (a == "--model" || a == "--plugin" || a == "--bus" || a == "--lcm-url" || a == "--mode" ||
+               a == "--duration" || a == "--rt-priority" || a == "--cpu") {
+      if (!value(v)) return a + ": missing value";
+      if (a == "--model") o.model = v;
+      else if (a == "--plugin") o.plugin = v;
+      else if (a == "--bus") o.bus = v;
+      else if (a == "--lcm-url") o.lcm_url = v;
+      else if (a == "--mode") {
+        if (v != "realtime" && v != "lockstep") return "--mode: expected realtime or lockstep, got '" + v + "'";
+        o.lockstep = v == "lockstep";
+      } else {
+        char* end = nullptr;
+        const double x = std::strtod(v.c_str(), &end);
+        if (end == v.c_str() || *end != '\0') return a + ": not a number: '" + v + "'";
+        if (a == "--duration") {
+          if (!(x > 0) || !std::isfinite(x)) return "--duration must be > 0 (got " + v + ")";
+          o.duration_s = x;
+        } else if (a == "--rt-priority") {
+          o.rt_priority = static_cast<int>(x);
+        } else {
+          o.cpu = static_cast<int>(x);
+        }
+      }
+    } else {
+      return "unknown argument '" + a + "' (--help lists them)";
+    }
+  }
+  if (o.model.empty()) return "--model PLANT.xml is required (python -m plant_sim mjcf writes it)";
+  return {};
+}
+
+std::string exe_dir() {
+  char buf[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) return ".";
+  buf[n] = '\0';
+  std::string s(buf);
+  const auto p = s.rfind('/');
+  return p == std::string::npos ? "." : s.substr(0, p);
+}
+
+double custom_numeric(const mjModel* m, const char* name, double fallback, bool* found = nullptr) {
+  const int id = mj_name2id(m, mjOBJ_NUMERIC, name);
+  if (found) *found = id >= 0;
+  return id >= 0 ? m->numeric_data[m->numeric_adr[id]] : fallback;
+}
+
+std::string custom_text(const mjModel* m, const char* name) {
+  const int id = mj_name2id(m, mjOBJ_TEXT, name);
+  return id >= 0 ? std::string(m->text_data + m->text_adr[id]) : std::string("?");
+}
+
+/// Telemetry of the plant: lock-free queues filled by the node, drained by a SCHED_OTHER thread
+/// that publishes with liblcm.
+class Telemetry final : public mic::plant::TelemetrySink {
+ public:
+  bool start(const std::string& url, std::string& err) {
+    lcm_ = std::make_unique<lcm::LCM>(url);
+    if (!lcm_->good()) {
+      err = "LCM: cannot open '" + url + "' (udpm needs a multicast route: run it inside tools/netns-run)";
+      return false;
+    }
+    thread_ = std::thread([this] { run(); });
+    return true;
+  }
+  void stop() {
+    if (!thread_.joinable()) return;
+    stop_.store(true, std::memory_order_release);
+    thread_.join();
+  }
+  bool push(const mic_lcm::plant_truth_t& t) noexcept override { return truth_.try_push(t); }
+  bool push(const mic_lcm::node_health_t& h) noexcept override { return health_.try_push(h); }
+  std::uint64_t published() const noexcept { return published_.load(); }
+  std::uint64_t errors() const noexcept { return errors_.load(); }
+
+ private:
+  void run() {
+    mic_lcm::plant_truth_t t;
+    mic_lcm::node_health_t h;
+    for (bool last = false;;) {
+      bool any = false;
+      while (truth_.try_pop(t)) {
+        any = true;
+        count(lcm_->publish(mic_lcm::channels::kMIC_PLANT_TRUTH, &t));
+      }
+      while (health_.try_pop(h)) {
+        any = true;
+        h.telemetry_published = static_cast<std::int64_t>(published_.load());
+        h.telemetry_overflows = static_cast<std::int64_t>(truth_.overflows() + health_.overflows());
+        h.telemetry_errors = static_cast<std::int64_t>(errors_.load());
+        count(lcm_->publish(mic_lcm::channels::kMIC_HEALTH_PLANT, &h));
+      }
+      if (last) break;  // the pass after the producer stopped found the queues drained
+      if (!any) {
+        // stop() comes after the node's last push: one more pass empties the queues
+        if (stop_.load(std::memory_order_acquire)) last = true;
+        else std::this_thread::sleep_for(std::chrono::microseconds(300));
+      }
+    }
+  }
+  void count(int rc) {
+    if (rc == 0) published_.fetch_add(1);
+    else errors_.fetch_add(1);
+  }
+  std::unique_ptr<lcm::LCM> lcm_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> published_{0}, errors_{0};
+  mic::telemetry::SpscQueue<mic_lcm::plant_truth_t, 2048> truth_;
+  mic::telemetry::SpscQueue<mic_lcm::node_health_t, 64> health_;
+};
+
+/// Durations in 1 us bins up to 20 ms (beyond: the last bin), percentiles from the counts.
+struct Histogram {
+  static constexpr std::size_t kBins = 20000;
+  std::array<std::uint32_t, kBins> bins{};
+  std::uint64_t n = 0;
+  double sum_us = 0, max_us = 0;
+  void add(std::int64_t ns) noexcept {
+    const double us = static_cast<double>(ns) * 1e-3;
+    const auto b = static_cast<std::size_t>(std::clamp<std::int64_t>(ns / 1000, 0, kBins - 1));
+    ++bins[b];
+    ++n;
+    sum_us += us;
+    max_us = std::max(max_us, us);
+  }
+  double quantile_us(double q) const noexcept {
+    if (n == 0) return 0.0;
+    const auto want = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n)));
+    std::uint64_t acc = 0;
+    for (std::size_t i = 0; i < kBins; ++i) {
+      acc += bins[i];
+      if (acc >= std::max<std::uint64_t>(want, 1)) return static_cast<double>(i) + 0.5;
+    }
+    return static_cast<double>(kBins);
+  }
+  std::string json() const {
+    if (n == 0) return "null";
+    char b[256];
+    std::snprintf(b, sizeof b, "{\"n\": %llu, \"mean\": %.2f, \"p50\": %.1f, \"p99\": %.1f, \"max\": %.1f}",
+                  static_cast<unsigned long long>(n), sum_us / static_cast<double>(n), quantile_us(0.5),
+                  quantile_us(0.99), max_us);
+    return b;
+  }
+};
+
+std::int64_t thread_cpu_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+std::string realtime_setup(int priority, int cpu) {
+  std::string notes;
+  auto add = [&](const std::string& s) { notes += (notes.empty() ? "" : ", ") + s; };
+  if (cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    add(sched_setaffinity(0, sizeof set, &set) == 0 ? "affinity cpu " + std::to_string(cpu)
+                                                    : std::string("affinity failed: ") + std::strerror(errno));
+  }
+  ::prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
+  if (priority > 0) {
+    add(::mlockall(MCL_CURRENT | MCL_FUTURE) == 0 ? "mlockall" : std::string("mlockall failed: ") + std::strerror(errno));
+    sched_param sp{};
+    sp.sched_priority = priority;
+    const int e = ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &sp);
+    if (e == 0) {
+      add("SCHED_FIFO " + std::to_string(priority));
+    } else {
+      add("SCHED_FIFO " + std::to_string(priority) + " failed: " + std::strerror(e));
+      std::fprintf(stderr, "mic_plant: warning: no SCHED_FIFO %d (%s; needs root or CAP_SYS_NICE)\n", priority,
+                   std::strerror(e));
+    }
+    volatile unsigned char stack[256 * 1024];  // pre-fault the stack the loop uses
+    for (std::size_t i = 0; i < sizeof stack; i += 4096) stack[i] = 0;
+  }
+  return notes;
+}
+
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  if (std::string e = parse(argc, argv, o); !e.empty()) return startup_error(e);
+  if (mj_version() != mjVERSION_HEADER) {
+    return startup_error("MuJoCo library " + std::to_string(mj_version()) + " does not match the headers " +
+                         std::to_string(mjVERSION_HEADER) + " this node was built with (rebuild: make build)");
+  }
+  if (o.plugin.empty()) o.plugin = exe_dir() + "/libmic_forces.so";
+  if (FILE* f = std::fopen(o.plugin.c_str(), "rb")) {
+    std::fclose(f);
+  } else {
+    return startup_error(o.plugin + ": plugin library: " + std::strerror(errno));
+  }
+  const int before = mjp_pluginCount();
+  mj_loadPluginLibrary(o.plugin.c_str());
+  if (mjp_getPlugin("mic.forces", nullptr) == nullptr) {
+    return startup_error(o.plugin + ": does not register the mic.forces plugin (" +
+                         std::to_string(mjp_pluginCount() - before) + " plugins registered)");
+  }
+  if (FILE* f = std::fopen(o.model.c_str(), "rb")) {
+    std::fclose(f);
+  } else {
+    return startup_error(o.model + ": " + std::strerror(errno));
+  }
+  char err[1024] = {0};
+  mjModel* m = mj_loadXML(o.model.c_str(), nullptr, err, sizeof err);
+  if (m == nullptr) {
+    for (char& ch : err) ch = (ch == '\n') ? ' ' : ch;  // one line
+    return startup_error(o.model + ": " + err);
+  }
+  mjData* d = mj_makeData(m);
+  if (d == nullptr) return startup_error(o.model + ": mj_makeData failed (plugin init?)");
+
+  bool have_duration = false;
+  mic::plant::NodeConfig cfg;
+  cfg.lockstep = o.lockstep;
+  cfg.duration_s = o.duration_s > 0 ? o.duration_s : custom_numeric(m, "mic_duration_s", 0.0, &have_duration);
+  if (!(cfg.duration_s > 0)) return startup_error(o.model + ": no custom numeric mic_duration_s (or pass --duration S)");
+  bool ok = true;
+  cfg.command_timeout_s = custom_numeric(m, "mic_command_timeout_s", 0.0, &ok);
+  if (!ok || !(cfg.command_timeout_s > 0)) return startup_error(o.model + ": custom numeric mic_command_timeout_s missing or <= 0");
+  cfg.control_rate_Hz = custom_numeric(m, "mic_control_rate_Hz", 1000.0);
+  cfg.seed = static_cast<std::uint64_t>(custom_numeric(m, "mic_seed", 0.0, &ok));
+  if (!ok) return startup_error(o.model + ": custom numeric mic_seed missing");
+  cfg.telemetry = o.telemetry;
+  const std::string scenario = custom_text(m, "mic_scenario");
+
+  std::string bus_err;
+  const std::string bus_spec = mic::bus::resolve_bus_spec(o.bus);
+  std::unique_ptr<mic::bus::Driver> bus = mic::bus::open_driver(o.bus, bus_err);
+  if (!bus) return startup_error("bus: " + bus_err);
+  const std::int8_t transport = bus_spec.rfind("udp", 0) == 0 ? mic_lcm::node_health_t::TRANSPORT_UDP_MULTICAST
+                                                              : mic_lcm::node_health_t::TRANSPORT_SOCKETCAN;
+  auto telemetry = std::make_unique<Telemetry>();
+  if (o.telemetry) {
+    std::string e;
+    if (!telemetry->start(o.lcm_url, e)) return startup_error(e);
+  }
+  auto node = std::make_unique<mic::plant::PlantNode>(m, d, *bus, o.telemetry ? telemetry.get() : nullptr);
+  if (std::string e = node->configure(cfg, transport); !e.empty()) return startup_error(o.model + ": " + e);
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  const std::string rt = o.lockstep ? std::string() : realtime_setup(o.rt_priority, o.cpu);
+  std::fprintf(stderr, "mic_plant: listening: model %s (scenario %s), %s, bus %s, duration %g s, telemetry %s\n",
+               o.model.c_str(), scenario.c_str(), o.lockstep ? "lockstep" : "realtime", bus->name(), cfg.duration_s,
+               o.telemetry ? "on" : "off");
+
+  // ---- the loop (no heap, no exceptions) ----
+  auto sync_to_sensors = std::make_unique<Histogram>();
+  auto sync_cpu = std::make_unique<Histogram>();
+  const std::int64_t wall0 = mic::bus::monotonic_ns();
+  const std::int64_t cpu0 = thread_cpu_ns();
+  std::int64_t cpu_first_sync = -1;
+  std::int64_t deadline = wall0;
+  mic::bus::Frame f;
+  while (!g_stop.load(std::memory_order_relaxed) && !node->finished()) {
+    const mic::bus::Status st = bus->receive(f, deadline);
+    const std::int64_t now = mic::bus::monotonic_ns();
+    if (st == mic::bus::Status::kOk) {
+      const std::uint64_t syncs = node->counters().syncs;
+      const std::int64_t c0 = thread_cpu_ns();
+      const std::int64_t rx = f.rx_time_ns != 0 ? f.rx_time_ns : now;
+      node->on_frame(f, rx);
+      if (node->counters().syncs != syncs) {
+        const std::int64_t done = mic::bus::monotonic_ns();
+        sync_to_sensors->add(done - rx);
+        sync_cpu->add(thread_cpu_ns() - c0);
+        if (cpu_first_sync < 0) cpu_first_sync = c0;
+      }
+    }
+    deadline = node->tick(mic::bus::monotonic_ns());
+    if (!o.lockstep) deadline = std::min(deadline, mic::bus::monotonic_ns() + 200'000);  // look at the bus often
+  }
+  const bool signalled = g_stop.load(std::memory_order_relaxed) && !node->finished();
+  node->stop(mic::bus::monotonic_ns());
+  const double wall_s = static_cast<double>(mic::bus::monotonic_ns() - wall0) * 1e-9;
+  const double cpu_s = static_cast<double>(thread_cpu_ns() - cpu0) * 1e-9;
+  telemetry->stop();
+
+  const auto& c = node->counters();
+  const auto& ds = bus->stats();
+  std::string kinds;
+  for (std::size_t i = 0; i < mic::can::db::kMessageCount; ++i) {
+    const auto& s = node->monitor().stats(i);
+    for (std::size_t r = 1; r < mic::bus::kE2EResultCount; ++r) {
+      if (s.by_result[r] == 0) continue;
+      kinds += std::string(kinds.empty() ? "" : ", ") + "\"" + mic::can::db::kMessages[i].name + ":" +
+               mic::bus::to_string(static_cast<mic::bus::E2EResult>(r)) + "\": " + std::to_string(s.by_result[r]);
+    }
+  }
+  const std::uint64_t unknown = node->monitor().total(mic::bus::E2EResult::kUnknownId);
+  if (unknown) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:unknown id\": " + std::to_string(unknown);
+  const double cpu_per_sync_ms =
+      c.syncs && cpu_first_sync >= 0 ? static_cast<double>(thread_cpu_ns() - cpu_first_sync) * 1e-6 / static_cast<double>(c.syncs) : 0.0;
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  std::printf(
+      "summary {\"node\": \"plant\", \"implementation\": \"native\", \"scenario\": \"%s\", \"model\": \"%s\", "
+      "\"mode\": \"%s\", \"bus\": \"%s\", \"forces\": \"mic.forces plugin\", \"finished\": %s, \"plant_time_s\": %.6f, "
+      "\"wall_s\": %.3f, \"syncs\": %llu, \"last_cycle\": %lld, \"commands_applied\": %llu, "
+      "\"command_cycle_mismatch\": %llu, \"frames_rx\": %llu, \"frames_tx\": %llu, \"tx_errors\": %llu, "
+      "\"rejected\": %llu, \"rejected_by_kind\": {%s}, \"foreign_frames\": %llu, \"rx_malformed\": %llu, "
+      "\"own_frames_dropped\": %llu, \"watchdog_tripped\": %s, \"wall_watchdog_trips\": %llu, "
+      "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
+      "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
+      "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, \"idle_steps\": %llu, "
+      "\"realtime_setup\": \"%s\", \"telemetry_published\": %llu, \"telemetry_dropped\": %llu, "
+      "\"telemetry_errors\": %llu}\n",
+      esc(scenario).c_str(), esc(o.model).c_str(), o.lockstep ? "lockstep" : "realtime", esc(bus_spec).c_str(),
+      node->finished() ? "true" : "false", node->t_s(), wall_s, static_cast<unsigned long long>(c.syncs),
+      c.syncs ? static_cast<long long>(node->last_cycle()) : -1LL, static_cast<unsigned long long>(c.commands_applied),
+      static_cast<unsigned long long>(c.command_cycle_mismatch), static_cast<unsigned long long>(c.frames_rx),
+      static_cast<unsigned long long>(c.frames_tx), static_cast<unsigned long long>(c.tx_errors),
+      static_cast<unsigned long long>(node->rejected()), kinds.c_str(), static_cast<unsigned long long>(c.foreign_frames),
+      static_cast<unsigned long long>(ds.rx_malformed), static_cast<unsigned long long>(ds.rx_own),
+      node->command_timeout() ? "true" : "false", static_cast<unsigned long long>(c.wall_watchdog_trips),
+      static_cast<unsigned long long>(c.wall_watchdog_resumed), static_cast<unsigned long long>(c.sync_missing_episodes),
+      static_cast<unsigned long long>(c.sensor_saturated_frames), static_cast<unsigned long long>(c.physics_errors),
+      sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
+      o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(), static_cast<unsigned long long>(c.idle_steps),
+      esc(rt).c_str(), static_cast<unsigned long long>(telemetry->published()),
+      static_cast<unsigned long long>(c.truth_dropped + c.health_dropped),
+      static_cast<unsigned long long>(telemetry->errors()));
+  std::fflush(stdout);
+  mj_deleteData(d);
+  mj_deleteModel(m);
+  return signalled ? 130 : 0;
+}
