@@ -5,11 +5,13 @@
                               [--bus auto|vcan0|udp] [--run-dir DIR] [--controller auto|standin|PATH]
 
 Children (each with its stdout/stderr in a log file of the run dir):
-  bus logger   python -m plant_sim.bus.logger            -> bus.log (candump -l)   logger.log
+  bus logger   build/firmware/bus/mic_bus_logger          -> bus.log (candump -l)   logger.log
   LCM logger   build/firmware/telemetry/mic_lcm_logger    -> telemetry.lcmlog    lcm-logger.log
                (lcm-logger's log format, without liblcm's 30-message queue limit that
                made the wheel's lcm-logger drop telemetry bursts)
-  plant        python -m plant_sim run                                           plant.log
+  plant        build/firmware/plant/mic_plant on RUN_DIR/plant.xml                 plant.log
+               (the scenario compiled by plant_sim into the plant's MJCF; the resolved
+               scenario beside it as scenario.json)
   controller   build/firmware/app/mic_controller (or tools/standin_controller.py) controller.log
 A live one-line status from the controller's `status ...` lines. The run ends when the
 controller and the plant have exited; a child that dies early is reported (exit code, tail of
@@ -232,8 +234,17 @@ def inside(a) -> int:
     t_start = dt.datetime.now().isoformat(timespec="seconds")
     children: dict[str, Child] = {}
     loggers = ("bus_logger", "lcm_logger")
-    children["bus_logger"] = Child("bus_logger", env_py + ["-m", "plant_sim.bus.logger", "--bus", bus,
-                                                          "-o", str(run_dir / "bus.log")], run_dir / "logger.log")
+    from plant_sim.launch import READY, plant_command
+    from plant_sim.native import NativeLibraryError
+    try:
+        plant_cmd = plant_command(scn, run_dir, bus=bus, mode=a.mode, duration=duration, lcm_url=LCM_URL)
+    except NativeLibraryError as e:
+        die(str(e))
+    if not Path(plant_cmd[0]).is_file():
+        die(f"plant node {plant_cmd[0]} not found (make build)")
+    children["bus_logger"] = Child("bus_logger", [str(build / "bus" / "mic_bus_logger"), "--bus", bus,
+                                                  "-o", str(run_dir / "bus.log")], run_dir / "logger.log")
+    wait_for_line(children["bus_logger"], "mic_bus_logger: listening", 10.0, lambda: stop["flag"])
     # real time, as root: the LCM logger at SCHED_FIFO 60 (below the plant's 70 and the
     # controller's 80) so a plant that takes a whole core cannot starve it into dropping telemetry
     rt_prefix = ["chrt", "-f", "60"] if a.mode == "realtime" and os.geteuid() == 0 and shutil.which("chrt") else []
@@ -241,12 +252,10 @@ def inside(a) -> int:
                                                   str(run_dir / "telemetry.lcmlog")], run_dir / "lcm-logger.log")
     # the LCM logger subscribes before the plant publishes its first message
     wait_for_line(children["lcm_logger"], "mic_lcm_logger: listening", 10.0, lambda: stop["flag"])
-    children["plant"] = Child("plant", env_py + ["-m", "plant_sim", "run", "--scenario", a.scenario,
-                                                 "--bus", bus, "--mode", a.mode, "--duration", str(duration),
-                                                 "--lcm-url", LCM_URL], run_dir / "plant.log")
+    children["plant"] = Child("plant", plant_cmd, run_dir / "plant.log")
     # wait until the plant node is listening (its first stderr line), or it died
     ready_timeout_s = float(os.environ.get("MIC_PLANT_READY_TIMEOUT_S", "60"))  # emulated guest: more
-    wait_for_line(children["plant"], "plant_sim run:", ready_timeout_s, lambda: stop["flag"])
+    wait_for_line(children["plant"], READY, ready_timeout_s, lambda: stop["flag"])
     failed = None
     for n, c in children.items():
         if c.poll() is not None:
@@ -382,10 +391,10 @@ def realtime_verdict(mode: str, ctl: dict | None, plant: dict | None) -> list[st
                f"sensor frame p50/p99 {s2s.get('p50')}/{s2s.get('p99')} us (deadline "
                f"{ctl.get('sensor_deadline_frac', 0.6)} of the {ctl.get('period_s')} s period)")
     if plant:
-        lag = plant.get("realtime_lag_at_sync_ms") or {}
-        out.append(f"  plant: CPU {plant.get('cpu_per_sync_ms', float('nan')):.2f} ms per SYNC, lag "
-                   f"behind the wall clock p99 {lag.get('p99', float('nan')):.2f} ms, forces "
-                   f"{plant.get('forces')}")
+        s2s = plant.get("sync_to_sensors_us") or {}
+        out.append(f"  plant: CPU {plant.get('cpu_per_sync_ms', float('nan')):.3f} ms per SYNC, SYNC to "
+                   f"sensors sent p50/p99 {s2s.get('p50')}/{s2s.get('p99')} us, worst lag behind the wall "
+                   f"clock {plant.get('realtime_lag_max_ms')} ms")
     out.append("  MODE=lockstep (the default) runs the same binaries over the same bus "
                "deterministically; `make bench` measures this machine's timer latency "
                "(cyclictest) beside the loop's; `tools/run_stack.py --rate-hz` lowers the control rate.")

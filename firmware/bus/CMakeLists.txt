@@ -13,6 +13,10 @@ target_link_libraries(mic_bus PUBLIC mic_can_codec PRIVATE mic_warnings)
 add_executable(mic_bus_probe tools/mic_bus_probe.cpp)
 target_link_libraries(mic_bus_probe PRIVATE mic_bus mic_warnings)
 
+# mic_bus_logger: every frame in candump -l format (the bus log of make run).
+add_executable(mic_bus_logger tools/mic_bus_logger.cpp)
+target_link_libraries(mic_bus_logger PRIVATE mic_bus mic_warnings)
+
 # mic_bus_pingpong: round-trip latency of one frame between two processes.
 add_executable(mic_bus_pingpong tools/mic_bus_pingpong.cpp)
 target_link_libraries(mic_bus_pingpong PRIVATE mic_bus mic_warnings)
