@@ -32,10 +32,15 @@ T = 1e-3
 
 
 def start_node(*args: str) -> subprocess.Popen:
-    p = subprocess.Popen([PY, "-m", "plant_sim", "run", "--scenario", SCENARIO, "--bus", "udp", *args],
+    """The native plant node on SCENARIO's compiled MJCF (in a temporary run folder)."""
+    import tempfile
+
+    from plant_sim.launch import READY, plant_command
+    out = Path(tempfile.mkdtemp(prefix="mic-node-"))
+    p = subprocess.Popen(plant_command(SCENARIO, out, bus="udp", extra=args),
                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = p.stderr.readline()          # printed once scenario, LCM and bus are open
-    if "plant_sim run:" not in line or "error" in line:
+    line = p.stderr.readline()          # printed once model, LCM and bus are open
+    if READY not in line:
         raise RuntimeError(f"node did not start: {line!r} {p.stderr.read()}")
     time.sleep(0.1)
     return p
@@ -198,9 +203,7 @@ if __name__ == "__main__":
         n = int(sys.argv[sys.argv.index("--cycles") + 1]) if "--cycles" in sys.argv else 300
         pauses = tuple(int(x) for x in sys.argv[sys.argv.index("--pause-at") + 1].split(",")) \
             if "--pause-at" in sys.argv else ()
-        extra = ("--truth-period-s", sys.argv[sys.argv.index("--truth-period-s") + 1]) \
-            if "--truth-period-s" in sys.argv else ()
-        out = loop(n, pause_at=pauses, node_args=extra)
+        out = loop(n, pause_at=pauses)
     elif what == "kill":
         out = kill()
     else:

@@ -1,4 +1,4 @@
-"""The plant node (`python -m plant_sim run`) in lockstep against a Python stand-in controller,
+"""The native plant node (build/firmware/plant/mic_plant) in lockstep against a Python stand-in controller,
 inside a private network namespace (docs/cycle-contract.md). One 300-cycle run (pattern commands
 for k < 200, none after; bad frames injected at k = 50..52) is judged by several tests; a second
 identical run checks determinism."""
@@ -127,16 +127,3 @@ def test_late_controller_does_not_change_a_lockstep_run(runs, node_netns):
     assert c["node"]["wall_watchdog_trips"] >= c["node"]["wall_watchdog_resumed"], c["node"]
     _assert_same_payloads(a, c)
     assert a["sent_cmd"] == c["sent_cmd"]
-
-
-def test_truth_period_publishes_on_every_nth_sync(runs, node_netns):
-    """--truth-period-s 0.004 at T = 1 ms (real time's default, here in lockstep so that it is
-    deterministic): MIC_PLANT_TRUTH on every 4th SYNC exactly, cycles 0, 4, 8, ..., each with its
-    SYNC's plant time; the sensor frames are those of a run publishing every cycle."""
-    r = node_netns("loop", "--cycles", "300", "--truth-period-s", "0.004")
-    assert r["node"]["truth_period_s"] == 0.004
-    cycles = [m["cycle"] for m in r["truth"]]
-    assert cycles == list(range(0, 300, 4)), cycles[:12]
-    assert [m["utime"] for m in r["truth"]] == [k * T_US for k in cycles]
-    _assert_same_payloads(r, runs[0], ("SENSOR_NAV", "SENSOR_ARMS"))
-

@@ -260,6 +260,18 @@ std::string realtime_setup(int priority, int cpu) {
   return notes;
 }
 
+/// Names of E2E outcomes in the summary, as the Python tools spell them (E2EResult names).
+const char* kind_name(mic::bus::E2EResult r) {
+  switch (r) {
+    case mic::bus::E2EResult::kUnknownId: return "UNKNOWN_ID";
+    case mic::bus::E2EResult::kWrongLength: return "WRONG_LENGTH";
+    case mic::bus::E2EResult::kBadCrc: return "BAD_CRC";
+    case mic::bus::E2EResult::kRepeated: return "REPEATED";
+    case mic::bus::E2EResult::kSkipped: return "SKIPPED";
+    default: return "OK";
+  }
+}
+
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) {
@@ -382,11 +394,12 @@ int main(int argc, char** argv) {
     for (std::size_t r = 1; r < mic::bus::kE2EResultCount; ++r) {
       if (s.by_result[r] == 0) continue;
       kinds += std::string(kinds.empty() ? "" : ", ") + "\"" + mic::can::db::kMessages[i].name + ":" +
-               mic::bus::to_string(static_cast<mic::bus::E2EResult>(r)) + "\": " + std::to_string(s.by_result[r]);
+               kind_name(static_cast<mic::bus::E2EResult>(r)) + "\": " + std::to_string(s.by_result[r]);
     }
   }
   const std::uint64_t unknown = node->monitor().total(mic::bus::E2EResult::kUnknownId);
-  if (unknown) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:unknown id\": " + std::to_string(unknown);
+  if (unknown) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:UNKNOWN_ID\": " + std::to_string(unknown);
+  if (ds.rx_malformed) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:MALFORMED\": " + std::to_string(ds.rx_malformed);
   const double cpu_per_sync_ms =
       c.syncs && cpu_first_sync >= 0 ? static_cast<double>(thread_cpu_ns() - cpu_first_sync) * 1e-6 / static_cast<double>(c.syncs) : 0.0;
   rusage ru{};

@@ -208,6 +208,10 @@ class PlantNode {
   /// the next frame.
   std::int64_t tick(std::int64_t now) noexcept {
     const bool ending = final_wait_ns_ != 0;
+    if (bus_.stats().rx_malformed != malformed_seen_) {  // garbage on the wire: an E2E-level error
+      malformed_seen_ = bus_.stats().rx_malformed;
+      e2e_flag_ = true;
+    }
     if (!ending && last_sync_ns_ != 0 && now - last_sync_ns_ >= kSyncMissingNs) {
       if (!sync_missing_) {
         sync_missing_ = true;
@@ -232,6 +236,7 @@ class PlantNode {
       wall_watchdog_ = true;
       ++c_.wall_watchdog_trips;
       held_applied_ = applied_;
+      for (int i = 0; i < m_->nu; ++i) held_ctrl_[static_cast<std::size_t>(i)] = d_->ctrl[i];
       held_tripped_ = tripped_;
       have_held_ = true;
       zero_actuators();
@@ -272,7 +277,8 @@ class PlantNode {
     }
   }
 
-  std::uint64_t rejected() const noexcept { return monitor_.total_rejected(); }
+  /// Everything rejected: E2E checks by kind plus what the driver could not decode (garbage).
+  std::uint64_t rejected() const noexcept { return monitor_.total_rejected() + bus_.stats().rx_malformed; }
 
  private:
   // ------------------------------------------------------------------ physics
@@ -318,7 +324,7 @@ class PlantNode {
     ++c_.syncs;
     if (wall_watchdog_ && have_held_ && c_.syncs > 1 && cyc == cycle_ + 1u) {
       applied_ = held_applied_;  // late, not lost: the held command again
-      for (int i = 0; i < m_->nu; ++i) d_->ctrl[i] = requested_ctrl(i);
+      for (int i = 0; i < m_->nu; ++i) d_->ctrl[i] = held_ctrl_[static_cast<std::size_t>(i)];
       tripped_ = held_tripped_;
       wall_watchdog_ = false;
       ++c_.wall_watchdog_resumed;
@@ -480,7 +486,7 @@ class PlantNode {
     h.physics_error = c_.physics_errors > 0 ? 1u : 0u;
     h.config_error = 0u;
     h.sync_missing = sync_missing_ ? 1u : 0u;
-    h.e2e_rejects = static_cast<std::uint16_t>(std::min<std::uint64_t>(monitor_.total_rejected(), 65535u));
+    h.e2e_rejects = static_cast<std::uint16_t>(std::min<std::uint64_t>(rejected(), 65535u));
     health_bits_ = fault_bits();
     send(db::hb_plant::kId, h, mic_hb_plant_pack);
     e2e_flag_ = bus_flag_ = sat_flag_ = false;
@@ -497,7 +503,7 @@ class PlantNode {
     h.fault_bits = static_cast<std::int32_t>(health_bits_);
     h.frames_tx = static_cast<std::int64_t>(c_.frames_tx);
     h.frames_rx = static_cast<std::int64_t>(c_.frames_rx);
-    h.frames_rejected = static_cast<std::int64_t>(monitor_.total_rejected());
+    h.frames_rejected = static_cast<std::int64_t>(rejected());
     h.tx_errors = static_cast<std::int64_t>(c_.tx_errors);
     h.peer_state = peer_state_;
     h.peer_heartbeat_age_s = peer_hb_ns_ == 0 ? -1.0 : static_cast<double>(now - peer_hb_ns_) * 1e-9;
@@ -614,7 +620,7 @@ class PlantNode {
   std::array<double, kMaxSignals> values_{};
   std::array<int, 16> act_{};
   int n_cmd_ = 0;
-  std::array<double, 16> limit_{}, requested_{}, applied_{}, held_applied_{};
+  std::array<double, 16> limit_{}, requested_{}, applied_{}, held_applied_{}, held_ctrl_{};
   int key_ = -1;
   std::array<int, 8> qadr_{};
   int n_q_ = 0;
@@ -637,6 +643,7 @@ class PlantNode {
   std::int64_t t0_ns_ = 0, last_sync_ns_ = 0, last_cmd_ns_ = 0, final_wait_ns_ = 0;
   std::int64_t next_missing_hb_ns_ = 0, next_idle_truth_ns_ = 0, peer_hb_ns_ = 0;
   std::int8_t peer_state_ = -1;
+  std::uint64_t malformed_seen_ = 0;
   NodeState state_ = NodeState::kInit;
   NodeCounters c_{};
 };
