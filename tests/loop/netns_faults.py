@@ -42,21 +42,22 @@ def main(out: Path, controller: str) -> int:
         logs[name] = f
         return subprocess.Popen(cmd, cwd=REPO, stdout=f, stderr=subprocess.STDOUT)
 
-    plant_cmd = [PY, "-m", "plant_sim", "run", "--scenario", SCENARIO, "--bus", "udp",
-                 "--mode", "realtime", "--duration", "30", "--lcm-url", LCM_URL]
+    from plant_sim.launch import READY, plant_command
+    plant_cmd = plant_command(SCENARIO, out, bus="udp", mode="realtime", duration=30, lcm_url=LCM_URL)
     # RATE_HZ (above): at 5 ms per cycle the Python plant keeps up in real time even on a loaded
     # 2-core machine (at 1 kHz it often cannot: see plant_sim/README.md, performance)
     ctl_cmd = [controller, "--scenario", str(REPO / "scenarios" / f"{SCENARIO}.toml"), "--bus", "udp",
                "--mode", "realtime", "--duration", "30", "--rate-hz", str(RATE_HZ), "--lcm-url", LCM_URL]
     ev = {}
     lcm_log = start("lcm_logger", [str(lcm_logger_binary()), "-f", "-l", LCM_URL, str(out / "telemetry.lcmlog")])
-    bus_log = start("bus_logger", [PY, "-m", "plant_sim.bus.logger", "--bus", "udp", "-o", str(out / "bus.log")])
+    bus_log = start("bus_logger", [str(Path(controller).parents[1] / "bus" / "mic_bus_logger"), "--bus", "udp",
+                                   "-o", str(out / "bus.log")])
     time.sleep(0.5)
 
     def ready(name, timeout=60.0):
         t_end = time.time() + timeout
         while time.time() < t_end:
-            if "plant_sim run:" in (out / f"{name}.log").read_text():
+            if READY in (out / f"{name}.log").read_text():
                 return
             time.sleep(0.05)
         raise SystemExit(f"{name} did not start within {timeout} s")

@@ -130,3 +130,18 @@ def test_loop_resumes_after_controller_restart(fault_run):
     late = (tt > ev["controller_restart"] + 1.0) & (tt < ev["stop"])
     assert late.any() and not np.any(truth["watchdog_tripped"][late][-100:])
     assert np.any(truth["joint_torque_applied_Nm"][late] != 0.0)
+
+
+def test_peers_are_seen_alive_between_heartbeats_at_200_hz(fault_run):
+    """Heartbeats go out every GenMsgCycleTime (100 ms) of node time at any control rate, so a live
+    peer is never reported lost by the 3 x 100 ms timeout: while both nodes run (the first phase,
+    1 s after the controller started until the plant's kill), every MIC_HEALTH_CONTROLLER record
+    carries the plant's state (peer_state != -1) and a heartbeat age below 300 ms. (With heartbeats
+    every 100 cycles, at 200 Hz they were 500 ms apart and the plant flickered 'lost'.)"""
+    ev, log, out = fault_run
+    h = log["MIC_HEALTH_CONTROLLER"]
+    t = h.log_utime * 1e-6
+    both = (t > ev["controller1_start"] + 1.0) & (t < ev["plant_kill"] - 0.05)
+    assert both.sum() >= 10, f"only {both.sum()} controller health records while both ran"
+    assert (h["peer_state"][both] != -1).all(), h["peer_state"][both]
+    assert (h["peer_heartbeat_age_s"][both] < 0.3).all(), h["peer_heartbeat_age_s"][both]

@@ -11,9 +11,11 @@
 #include <sched.h>
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -126,6 +128,10 @@ int main(int argc, char** argv) {
   CycleConfig cc;
   cc.period_s = period_s;
   cc.lockstep = opt.lockstep;
+  // heartbeat every GenMsgCycleTime of controller time (100 ms), at any rate: at 100 cycles a
+  // heartbeat period below 333 Hz exceeded the peers' 3 x 100 ms loss timeout
+  cc.heartbeat_every = static_cast<std::uint32_t>(
+      std::max(1L, std::lround(mic::can::db::hb_controller::kCycleTime_ms * 1e-3 / period_s)));
   cc.sensor_deadline_frac = opt.sensor_deadline_frac;
   cc.lockstep_timeout_s = opt.lockstep_timeout_s;
   cc.transport = bus_spec.rfind("udp", 0) == 0 ? mic_lcm::node_health_t::TRANSPORT_UDP_MULTICAST
