@@ -13,7 +13,7 @@ import importlib
 import importlib.util
 import sys
 
-COMMAND_MODULES = ("plant_sim.cli", "plant_sim.node")
+COMMAND_MODULES = ("plant_sim.cli",)
 
 
 def build_parser() -> argparse.ArgumentParser:

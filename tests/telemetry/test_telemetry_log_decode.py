@@ -1,6 +1,6 @@
 """A real LCM log, written by the project's LCM logger (mic_lcm_logger, the
 one `make run` uses; lcm-logger's file format; stopped by SIGINT to its PID) while the C++ Publisher (mic_telemetry_bench) and the Python
-plant-side publisher (tools/telemetry_pub.py) send every message type,
+sample publisher (tests/telemetry/sample_pub.py) send every message type,
 decodes completely with the generated Java classes (found by fingerprint as
 lcm-spy finds them) and with the generated Python classes (tools/lcmlog.py)."""
 from __future__ import annotations
@@ -25,7 +25,7 @@ def real_log(build, netns, tmp_path_factory):
       # ready when the logger's socket is bound (nothing else binds in this namespace)
       for i in $(seq 200); do ss -Hlun | grep -q ':7667' && break; sleep 0.02; done
       ss -Hlun | grep -q ':7667' || {{ echo 'mic_lcm_logger did not bind' >&2; exit 3; }}
-      '{PY}' '{REPO}/tools/telemetry_pub.py' --url '{URL}' --sample --seed {SEED}
+      PYTHONPATH='{REPO}/tools' '{PY}' '{REPO}/tests/telemetry/sample_pub.py' --url '{URL}' --sample --seed {SEED}
       '{build}/telemetry/mic_telemetry_bench' --url '{URL}' --cycles {BENCH_CYCLES} --rate-hz 2000
       sleep 0.3
       kill -INT $lp

@@ -13,7 +13,7 @@ def test_monitor_shows_live_stream(build, netns):
       '{PY}' '{REPO}/tools/monitor.py' --url '{URL}' --period 0.5 --duration 2.6 > "$OUT" &
       mp=$!
       sleep 0.8
-      '{PY}' '{REPO}/tools/telemetry_pub.py' --url '{URL}' --sample >/dev/null
+      PYTHONPATH='{REPO}/tools' '{PY}' '{REPO}/tests/telemetry/sample_pub.py' --url '{URL}' --sample >/dev/null
       '{build}/telemetry/mic_telemetry_bench' --url '{URL}' --cycles 1500 --rate-hz 1000 >/dev/null
       wait $mp
       cat "$OUT"

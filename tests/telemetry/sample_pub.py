@@ -1,10 +1,9 @@
-"""Publish the plant's telemetry (ground truth, node health) over LCM.
+"""A test publisher of the plant's telemetry types (ground truth, node health) over LCM: what the
+telemetry tests decode (the plant node itself, plant/, publishes from C++). It owns the LCM handle,
+the channel names (lcm_types/channels.txt) and the type check, so a wrong message on a channel fails
+at once with a clear error.
 
-For the plant node (``plant_sim``), which fills the messages; this module only
-owns the LCM handle, the channel names (lcm_types/channels.txt) and the type
-check, so a wrong message on a channel fails at once with a clear error.
-
-    from telemetry_pub import TelemetryPublisher      # tools/ on sys.path
+    from sample_pub import TelemetryPublisher
     pub = TelemetryPublisher()                        # DEFAULT_URL, ttl=0
     truth = pub.new_truth()                           # plant_truth_t, sentinels set
     truth.utime = int(round(t_s * 1e6)); truth.q = list(q); ...
@@ -16,7 +15,7 @@ failed send is counted in ``errors`` and the message is dropped; ``published``
 counts the rest. The health message's telemetry_* fields are filled with
 these counters.
 
-Command line (tests, demos): ``python tools/telemetry_pub.py --sample``
+Command line: ``python tests/telemetry/sample_pub.py --sample``
 publishes one message on every channel of channels.txt, fields set by
 ``telemetry_types.sample_message``.
 """
@@ -26,10 +25,7 @@ import argparse
 import sys
 import time
 
-try:
-    from . import telemetry_types as tt
-except ImportError:
-    import telemetry_types as tt
+import telemetry_types as tt   # tools/ (on the path of the telemetry tests)
 
 TRUTH_CHANNEL = "MIC_PLANT_TRUTH"
 HEALTH_CHANNEL = "MIC_HEALTH_PLANT"
