@@ -9,7 +9,8 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot \
+        scenarios monitor view mjcf
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
@@ -22,6 +23,10 @@ build: setup  ## configure and build the firmware (CMake, Ninja)
 	cmake -S firmware -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
 	      -DPython3_EXECUTABLE=$(abspath $(PY)) >/dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS)
+
+# the same build, silent unless it fails (make run, make paper)
+build-quiet: setup
+	@out=$$($(MAKE) --no-print-directory build 2>&1) || { echo "$$out"; exit 1; }
 
 test: build  ## every test: GoogleTest (ctest) and pytest
 	$(MAKE) --no-print-directory test-cpp test-py
@@ -39,14 +44,28 @@ test-vcan: build  ## real SocketCAN: vcan0 in a QEMU guest of Debian's kernel (v
 describe: setup  ## print the resolved scenario and initial state (SCENARIO=...)
 	$(PY) -m plant_sim describe --scenario $(SCENARIO)
 
-run: build  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
+scenarios:  ## list the scenarios (SCENARIO=NAME for make run)
+	@for f in scenarios/*.toml; do n=$$(basename $$f .toml); \
+	  d=$$(sed -nE 's/^description *= *"(.*)"/\1/p' $$f | head -1); printf '%-22s %s\n' "$$n" "$$d"; done
+
+mjcf: build-quiet  ## write the plant's compiled MJCF of SCENARIO to stdout
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m plant_sim mjcf --scenario $(SCENARIO) -o -
+
+monitor: setup  ## terminal monitor of the running stack (joins its network namespace)
+	tools/join-stack $(PY) tools/monitor.py
+
+view: setup  ## replay a run's ground truth in MuJoCo's viewer (RUN_DIR=runs/..., needs a display)
+	@test -n "$(RUN_DIR)" || { echo "make view: RUN_DIR=runs/<run folder> is required" >&2; exit 2; }
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/view_run.py $(RUN_DIR)
+
+run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $(SCENARIO) \
 	  --mode $(or $(MODE),lockstep) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 
 # The paper's five cases (Fig. 4 and Fig. 5), each a lockstep run over the bus, then the report.
 PAPER_CASES := fig4_mdes_1 fig4_mdes_0p5 fig4_mdes_0p2 fig5_mdes_0p15 fig5_mdes_1p0
-paper: build  ## the five cases of Fig. 4/5 in lockstep over the bus -> runs/paper/report.md, fig4.png, fig5.png
+paper: build-quiet  ## the five cases of Fig. 4/5 in lockstep over the bus -> runs/paper/report.md, fig4.png, fig5.png
 	@for c in $(PAPER_CASES); do \
 	  echo "== paper: $$c"; \
 	  MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $$c --mode lockstep \

@@ -189,12 +189,15 @@ def _display(path: Path) -> str:
 
 
 def resolve_path(name_or_path: str | os.PathLike) -> Path:
-    """A scenario name (``fig5_mdes_0p15``) maps to ``scenarios/NAME.toml``; anything with a
-    slash or a .toml suffix is a path."""
+    """One rule, shared with mic_controller (firmware/app/src/options.cpp): anything with a slash
+    is a path; a bare ``NAME`` or ``NAME.toml`` is that file if it exists in the working
+    directory, else ``scenarios/NAME.toml``."""
     s = str(name_or_path)
-    if "/" in s or s.endswith(".toml") or os.sep in s:
+    if "/" in s or os.sep in s:
         return Path(s).resolve()
-    return (SCENARIO_DIR / f"{s}.toml").resolve()
+    if s.endswith(".toml") and Path(s).is_file():
+        return Path(s).resolve()
+    return (SCENARIO_DIR / (s if s.endswith(".toml") else f"{s}.toml")).resolve()
 
 
 def _read_toml(path: Path) -> dict:

@@ -207,7 +207,8 @@ def inside(a) -> int:
     except ScenarioError as e:
         die(f"scenario: {e}")
     duration = a.duration if a.duration is not None else scn.scenario.duration_s
-    scen_path = Path(a.scenario) if a.scenario.endswith(".toml") else REPO / "scenarios" / f"{a.scenario}.toml"
+    from plant_sim.scenario import resolve_path
+    scen_path = resolve_path(a.scenario)
 
     build = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
     if a.controller == "standin":
