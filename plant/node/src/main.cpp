@@ -357,9 +357,10 @@ int main(int argc, char** argv) {
   // ---- the loop (no heap, no exceptions) ----
   auto sync_to_sensors = std::make_unique<Histogram>();
   auto sync_cpu = std::make_unique<Histogram>();
+  auto cycle_cpu = std::make_unique<Histogram>();  // the node's CPU from one SYNC to the next (whole cycle)
   const std::int64_t wall0 = mic::bus::monotonic_ns();
   const std::int64_t cpu0 = thread_cpu_ns();
-  std::int64_t cpu_first_sync = -1;
+  std::int64_t cpu_first_sync = -1, cpu_prev_sync = -1;
   std::int64_t deadline = wall0;
   mic::bus::Frame f;
   while (!g_stop.load(std::memory_order_relaxed) && !node->finished()) {
@@ -375,6 +376,8 @@ int main(int argc, char** argv) {
         sync_to_sensors->add(done - rx);
         sync_cpu->add(thread_cpu_ns() - c0);
         if (cpu_first_sync < 0) cpu_first_sync = c0;
+        if (cpu_prev_sync >= 0) cycle_cpu->add(c0 - cpu_prev_sync);
+        cpu_prev_sync = c0;
       }
     }
     deadline = node->tick(mic::bus::monotonic_ns());
@@ -412,7 +415,7 @@ int main(int argc, char** argv) {
       "\"rejected\": %llu, \"rejected_by_kind\": {%s}, \"foreign_frames\": %llu, \"rx_malformed\": %llu, "
       "\"own_frames_dropped\": %llu, \"watchdog_tripped\": %s, \"wall_watchdog_trips\": %llu, "
       "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
-      "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
+      "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
       "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, \"idle_steps\": %llu, "
       "\"realtime_setup\": \"%s\", \"telemetry_published\": %llu, \"telemetry_dropped\": %llu, "
       "\"telemetry_errors\": %llu}\n",
@@ -426,7 +429,7 @@ int main(int argc, char** argv) {
       node->command_timeout() ? "true" : "false", static_cast<unsigned long long>(c.wall_watchdog_trips),
       static_cast<unsigned long long>(c.wall_watchdog_resumed), static_cast<unsigned long long>(c.sync_missing_episodes),
       static_cast<unsigned long long>(c.sensor_saturated_frames), static_cast<unsigned long long>(c.physics_errors),
-      sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
+      sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
       o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(), static_cast<unsigned long long>(c.idle_steps),
       esc(rt).c_str(), static_cast<unsigned long long>(telemetry->published()),
       static_cast<unsigned long long>(c.truth_dropped + c.health_dropped),
