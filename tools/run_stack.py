@@ -358,6 +358,9 @@ def inside(a) -> int:
         if plot_rc != 0:
             print(f"run_stack: tools/plot_run.py failed (exit {plot_rc}), see {run_dir / 'plot.log'}",
                   file=sys.stderr)
+    if interrupted and not a.no_plots:
+        print(f"run_stack: interrupted: plots and summary.json skipped; make them from the log with\n"
+              f"  .venv/bin/python tools/plot_run.py {run_dir}", file=sys.stderr)
     print(f"run_stack: outputs in {run_dir}:")
     for p in sorted(run_dir.iterdir()):
         print(f"  {p.name:20s} {p.stat().st_size:>10d} B")

@@ -284,13 +284,21 @@ def build(d: Path, out: Path) -> str:
             f"(units: us unless stated). Load average at report time: "
             f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} (a shared machine: tails include other jobs).", ""]
     body = []
-    for fn in (section1, section2, section3, section4, section5, section6):
+    for fn in (section1, section2, section3, section4, section5, section6, section7):
         try:
             body += fn(d, out.parent) + [""]
         except Exception as e:  # noqa: BLE001 - one broken input must not hide the others
             body += [f"## {fn.__name__}", "", f"not measured: report failed on this section's input: "
                      f"{type(e).__name__}: {e}", ""]
     return "\n".join(head + body)
+
+
+def section7(d: Path, _rel) -> list[str]:
+    """Real time with the native plant node: figures a-g (tools/bench/plant_rt.py)."""
+    from tools.bench import plant_rt
+    if not (d / "plant_rt.json").exists():
+        return ["## 7. Real time with the native plant node", "", "not measured: plant_rt.json missing"]
+    return plant_rt.markdown(d).splitlines()
 
 
 def main(argv=None) -> int:

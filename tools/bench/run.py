@@ -91,7 +91,7 @@ def main(argv=None) -> int:
         s = loop.timing_series(Path(info["run_dir"]) / "telemetry.lcmlog")
         rt["series"] = s
         res = loop.analyse_timing(s, info.get("controller_summary"))
-        res.update(label=f"mic_controller realtime, {a.scenario}, {a.seconds:g} s, plant in the loop (plant_sim run)",
+        res.update(label=f"mic_controller realtime, {a.scenario}, {a.seconds:g} s, plant in the loop (mic_plant)",
                    command=info["_command"], run_dir=info["run_dir"], exit_codes=info.get("exit_codes"))
         res["histogram_png"] = str(loop.jitter.histogram_png(
             {"controller": s["wake_lateness_ns"]}, out / "lateness_hist.png", "mic_controller: wake-up lateness"))
@@ -177,12 +177,37 @@ def main(argv=None) -> int:
                  "--cycles", str(a.calls), "--json", str(out / "scaling.json")])
     failed["scaling"] = _step("6 scaling scenarios", scaling)
 
+    # 7. real time with the native plant: figures a-g (plant_rt.py)
+    def plant_rt():
+        from tools.bench import plant_rt as pr
+        res = {"rates": {}}
+        if "info" in rt and (out / "cyclictest.json").exists():   # 1 kHz: section 1's run and cyclictest
+            info, cyc = rt["info"], json.loads((out / "cyclictest.json").read_text())
+            cs, ps = info.get("controller_summary") or {}, info.get("plant_summary") or {}
+            miss = None if cs.get("deadline_share_met") is None else 1.0 - cs["deadline_share_met"]
+            base = pr.late_share(cyc, pr.DEADLINE_FRAC * a.period_us)
+            res["rates"]["1000"] = dict(rate_hz=1000.0, seconds=a.seconds, run_dir=info["run_dir"], miss_share=miss,
+                                        cyclictest_late_share=base, budget_us=pr.DEADLINE_FRAC * a.period_us,
+                                        holds=miss is not None and base is not None and miss <= base + 0.001,
+                                        final_mode=cs.get("final_mode"), plant_cycle_cpu_us=ps.get("cycle_cpu_us"),
+                                        plant_sync_to_sensors_us=ps.get("sync_to_sensors_us"))
+        for rate in (2000.0, 4000.0):
+            res["rates"][f"{rate:g}"] = pr.rt_point(a.scenario, min(a.seconds, 10.0), rate,
+                                                    out / f"loop_rt_{rate:g}", a.priority)
+        res["stress"] = pr.rt_point(a.scenario, a.seconds, 1000.0, out / "loop_rt_stress", a.priority, load=True)
+        run1 = Path(res["rates"].get("1000", {}).get("run_dir") or res["rates"]["2000"]["run_dir"])
+        res["plant_bench"] = pr.plant_bench(a.build_dir, run1)
+        _write(out, "plant_rt.json", res)
+        for row in pr.figures(out)["rows"]:
+            print("bench: " + " | ".join(row))
+    failed["plant_rt"] = _step("7 real time with the native plant (figures a-g)", plant_rt)
+
     for k, why in failed.items():
         if why:
             files = {"busload": ["busload.json"], "cyclictest": ["cyclictest.json"], "core": ["core.json"],
                      "pinocchio": ["pinocchio.json"], "physics": ["physics.json"], "scaling": ["scaling.json"],
                      "realtime": ["lateness.json", "bus_latency.json"], "pingpong": ["pingpong.json"],
-                     "lockstep": ["lockstep.json"]}[k]
+                     "lockstep": ["lockstep.json"], "plant_rt": ["plant_rt.json"]}[k]
             for f in files:   # a file this run already wrote before the failure stays
                 if not (out / f).exists() or (out / f).stat().st_mtime < t_start:
                     _write(out, f, _not(f"the bench step failed: {why}"))
