@@ -79,7 +79,7 @@ def hb_bits(v: dict) -> dict:
 
 
 def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at: tuple = (),
-         node_args: tuple = ()) -> dict:
+         node_args: tuple = (), replay_at: tuple = ()) -> dict:
     """Lockstep: pattern commands for k < cmd_until, none after; bad frames at inject_at; a wall
     pause of PAUSE_S after the command of each cycle in pause_at (a late controller)."""
     node = start_node("--mode", "lockstep", "--duration", f"{cycles * T:.6f}", *node_args)
@@ -87,10 +87,21 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
     time.sleep(0.2)
     rec: list = []
     s = StandIn("udp", 1 / T, True, "pattern", lockstep_timeout_s=2.0, record=rec)
+    sent_by_cycle: dict[int, list] = {}       # every frame the stand-in sent, by cycle (replays)
+    bus_send, cur = s.bus.send, [0]
+
+    def send(msg, *a, **kw):
+        sent_by_cycle.setdefault(cur[0], []).append(can.Message(
+            arbitration_id=msg.arbitration_id, is_extended_id=False, is_fd=True, bitrate_switch=True,
+            data=bytes(msg.data)))
+        return bus_send(msg, *a, **kw)
+    s.bus.send = send
+    replayed = 0
     sent_cmd = {}
     injected = []
     t0 = time.perf_counter()
     for k in range(cycles):
+        cur[0] = k
         s.run_cycle(k, send_cmd=False)
         if k == inject_at:
             c = s.codec
@@ -126,6 +137,13 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
                 pass
         if k in pause_at:
             time.sleep(PAUSE_S)
+        if k in replay_at:
+            # a rogue node replays valid frames captured earlier: the SYNC and the CMD of cycle
+            # k - 10, two consecutive old commands, and this cycle's own SYNC again
+            old = [m for c in (k - 10, k - 9) for m in sent_by_cycle.get(c, [])]
+            for m in old + [m for m in sent_by_cycle.get(k, []) if m.arbitration_id == 0x080]:
+                bus_send(m)
+                replayed += 1
         if k == inject_at + 2 and k < cmd_until:
             c = s.codec                                            # skipped counter (next CMD)
             c.protector.counters[msg.arbitration_id] = (c.protector.counters[msg.arbitration_id] + 1) & 0xFF
@@ -149,7 +167,7 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
     return {"cycles": cycles, "cmd_until": cmd_until, "inject_at": inject_at, "injected": injected,
             "standin": {"missed": s.missed, "stale": s.stale, "e2e": s.e2e, "wall_s": wall,
                         "cycles_per_s": cycles / wall},
-            "node_rc": rc, "node": summ, "node_stderr": err, "plant_frames": plant,
+            "node_rc": rc, "node": summ, "node_stderr": err, "plant_frames": plant, "replayed": replayed,
             "sent_cmd": {str(k): [v[n] for n in CMD_SIGNALS] for k, v in sent_cmd.items()},
             "truth": truth, "health": health}
 
@@ -203,7 +221,9 @@ if __name__ == "__main__":
         n = int(sys.argv[sys.argv.index("--cycles") + 1]) if "--cycles" in sys.argv else 300
         pauses = tuple(int(x) for x in sys.argv[sys.argv.index("--pause-at") + 1].split(",")) \
             if "--pause-at" in sys.argv else ()
-        out = loop(n, pause_at=pauses)
+        replays = tuple(int(x) for x in sys.argv[sys.argv.index("--replay-at") + 1].split(",")) \
+            if "--replay-at" in sys.argv else ()
+        out = loop(n, pause_at=pauses, replay_at=replays)
     elif what == "kill":
         out = kill()
     else:

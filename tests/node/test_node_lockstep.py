@@ -127,3 +127,19 @@ def test_late_controller_does_not_change_a_lockstep_run(runs, node_netns):
     assert c["node"]["wall_watchdog_trips"] >= c["node"]["wall_watchdog_resumed"], c["node"]
     _assert_same_payloads(a, c)
     assert a["sent_cmd"] == c["sent_cmd"]
+
+
+def test_replayed_frames_change_nothing(runs, node_netns):
+    """Freshness by Cycle (docs/cycle-contract.md): a rogue node replays valid frames captured
+    earlier (the SYNC and CMD_ACTUATORS of cycles k-10 and k-9, and cycle k's own SYNC again) at
+    k = 90, 150 and 180 (away from the injected bad frames of k = 50..52). The plant rejects and counts every one as stale before its E2E check
+    (so their alive counters do not disturb the real sender's), and the run's payloads are those
+    of the run without the rogue node."""
+    a = runs[0]
+    c = node_netns("loop", "--cycles", "300", "--replay-at", "90,150,180")
+    kinds = c["node"]["rejected_by_kind"]
+    stale = kinds.get("SYNC:STALE_CYCLE", 0) + kinds.get("CMD_ACTUATORS:STALE_CYCLE", 0)
+    assert c["replayed"] > 0 and stale == c["replayed"], (c["replayed"], kinds)
+    assert c["node"]["commands_applied"] == a["node"]["commands_applied"]
+    _assert_same_payloads(a, c, ("SENSOR_NAV", "SENSOR_ARMS"))
+    assert a["sent_cmd"] == c["sent_cmd"]

@@ -402,6 +402,9 @@ int main(int argc, char** argv) {
   }
   const std::uint64_t unknown = node->monitor().total(mic::bus::E2EResult::kUnknownId);
   if (unknown) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:UNKNOWN_ID\": " + std::to_string(unknown);
+  if (c.stale_syncs) kinds += std::string(kinds.empty() ? "" : ", ") + "\"SYNC:STALE_CYCLE\": " + std::to_string(c.stale_syncs);
+  if (c.stale_commands)
+    kinds += std::string(kinds.empty() ? "" : ", ") + "\"CMD_ACTUATORS:STALE_CYCLE\": " + std::to_string(c.stale_commands);
   if (ds.rx_malformed) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:MALFORMED\": " + std::to_string(ds.rx_malformed);
   const double cpu_per_sync_ms =
       c.syncs && cpu_first_sync >= 0 ? static_cast<double>(thread_cpu_ns() - cpu_first_sync) * 1e-6 / static_cast<double>(c.syncs) : 0.0;

@@ -83,6 +83,8 @@ struct NodeCounters {
   std::uint64_t sensor_saturated_frames = 0, physics_errors = 0, idle_steps = 0;
   std::uint64_t truth_published = 0, truth_dropped = 0, health_dropped = 0;
   std::uint64_t foreign_frames = 0;   ///< valid frames of IDs the plant does not take
+  std::uint64_t stale_syncs = 0;      ///< SYNC not continuing the cycle sequence (replays), rejected
+  std::uint64_t stale_commands = 0;   ///< CMD_ACTUATORS of another cycle than the current one, rejected
 };
 
 /// Telemetry sink (a lock-free queue in the node binary, a vector in tests).
@@ -182,6 +184,25 @@ class PlantNode {
   /// Handle one received frame (rx_ns: its reception time).
   void on_frame(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
     ++c_.frames_rx;
+    // Freshness by Cycle, before the E2E counter check (so a replayed frame cannot move the alive
+    // counter's state either): a SYNC must continue the cycle sequence (lockstep: the next
+    // cycle; real time: a later one), a CMD_ACTUATORS must carry the current cycle. A new
+    // sequence starts after SyncMissing (a restarted controller) or at the first SYNC. Only
+    // frames whose CRC is right are judged here; the others go to the E2E check as they are.
+    if ((f.id == db::sync::kId || f.id == db::cmd_actuators::kId) && crc_ok(f)) {
+      const std::uint32_t cyc = static_cast<std::uint32_t>(f.data[4] | (f.data[5] << 8) | (f.data[6] << 16) |
+                                                           (static_cast<std::uint32_t>(f.data[7]) << 24));
+      if (f.id == db::sync::kId && !sync_fresh(cyc)) {
+        ++c_.stale_syncs;
+        e2e_flag_ = true;
+        return;
+      }
+      if (f.id == db::cmd_actuators::kId && (c_.syncs == 0 || cyc != cycle_)) {
+        ++c_.stale_commands;
+        e2e_flag_ = true;
+        return;
+      }
+    }
     int idx = -1;
     const mic::bus::E2EResult r = monitor_.check(f, &idx);
     if (r != mic::bus::E2EResult::kOk) {
@@ -277,10 +298,25 @@ class PlantNode {
     }
   }
 
-  /// Everything rejected: E2E checks by kind plus what the driver could not decode (garbage).
-  std::uint64_t rejected() const noexcept { return monitor_.total_rejected() + bus_.stats().rx_malformed; }
+  /// Everything rejected: E2E checks by kind, stale cycles, and what the driver could not decode.
+  std::uint64_t rejected() const noexcept {
+    return monitor_.total_rejected() + bus_.stats().rx_malformed + c_.stale_syncs + c_.stale_commands;
+  }
 
  private:
+  bool crc_ok(const mic::bus::Frame& f) const noexcept {
+    const int i = db::message_index(f.id);
+    if (i < 0 || f.len != db::kMessages[static_cast<std::size_t>(i)].length) return false;
+    const auto crc = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
+    return crc == mic::bus::e2e_crc(f.data.data(), f.len, db::kMessages[static_cast<std::size_t>(i)].data_id);
+  }
+
+  bool sync_fresh(std::uint32_t cyc) const noexcept {
+    if (c_.syncs == 0 || sync_missing_) return true;
+    if (cfg_.lockstep) return cyc == cycle_ + 1u;
+    return static_cast<std::int32_t>(cyc - cycle_) > 0;  // later, modulo 2^32
+  }
+
   // ------------------------------------------------------------------ physics
   void zero_actuators() noexcept {
     std::fill(applied_.begin(), applied_.end(), 0.0);
@@ -402,7 +438,7 @@ class PlantNode {
     ++c_.commands_applied;
     cmd_seen_ = true;
     last_cmd_ns_ = rx_ns;
-    if (c.cycle != cycle_) ++c_.command_cycle_mismatch;
+    if (c.cycle != cycle_) ++c_.command_cycle_mismatch;  // cannot happen: stale commands are rejected
     if (have_final_ && c.cycle == final_after_cmd_) final_wait_ns_ = std::min(final_wait_ns_, rx_ns + kEndGraceNs);
   }
 
