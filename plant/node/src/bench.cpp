@@ -24,7 +24,13 @@ static long long cpu_ns() {
   return static_cast<long long>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
+// MuJoCo times every stage of a step with the clock (mjData.timer: profiling statistics only,
+// never read here). A constant clock saves those reads (about 30 a step), which are system calls
+// where the kernel has no vDSO (user-mode Linux: 100-200 us each). The physics is unchanged.
+static mjtNum no_clock() { return 0.0; }
+
 int main(int argc, char** argv) {
+  mjcb_time = no_clock;
   std::string model, plugin;
   int cycles = 2000;
   double rate = 1000.0;

@@ -283,8 +283,14 @@ std::string esc(const std::string& s) {
 
 }  // namespace
 
+// MuJoCo times every stage of a step with the clock (mjData.timer: profiling statistics only,
+// never read here). A constant clock saves those reads (about 30 a step), which are system calls
+// where the kernel has no vDSO (user-mode Linux: 100-200 us each). The physics is unchanged.
+static mjtNum no_clock() { return 0.0; }
+
 int main(int argc, char** argv) {
   Options o;
+  mjcb_time = no_clock;
   if (std::string e = parse(argc, argv, o); !e.empty()) return startup_error(e);
   if (mj_version() != mjVERSION_HEADER) {
     return startup_error("MuJoCo library " + std::to_string(mj_version()) + " does not match the headers " +
