@@ -11,3 +11,20 @@ add_executable(mic_plant_bench src/bench.cpp)
 target_link_libraries(mic_plant_bench PRIVATE mic_sampler_static mujoco::mujoco)
 target_compile_options(mic_plant_bench PRIVATE -Wall -Wextra -Werror)
 set_target_properties(mic_plant_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MIC_PLANT_OUT} BUILD_RPATH ${_mj_dir})
+
+# tests of the node's parts on fig4_mdes_1's compiled MJCF (written here by plant_sim)
+set(_test_model ${CMAKE_CURRENT_BINARY_DIR}/fig4_mdes_1.xml)
+add_custom_command(OUTPUT ${_test_model}
+  COMMAND ${CMAKE_COMMAND} -E env MIC_BUILD_DIR=${CMAKE_BINARY_DIR} PYTHONPATH=${MIC_REPO_ROOT}
+          ${Python3_EXECUTABLE} -m plant_sim mjcf --scenario fig4_mdes_1 -o ${_test_model}
+  DEPENDS mic_forces ${MIC_REPO_ROOT}/plant_sim/model.py ${MIC_REPO_ROOT}/scenarios/base.toml
+          ${MIC_REPO_ROOT}/scenarios/fig4_mdes_1.toml
+  WORKING_DIRECTORY ${MIC_REPO_ROOT} COMMENT "plant_sim mjcf fig4_mdes_1 (node tests)" VERBATIM)
+add_executable(mic_plant_tests tests/test_node.cpp ${_test_model})
+target_include_directories(mic_plant_tests PRIVATE include)
+target_link_libraries(mic_plant_tests PRIVATE mic_bus mic_lcm_types_cpp mic_sampler_static mujoco::mujoco
+                      GTest::gtest_main mic_warnings)
+target_compile_definitions(mic_plant_tests PRIVATE MIC_TEST_MODEL="${_test_model}"
+                           MIC_FORCES_PLUGIN="$<TARGET_FILE:mic_forces>")
+set_target_properties(mic_plant_tests PROPERTIES BUILD_RPATH ${_mj_dir})
+gtest_discover_tests(mic_plant_tests)
