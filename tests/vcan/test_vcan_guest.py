@@ -1,10 +1,13 @@
-"""Real SocketCAN vcan in a virtme-ng guest (Debian's stock kernel under QEMU), for hosts whose
-kernel has no CAN. One guest boot (module fixture) runs tests/vcan/guest_smoke.sh, which records;
-the checks are made here on the host. Skips, with the harness's reason, when QEMU, the kernel or
-virtme-ng is missing (tools/vcan/run-in-guest.sh exit 77), or when VCAN_SKIP=1.
+"""Real SocketCAN vcan in a guest kernel, for hosts whose kernel has no CAN. The guest is
+user-mode Linux (tools/vcan/run-in-uml.sh, Debian's user-mode-linux; the default) or, with
+VCAN_HARNESS=qemu (`make test-vcan-qemu`), a virtme-ng guest of Debian's stock kernel under QEMU
+(tools/vcan/run-in-guest.sh). One guest boot (module fixture) runs tests/vcan/guest_smoke.sh and
+then tests/vcan/guest_loop.sh, which record; the checks are made here on the host. Skips, with
+the harness's reason, when the harness cannot run here (exit 77), or when VCAN_SKIP=1.
 
-Functional checks only: the guest runs under software emulation, 15-50x slower than the host, so
-latencies are bounded generously and reported, never compared with a speed target.
+Functional checks only: UML shares one virtual CPU between all processes, and QEMU runs under
+software emulation, 15-50x slower than the host, so latencies are bounded generously and
+reported, never compared with a speed target (speed is `make bench`'s vcan section).
 """
 from __future__ import annotations
 
@@ -20,20 +23,26 @@ import pytest
 
 HERE = Path(__file__).resolve().parent
 TOP = HERE.parents[1]
-RUN = TOP / "tools" / "vcan" / "run-in-guest.sh"
+HARNESS = os.environ.get("VCAN_HARNESS", "uml")
+if HARNESS not in ("uml", "qemu"):
+    raise ValueError(f"VCAN_HARNESS={HARNESS!r}: expected 'uml' or 'qemu'")
+RUN = TOP / "tools" / "vcan" / ("run-in-uml.sh" if HARNESS == "uml" else "run-in-guest.sh")
+SKIP_PREFIX = "vcan-uml: skip: " if HARNESS == "uml" else "vcan-guest: skip: "
+SLOW = "" if HARNESS == "uml" else "EMULATED "   # QEMU: software emulation (TCG)
 sys.path.insert(0, str(HERE))
 import timed_exchange as tx  # noqa: E402
 import loop_check as lc  # noqa: E402
 
 TIMED_COUNT = 300
 TIMED_PERIOD_MS = 2
-LATENCY_BOUND_NS = 1_000_000_000  # 1 s: finite and generous under emulation
+LATENCY_BOUND_NS = 1_000_000_000  # 1 s: finite and generous (one shared CPU, or emulation)
 CANFD_BRS, CANFD_ESI, CANFD_FDF = 0x01, 0x02, 0x04  # linux/can.h canfd_frame.flags
 WARMUP_ID = 0x7EF
 DBC = TOP / "firmware" / "can" / "mic.dbc"
 PY = TOP / ".venv" / "bin" / "python"
 CONTROLLER = Path(os.environ.get("MIC_BUILD_DIR", TOP / "build" / "firmware")) / "app" / "mic_controller"
-LOOP_DURATION_S = float(os.environ.get("VCAN_LOOP_DURATION_S", "0.03"))  # ~1 cycle/s emulated
+# plant seconds of the lockstep loop: QEMU runs ~1 cycle/s, UML some hundred cycles/s
+LOOP_DURATION_S = float(os.environ.get("VCAN_LOOP_DURATION_S", "2" if HARNESS == "uml" else "0.03"))
 
 
 def summary(config, line: str) -> None:
@@ -109,11 +118,14 @@ def test_analysis_flags_loss_reorder_causality_and_corruption():
 
 
 def test_harness_skips_with_reason_when_it_cannot_run():
-    """Exit 77 plus a 'vcan-guest: skip:' reason, without booting, when the kernel is absent."""
-    p = subprocess.run([str(RUN), "true"], env={**os.environ, "VCAN_KERNEL": "/nonexistent/vmlinuz"},
+    """Exit 77 plus a 'vcan-uml: skip:' ('vcan-guest: skip:') reason, without booting, when the
+    kernel is absent."""
+    missing = {"VCAN_UML": "/nonexistent/linux.uml"} if HARNESS == "uml" else \
+              {"VCAN_KERNEL": "/nonexistent/vmlinuz"}
+    p = subprocess.run([str(RUN), "true"], env={**os.environ, **missing},
                        capture_output=True, text=True, timeout=60)
     assert p.returncode == 77, p.stderr
-    assert p.stderr.startswith("vcan-guest: skip: "), p.stderr
+    assert p.stderr.startswith(SKIP_PREFIX), p.stderr
 
 
 def test_harness_timeout_is_enforced():
@@ -136,7 +148,7 @@ def guest(tmp_path_factory, request):
     if os.environ.get("VCAN_SKIP") == "1":
         summary(request.config, "vcan guest: skipped (VCAN_SKIP=1)")
         pytest.skip("VCAN_SKIP=1")
-    out = tmp_path_factory.mktemp("vcan-guest")
+    out = tmp_path_factory.mktemp(f"vcan-{HARNESS}")
     env = {**os.environ, "VCAN_OUT": str(out), "VCAN_TIMEOUT": os.environ.get("VCAN_TIMEOUT", "900"),
            "TIMED_COUNT": str(TIMED_COUNT), "TIMED_PERIOD_MS": str(TIMED_PERIOD_MS),
            "LOOP_DURATION_S": str(LOOP_DURATION_S)}
@@ -162,7 +174,7 @@ def guest(tmp_path_factory, request):
     up = (out / "cmd_start.txt").read_text().split() if (out / "cmd_start.txt").exists() else []
     boot = (f"guest boot: kernel to CMD {float(up[0]):.1f} s, launch to CMD "
             f"{float(up[2]) - t_launch:.1f} s; " if len(up) == 3 else "")
-    summary(request.config, f"vcan guest: {(out / 'guest.txt').read_text().splitlines()[0]}, "
+    summary(request.config, f"vcan guest ({HARNESS}): {(out / 'guest.txt').read_text().splitlines()[0]}, "
                             f"{boot}run-in-guest wall {wall:.1f} s (boot + smoke script"
                             f"{' + closed loop' if CONTROLLER.exists() else ''}), output {out}")
     return {"out": out, "steps": steps, "stdout": p.stdout}
@@ -202,7 +214,7 @@ def test_cansend_frames_come_back_identical_in_candump(guest):
 
 def test_python_can_timed_canfd_exchange(guest, request):
     """python-can socketcan, two processes: every frame arrives once, in order, intact; send and
-    receive stamps increase; receive >= send per clock; latency < 1 s (emulated, generous)."""
+    receive stamps increase; receive >= send per clock; latency < 1 s (generous: not a speed test)."""
     assert guest["steps"].get("timed_send") == "0", guest["stdout"]
     assert guest["steps"].get("timed_recv") == "0", guest["stdout"]
     recs = [json.loads(l) for l in (guest["out"] / "timed_rx.jsonl").read_text().splitlines()]
@@ -212,7 +224,7 @@ def test_python_can_timed_canfd_exchange(guest, request):
     fmt = lambda xs: (f"median {tx.percentile(xs, 50) / 1e3:.0f} us, p99 {tx.percentile(xs, 99) / 1e3:.0f} us, "
                       f"max {max(xs) / 1e3:.0f} us")
     summary(request.config, f"vcan guest python-can: {a.received}/{TIMED_COUNT} CAN FD frames at "
-                            f"{TIMED_PERIOD_MS} ms ({sent['late_sends']} sent late), EMULATED latency "
+                            f"{TIMED_PERIOD_MS} ms ({sent['late_sends']} sent late), {SLOW}latency "
                             f"send->recv() {fmt(a.latency_user_ns)}; send->kernel stamp "
                             f"{fmt(a.latency_kernel_ns)}")
 
@@ -347,8 +359,8 @@ def test_loop_both_processes_exit_0_and_controller_runs(loop, request):
     summary(request.config,
             f"vcan guest closed loop: run_stack lockstep {LOOP_DURATION_S:g} s = {n} cycles over "
             f"real vcan0 in {t['t_end'] - t['t_launch']:.0f} s: start-up (launch to first SYNC, "
-            f"Python imports + model build under emulation) {first - t['t_launch']:.0f} s, cycles "
-            f"{n / (last - first):.2f}/s EMULATED (plant physics p50 "
+            f"Python imports + model build in the guest) {first - t['t_launch']:.0f} s, cycles "
+            f"{n / (last - first):.2f}/s {SLOW}(plant physics p50 "
             f"{pl['sync_physics_ms']['p50']:.0f} ms wall per SYNC), end {t['t_end'] - last:.0f} s; "
             f"final object error {c['final_error_norm_m'] * 1e3:.1f} mm")
 
