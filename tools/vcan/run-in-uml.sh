@@ -26,6 +26,10 @@
 #   VCAN_UML=FILE      the UML kernel (default: linux.uml on PATH, from `user-mode-linux`).
 #   VCAN_OUT=DIR       created if missing and exported to CMD (tests keep their results there).
 #   VCAN_UML_LOG=FILE  keep UML's console (kernel messages) there (default: shown only on failure).
+#   VCAN_UML_RT=PRIO   run UML (all its host processes) SCHED_FIFO at PRIO on the host (`chrt -f`),
+#                      as the native stack's real-time nodes run; for timing runs (make bench, make
+#                      run MODE=realtime). UML sleeps on the host when idle, and the host kernel's
+#                      real-time throttling keeps 5 % of each second for everything else.
 #
 # Inside, CMD sees VCAN_UML=1 (besides the caller's environment) and can find the boot time
 # (host launch to CMD start, seconds) in $VCAN_BOOT_S.
@@ -76,33 +80,36 @@ export -p | grep -vE '^declare -x (BASHOPTS|BASH_VERSINFO|EUID|PPID|SHELLOPTS|SH
 {
   echo '#!/bin/bash'
   echo 'set -u'
-  printf 'work=%q mods=%q cwd=%q t_launch=%q\n' "$work" "$mods" "$PWD" "$(date +%s.%N)"
+  printf 'work=%q mods=%q cwd=%q t_launch=%q\n' "$work" "$mods" "$PWD" "$EPOCHREALTIME"
   cat <<'EOF'
 exec </dev/null >"$work/init.log" 2>&1
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin
 setup() {
-  mountpoint -q /proc || mount -t proc proc /proc || return 1
+  # few processes: each costs UML a host process set-up (0.1-0.5 s on a loaded host)
+  mount -a -T "$work/fstab" || return 1            # /proc /sys /dev/shm /dev/pts /run
   read -r up0 _ < /proc/uptime
-  mountpoint -q /sys || mount -t sysfs sysfs /sys || return 1
-  mountpoint -q /dev || mount -t devtmpfs devtmpfs /dev || return 1
-  mkdir -p /dev/shm /dev/pts && mount -t tmpfs -o mode=1777 shm /dev/shm &&
-    mount -t devpts devpts /dev/pts && mount -t tmpfs -o mode=755 run /run || return 1
   # SocketCAN: can-dev before vcan (vcan uses its helpers); can-gw for cangw
   for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko \
            drivers/net/can/vcan.ko net/can/can-gw.ko; do
     insmod "$mods/$m" || return 1
   done
-  ip link add dev vcan0 type vcan && ip link set vcan0 mtu 72 && ip link set up vcan0 || return 1
-  ip link set lo up && ip link set lo multicast on && ip route add 224.0.0.0/4 dev lo || return 1
+  ip -batch "$work/ip.batch" || return 1           # vcan0 (CAN FD), lo with the LCM route
 }
-stop() { sync; halt -ff; echo o > /proc/sysrq-trigger; }   # halt -ff: reboot(2) at once
+stop() { sync; echo o > /proc/sysrq-trigger 2>/dev/null && sleep 5; halt -ff; }   # power off now (sysrq o), else reboot(2) via halt -ff
 up0=?
 if ! setup; then echo setup-failed > "$work/rc"; stop; fi
 . "$work/env"
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin:$PATH VCAN_UML=1
-export VCAN_BOOT_S=$(awk -v a="$(date +%s.%N)" -v b="$t_launch" 'BEGIN{printf "%.2f", a - b}')
+# boot time without forking (every fork costs UML 0.1-0.5 s on a loaded host): host launch to
+# now (EPOCHREALTIME: UML's clock is the host's), and kernel start to init / to here (uptime)
 read -r up1 _ < /proc/uptime
-echo "$VCAN_BOOT_S (kernel to init ${up0} s, init to CMD $(awk -v a="$up1" -v b="$up0" 'BEGIN{printf "%.2f", a - b}') s)" > "$work/boot_s"
+now=$EPOCHREALTIME
+b=$(( 10#${now/./} - 10#${t_launch/./} ))              # us
+i=$(( 10#${up1/./}0000 - 10#${up0/./}0000 ))            # us (uptime has 2 decimals)
+printf -v VCAN_BOOT_S '%d.%02d' $((b / 1000000)) $((b % 1000000 / 10000))
+printf -v ibuf '%d.%02d' $((i / 1000000)) $((i % 1000000 / 10000))
+export VCAN_BOOT_S
+echo "$VCAN_BOOT_S (kernel to init $up0 s, init to CMD $ibuf s)" > "$work/boot_s"
 cd "$cwd" || { echo setup-failed > "$work/rc"; stop; }
 # CMD in its own session (a child of a non-interactive shell is no group leader, so setsid does
 # not fork: $! is CMD), so that a stop request can SIGINT its whole process group
@@ -114,7 +121,7 @@ while kill -0 "$pid" 2>/dev/null; do
   # reap CMD once it is a zombie (PID 1 here: nothing else does)
   if ! kill -0 "$pid" 2>/dev/null; then break; fi
 done
-wait "$pid"; echo $? > "$work/rc.tmp"; mv "$work/rc.tmp" "$work/rc"
+wait "$pid"; echo $? > "$work/rc"
 stop
 EOF
 } > "$work/init"
@@ -122,13 +129,36 @@ EOF
 { printf 'set --'; printf ' %q' "$@"; echo; } > "$work/cmd"
 sed -i '/^exec <\/dev\/null/a . "$work/cmd"' "$work/init"
 chmod +x "$work/init"
+cat > "$work/fstab" <<'EOF'
+proc    /proc     proc   defaults 0 0
+sysfs   /sys      sysfs  defaults 0 0
+shm     /dev/shm  tmpfs  mode=1777,X-mount.mkdir 0 0
+devpts  /dev/pts  devpts X-mount.mkdir 0 0
+run     /run      tmpfs  mode=755 0 0
+EOF
+cat > "$work/ip.batch" <<'EOF'
+link add dev vcan0 type vcan
+link set vcan0 mtu 72
+link set vcan0 up
+link set lo up
+link set lo multicast on
+route add 224.0.0.0/4 dev lo
+EOF
 : > "$work/stdout"; : > "$work/stderr"
+
+rt=()
+if [ -n "${VCAN_UML_RT:-}" ]; then
+  [[ $VCAN_UML_RT =~ ^[0-9]+$ ]] && ((VCAN_UML_RT >= 1 && VCAN_UML_RT <= 99)) ||
+    fail "VCAN_UML_RT=$VCAN_UML_RT is not a SCHED_FIFO priority (1-99)"
+  chrt -f "$VCAN_UML_RT" true 2>/dev/null || fail "VCAN_UML_RT=$VCAN_UML_RT: chrt -f not permitted here (root or CAP_SYS_NICE)"
+  rt=(chrt -f "$VCAN_UML_RT")
+fi
 
 # --- boot -------------------------------------------------------------------------------------
 t0=$(date +%s.%N)
 # setsid: UML and the host processes it forks for its own processes form one process group,
 # killed as a whole on timeout or exit; its console (kernel messages) goes to uml.log.
-setsid "$uml" mem="${VCAN_MEMORY:-1G}" root=/dev/root rootfstype=hostfs rw init="$work/init" \
+setsid "${rt[@]}" "$uml" mem="${VCAN_MEMORY:-1G}" root=/dev/root rootfstype=hostfs rw init="$work/init" \
   quiet con=null con0=null,fd:1 </dev/null >"$work/uml.log" 2>&1 &
 uml_pid=$!
 tail -q -s 0.1 -n +1 --pid="$uml_pid" -F "$work/stdout" 2>/dev/null &
