@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot
+.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan test-vcan-qemu paper spy-shot
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
@@ -32,15 +32,20 @@ test-cpp: build
 test-py: build
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q tests
 
-test-vcan: build  ## real SocketCAN: vcan0 in a QEMU guest of Debian's kernel (virtme-ng), smoke + closed loop; skips, saying why, without QEMU
-	bash tools/vcan/setup.sh || echo "test-vcan: Debian packages missing; the guest tests will skip"
+test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 2 s lockstep closed loop; skips, saying why, without UML
+	bash tools/vcan/setup.sh uml || echo "test-vcan: Debian packages missing; the UML tests will skip"
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
+
+test-vcan-qemu: build  ## the same tests in a QEMU guest of Debian's stock kernel (virtme-ng, ~450 MB of packages, slow)
+	bash tools/vcan/setup.sh qemu || echo "test-vcan-qemu: Debian packages missing; the guest tests will skip"
+	VCAN_HARNESS=qemu MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
 
 describe: setup  ## print the resolved scenario and initial state (SCENARIO=...)
 	$(PY) -m plant_sim describe --scenario $(SCENARIO)
 
 run: build  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $(SCENARIO) \
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan0,$(BUS)),bash tools/vcan/with-vcan.sh) \
+	  $(PY) tools/run_stack.py --scenario $(SCENARIO) \
 	  --mode $(or $(MODE),lockstep) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 

@@ -8,8 +8,9 @@ top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 
 bash tools/apt-install.sh tools/apt-packages.txt
-# The real-vcan harness's packages (QEMU, Debian's kernel), so `make test` boots the guest; they
-# are optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
+# The real-vcan tier's packages (user-mode Linux with its CAN modules), so `make test` runs
+# tests/vcan; optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
+# (The QEMU guest's larger set is tools/vcan/qemu-apt-packages.txt: `make test-vcan-qemu`.)
 if [ "${VCAN_SKIP:-}" != 1 ]; then
   bash tools/apt-install.sh tools/vcan/apt-packages.txt ||
     echo "bootstrap: real-vcan harness packages missing: tests/vcan will skip" >&2
