@@ -34,6 +34,13 @@ import numpy as np
 from . import model as mdl
 from .scenario import Scenario
 
+# MuJoCo 4 times every stage of a step with clock_gettime (mjData.timer, statistics only). Where
+# that is a real system call (user-mode Linux has no vDSO: ~100-200 us a call, 5-9 ms a step;
+# tools/vcan/README.md) MIC_MJ_TIMERS=0 gives MuJoCo a constant clock instead: the timer
+# statistics read 0, the physics is the same (tests/vcan/test_mj_timers.py).
+if os.environ.get("MIC_MJ_TIMERS") == "0":
+    mujoco.set_mjcb_time(lambda: 0.0)
+
 # --------------------------------------------------------------------------------------------
 # Per-data dispatch of MuJoCo's global passive callback
 # --------------------------------------------------------------------------------------------

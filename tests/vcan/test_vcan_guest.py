@@ -34,15 +34,17 @@ import timed_exchange as tx  # noqa: E402
 import loop_check as lc  # noqa: E402
 
 TIMED_COUNT = 300
-TIMED_PERIOD_MS = 2
+# UML: every system call (clock reads included: no vDSO) is a trip through the UML kernel, so a
+# Python sender/receiver pair keeps up with 5 ms, not always with 2 ms, on a loaded host
+TIMED_PERIOD_MS = 5 if HARNESS == "uml" else 2
 LATENCY_BOUND_NS = 1_000_000_000  # 1 s: finite and generous (one shared CPU, or emulation)
 CANFD_BRS, CANFD_ESI, CANFD_FDF = 0x01, 0x02, 0x04  # linux/can.h canfd_frame.flags
 WARMUP_ID = 0x7EF
 DBC = TOP / "firmware" / "can" / "mic.dbc"
 PY = TOP / ".venv" / "bin" / "python"
 CONTROLLER = Path(os.environ.get("MIC_BUILD_DIR", TOP / "build" / "firmware")) / "app" / "mic_controller"
-# plant seconds of the lockstep loop: QEMU runs ~1 cycle/s, UML some hundred cycles/s
-LOOP_DURATION_S = float(os.environ.get("VCAN_LOOP_DURATION_S", "2" if HARNESS == "uml" else "0.03"))
+# plant seconds of the lockstep loop: QEMU runs ~1 cycle/s, UML 18-100 cycles/s (load-dependent)
+LOOP_DURATION_S = float(os.environ.get("VCAN_LOOP_DURATION_S", "1" if HARNESS == "uml" else "0.03"))
 
 
 def summary(config, line: str) -> None:

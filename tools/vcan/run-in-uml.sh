@@ -100,6 +100,8 @@ up0=?
 if ! setup; then echo setup-failed > "$work/rc"; stop; fi
 . "$work/env"
 export PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin:$PATH VCAN_UML=1
+# no vDSO in UML: clock_gettime is a system call; MuJoCo 4 would read the clock ~30 times a step
+export MIC_MJ_TIMERS=${MIC_MJ_TIMERS:-0}
 # boot time without forking (every fork costs UML 0.1-0.5 s on a loaded host): host launch to
 # now (EPOCHREALTIME: UML's clock is the host's), and kernel start to init / to here (uptime)
 read -r up1 _ < /proc/uptime
