@@ -69,9 +69,10 @@ spy-shot: build  ## screenshot of lcm-spy on a running system (Xvfb) -> docs/lcm
 # minutes); BENCH_SECONDS=60 for the issue's 60 s real-time loop + cyclictest runs.
 BENCH_SECONDS ?= 10
 BENCH_PHYSICS_SECONDS ?= 20
-bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=)
+bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=, BENCH_VCAN_RT=PRIO: UML FIFO on the host)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.bench.run --seconds $(BENCH_SECONDS) \
-	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO)
+	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO) \
+	    $(if $(BENCH_VCAN_RT),--vcan-host-rt $(BENCH_VCAN_RT))
 
 clean:  ## remove build outputs (keeps .venv and runs/)
 	rm -rf build

@@ -13,6 +13,7 @@ Input files in ``--dir`` (default runs/bench); any may be missing, or hold
 | 4       | lockstep RTF of the paper's 20 s run (lockstep.json: {"real_time_factor": x}) | physics.json (plant_sim simulate summary) |
 | 5       | busload.json (busload.py)             | (analysis: bus load and WCRT vs deadline) |
 | 6       | scaling.json (scaling.py, core per N) | Pinocchio per N (scaling.json "pinocchio") |
+| 7       | vcan.json (vcan.py): ping-pong and python-can on vcan0, real-time loop per rate, lockstep speed | cyclictest in the same UML; section 4's host lockstep |
 
 Usage: ``python -m tools.bench.report [--dir runs/bench] [--out runs/bench/report.md]``
 """
@@ -276,6 +277,49 @@ def section6(d: Path, out: Path) -> list[str]:
     return L
 
 
+def section7(d: Path, out: Path) -> list[str]:
+    """vcan.json (tools/bench/vcan.py): real SocketCAN vcan0 in user-mode Linux."""
+    r, why = _load(d, "vcan.json")
+    L = ["## 7. Real vcan0 (user-mode Linux): ping-pong, python-can, closed loop vs cyclictest in the same UML", ""]
+    if r is None:
+        return L + [f"not measured: {why}"]
+    where = "user-mode Linux" if r.get("in_uml") else "this host's kernel"
+    L.append(f"Measured in {where} ({r.get('kernel')}, one CPU), boot {r.get('boot_s')} s; UML "
+             + (f"SCHED_FIFO {r['host_rt']} on the host." if r.get("host_rt") else "an ordinary host process (SCHED_OTHER)."))
+    L.append("")
+    ct, pc, pp = (r.get(k) or {} for k in ("cyclictest", "python_can", "pingpong"))
+    rows = [_row("cyclictest 1 kHz, FIFO 80, wake-up lateness", ct.get("lateness"), ct.get("reason")),
+            _row("mic_bus_pingpong round trip on vcan0", pp.get("rtt"), pp.get("reason")),
+            _row("python-can send -> recv() on vcan0", pc.get("send_to_recv"), pc.get("reason"))]
+    L += _table(rows) + [""]
+    if ct.get("cyclictest_avg_us") is not None:
+        L.append(f"cyclictest's own average: {ct['cyclictest_avg_us']} us.")
+    rt = r.get("realtime") or []
+    if rt:
+        L += ["", "| rate | sensor deadline met | budget | cyclictest later than budget | holds (b) | "
+                  "lateness p99 | SYNC -> last sensor median |", "|---|---|---|---|---|---|---|"]
+        for x in rt:
+            cl = x.get("cyclictest_late_share")
+            L.append(f"| {x['rate_hz']:g} Hz | {100 * x['sensor_deadline_share_met']:.2f} % | "
+                     f"{_f(x.get('deadline_budget_us'), 0)} us | {'-' if cl is None else f'{100 * cl:.2f} %'} | "
+                     f"{x.get('holds')} | {_f((x.get('lateness') or {}).get('p99'))} us | "
+                     f"{_f((x.get('sync_to_last_sensor') or {}).get('median'))} us |"
+                     if x.get("sensor_deadline_share_met") is not None else
+                     f"| {x.get('rate_hz')} Hz | not measured: {x.get('reason') or x.get('telemetry_error')} | | | | | |")
+        hz = r.get("highest_rate_holding_hz")
+        L += ["", f"Highest rate at which the real-time loop holds on vcan0: "
+                  f"{f'{hz:g} Hz' if hz else 'none of those tried'}."]
+    ls = r.get("lockstep") or {}
+    if ls.get("real_time_factor") is not None:
+        host = ls.get("host_udp_real_time_factor")
+        L.append(f"Lockstep closed loop over vcan0: {ls['real_time_factor']} x real time "
+                 f"({ls.get('simulated_s')} s in {ls.get('wall_s')} s)"
+                 + (f"; the host over udp (section 4): {host} x, ratio {ls['ratio_to_host_udp']:.2f}." if host else "."))
+    else:
+        L.append(f"Lockstep over vcan0: not measured: {ls.get('reason')}")
+    return L
+
+
 def build(d: Path, out: Path) -> str:
     head = [f"# Benchmark report", "",
             f"Generated {_dt.datetime.now().isoformat(timespec='seconds')} by tools/bench/report.py on "
@@ -284,7 +328,7 @@ def build(d: Path, out: Path) -> str:
             f"(units: us unless stated). Load average at report time: "
             f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} (a shared machine: tails include other jobs).", ""]
     body = []
-    for fn in (section1, section2, section3, section4, section5, section6):
+    for fn in (section1, section2, section3, section4, section5, section6, section7):
         try:
             body += fn(d, out.parent) + [""]
         except Exception as e:  # noqa: BLE001 - one broken input must not hide the others

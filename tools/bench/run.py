@@ -15,7 +15,9 @@ Order (one thing at a time, so no measurement shares the CPUs with another of th
 4. the closed loop in lockstep for ``--lockstep-seconds`` (the paper's 20 s run), run dir
    ``runs/bench/loop_lockstep``; the plant's physics alone (``--physics-seconds``);
 5. bus load and WCRT from the DBC;
-6. mic_bench_core --arms 1/2/4/8 and Pinocchio on the same trees.
+6. mic_bench_core --arms 1/2/4/8 and Pinocchio on the same trees;
+7. real vcan0 in user-mode Linux (tools/bench/vcan.py): cyclictest, python-can, ping-pong, the
+   real-time loop at 1/2/4 kHz while it holds, lockstep speed (one boot, 3-8 min here).
 About 2.5 min plus the two loop runs (``--seconds`` + 20 s, each with ~5 s start-up) here.
 """
 from __future__ import annotations
@@ -63,6 +65,8 @@ def main(argv=None) -> int:
     ap.add_argument("--priority", type=int, default=80)
     ap.add_argument("--period-us", type=int, default=1000)
     ap.add_argument("--calls", type=int, default=20000)
+    ap.add_argument("--vcan-host-rt", type=int, default=None,
+                    help="section 7: run UML SCHED_FIFO PRIO on the host (default: SCHED_OTHER)")
     ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
     a = ap.parse_args(argv)
     out = a.out
@@ -170,6 +174,17 @@ def main(argv=None) -> int:
         print(f"bench: physics alone RTF {r['real_time_factor']:.2f}")
     failed["physics"] = _step(f"4 plant physics alone ({a.physics_seconds:g} s simulated)", physics)
 
+    # 7. real vcan0 in user-mode Linux (natively where the kernel has vcan), after section 4
+    def vcan():
+        from tools.bench import vcan as vb
+        res = vb.run(out, a.seconds, vb.DEFAULT_RATES, "fig4_mdes_1", 5000, 2000, 5.0, a.vcan_host_rt,
+                     a.build_dir, a.priority)
+        _write(out, "vcan.json", res)
+        if not res.get("measured", True):
+            raise RuntimeError(res.get("reason"))
+        print(f"bench: vcan boot {res.get('boot_s')} s, highest rate holding {res.get('highest_rate_holding_hz')}")
+    failed["vcan"] = _step("7 real vcan0 in user-mode Linux", vcan)
+
     # 6. scaling
     def scaling():
         from tools.bench import scaling as sc
@@ -182,7 +197,7 @@ def main(argv=None) -> int:
             files = {"busload": ["busload.json"], "cyclictest": ["cyclictest.json"], "core": ["core.json"],
                      "pinocchio": ["pinocchio.json"], "physics": ["physics.json"], "scaling": ["scaling.json"],
                      "realtime": ["lateness.json", "bus_latency.json"], "pingpong": ["pingpong.json"],
-                     "lockstep": ["lockstep.json"]}[k]
+                     "lockstep": ["lockstep.json"], "vcan": ["vcan.json"]}[k]
             for f in files:   # a file this run already wrote before the failure stays
                 if not (out / f).exists() or (out / f).stat().st_mtime < t_start:
                     _write(out, f, _not(f"the bench step failed: {why}"))
