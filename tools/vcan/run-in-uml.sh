@@ -117,11 +117,13 @@ cd "$cwd" || { echo setup-failed > "$work/rc"; stop; }
 # not fork: $! is CMD), so that a stop request can SIGINT its whole process group
 setsid "$@" >"$work/stdout" 2>"$work/stderr" &
 pid=$!
-while kill -0 "$pid" 2>/dev/null; do
-  if [ -e "$work/stop" ]; then kill -INT -- "-$pid" 2>/dev/null; rm -f "$work/stop"; fi
-  sleep 0.2 & wait $! 2>/dev/null
-  # reap CMD once it is a zombie (PID 1 here: nothing else does)
-  if ! kill -0 "$pid" 2>/dev/null; then break; fi
+# poll for the host's stop request without forking (no `sleep` process twice a second beside a
+# timing run): read -t on a FIFO nobody writes is a builtin timed wait
+mkfifo /run/vcan-idle && exec 3<>/run/vcan-idle
+stopped=0
+while kill -0 "$pid" 2>/dev/null; do      # bash reaps CMD on SIGCHLD: kill -0 then fails
+  if ((!stopped)) && [ -e "$work/stop" ]; then kill -INT -- "-$pid" 2>/dev/null; stopped=1; fi
+  read -r -t 0.5 -u 3 _ 2>/dev/null
 done
 wait "$pid"; echo $? > "$work/rc"
 stop
