@@ -1,0 +1,41 @@
+"""tools/bench/vcan.py on synthetic input: the figure-(b) rule that decides whether the real-time
+loop holds on vcan0 at a rate, and the summary the report reads."""
+from __future__ import annotations
+
+import pytest
+
+from tools.bench import vcan as vb
+
+
+def _cyclic(bins: dict[int, int], overflows: int = 0) -> dict:
+    return {"histogram_us": {str(k): v for k, v in bins.items()}, "lateness": {"overflows": overflows}}
+
+
+def test_late_share_counts_bins_at_or_over_the_budget_and_overflows():
+    """1-us bins: bin k holds [k, k+1) us, so bin 600 is late against a 600 us budget and bin 599
+    is not; histogram overflows are later than every bin."""
+    c = _cyclic({10: 90, 599: 4, 600: 3, 900: 1}, overflows=2)
+    assert vb.late_share(c, 600.0) == pytest.approx((3 + 1 + 2) / 100)
+    assert vb.late_share(c, 1000.0) == pytest.approx(2 / 100)
+    assert vb.late_share(_cyclic({}), 600.0) is None
+
+
+def test_holds_allows_cyclictests_share_plus_a_tenth_of_a_point():
+    assert vb.holds(0.011, 0.010) is True           # 0.1 point over the baseline: holds
+    assert vb.holds(0.0111, 0.010) is False
+    assert vb.holds(0.0, None) is None              # no baseline: undecided, not "holds"
+
+
+def test_summary_reports_the_highest_rate_that_held_and_the_lockstep_ratio():
+    raw = {"boot_s": "2.9", "in_uml": True, "kernel": "6.1.176",
+           "cyclictest": {"lateness": {"median": 50.0}, "histogram_us": {"50": 10}},
+           "python_can": {"send_to_recv": {"median": 80.0}}, "pingpong": {"rtt": {"median": 270.0}},
+           "realtime": [{"rate_hz": 1000.0, "holds": True}, {"rate_hz": 2000.0, "holds": False}],
+           "lockstep": {"controller_summary": {"controller_time_s": 5.0, "wall_s": 20.0, "realtime_factor": 0.25},
+                        "exit_codes": {}}}
+    s = vb.summarize(raw, {"real_time_factor": 0.5})
+    assert s["highest_rate_holding_hz"] == 1000.0
+    assert "histogram_us" not in s["cyclictest"]
+    assert s["lockstep"]["ratio_to_host_udp"] == pytest.approx(0.5)
+    raw["realtime"] = [{"rate_hz": 1000.0, "holds": False}]
+    assert vb.summarize(raw, None)["highest_rate_holding_hz"] is None
