@@ -144,6 +144,41 @@ def test_harness_timeout_is_enforced():
     assert "timeout after 3 s" in p.stderr
 
 
+def test_uml_returns_exit_code_and_both_streams_and_has_no_network_device():
+    """run-in-uml.sh: CMD's exit code, stdout and stderr come back separately; inside, the only
+    network interfaces are lo and vcan0 (no eth: nothing can leave the host), vcan0 is the only
+    CAN link, and the host's files are the root (a file written inside is on the host)."""
+    if HARNESS != "uml" or os.environ.get("VCAN_SKIP") == "1":
+        pytest.skip("UML only" if HARNESS != "uml" else "VCAN_SKIP=1")
+    mark = TOP / "build" / f"uml-hostfs-probe-{os.getpid()}"
+    mark.parent.mkdir(exist_ok=True)
+    try:
+        p = subprocess.run([str(RUN), "sh", "-c", f"echo out-$VCAN_UML; ls /sys/class/net; echo err >&2; "
+                                                  f"echo written > {mark}; exit 7"],
+                           capture_output=True, text=True, timeout=300, cwd=TOP)
+        if p.returncode == 77:
+            pytest.skip(p.stderr.strip().splitlines()[0])
+        assert p.returncode == 7, p.stderr
+        lines = p.stdout.split()
+        assert lines[0] == "out-1" and sorted(lines[1:]) == ["lo", "vcan0"], p.stdout
+        assert "err" in p.stderr.splitlines() and "err" not in p.stdout
+        assert mark.read_text() == "written\n"
+    finally:
+        mark.unlink(missing_ok=True)
+
+
+def test_with_vcan_rejects_a_bad_where_and_runs_natively_when_asked():
+    """with-vcan.sh: VCAN_WHERE=host runs CMD here as it is (its exit code), a wrong value is
+    refused with exit 2 and a line naming it."""
+    w = TOP / "tools" / "vcan" / "with-vcan.sh"
+    p = subprocess.run([str(w), "sh", "-c", "exit 5"], env={**os.environ, "VCAN_WHERE": "host"},
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 5
+    p = subprocess.run([str(w), "true"], env={**os.environ, "VCAN_WHERE": "moon"},
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2 and "VCAN_WHERE=moon" in p.stderr
+
+
 # --- the guest run ------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def guest(tmp_path_factory, request):
