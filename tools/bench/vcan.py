@@ -13,7 +13,7 @@ tools/vcan/with-vcan.sh). One boot runs every measurement, one after the other:
 5. the lockstep closed loop over vcan0 (``--vcan-lockstep-seconds`` plant seconds): its speed,
    beside section 4's lockstep run on the host over udp when that ran.
 
-"Holds" at rate R (the issue's figure b): the share of cycles missing the sensor deadline (both
+"Holds" at rate R (the bench's figure b, the real-time gate): the share of cycles missing the sensor deadline (both
 sensor frames of the cycle's SYNC by the controller's drain deadline, ``sensor_deadline_frac``
 of T) is at most cyclictest's share of wake-ups later than that same budget, + 0.1 point.
 
