@@ -32,7 +32,7 @@ test-cpp: build
 test-py: build
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q tests
 
-test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 2 s lockstep closed loop; skips, saying why, without UML
+test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 1 s lockstep closed loop; skips, saying why, without UML
 	bash tools/vcan/setup.sh uml || echo "test-vcan: Debian packages missing; the UML tests will skip"
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
 

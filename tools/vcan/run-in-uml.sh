@@ -94,6 +94,9 @@ setup() {
     insmod "$mods/$m" || return 1
   done
   ip -batch "$work/ip.batch" || return 1           # vcan0 (CAN FD), lo with the LCM route
+  # 4 MB socket receive buffers (the default 208 kB holds ~150 CAN FD frames): one CPU shared by
+  # every process, so a reader (the Python bus logger) can be off the CPU for a burst of cycles
+  echo 4194304 > /proc/sys/net/core/rmem_default && echo 4194304 > /proc/sys/net/core/rmem_max || return 1
 }
 stop() { sync; echo o > /proc/sysrq-trigger 2>/dev/null && sleep 5; halt -ff; }   # power off now (sysrq o), else reboot(2) via halt -ff
 up0=?
