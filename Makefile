@@ -9,8 +9,8 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot \
-        scenarios monitor view mjcf
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan test-vcan-qemu \
+        paper spy-shot scenarios monitor view mjcf
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
@@ -37,9 +37,13 @@ test-cpp: build
 test-py: build
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q tests
 
-test-vcan: build  ## real SocketCAN: vcan0 in a QEMU guest of Debian's kernel (virtme-ng), smoke + closed loop; skips, saying why, without QEMU
-	bash tools/vcan/setup.sh || echo "test-vcan: Debian packages missing; the guest tests will skip"
+test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 1 s lockstep closed loop; skips, saying why, without UML
+	bash tools/vcan/setup.sh uml || echo "test-vcan: Debian packages missing; the UML tests will skip"
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
+
+test-vcan-qemu: build  ## the same tests in a QEMU guest of Debian's stock kernel (virtme-ng, ~450 MB of packages, slow)
+	bash tools/vcan/setup.sh qemu || echo "test-vcan-qemu: Debian packages missing; the guest tests will skip"
+	VCAN_HARNESS=qemu MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
 
 describe: setup  ## print the resolved scenario and initial state (SCENARIO=...)
 	$(PY) -m plant_sim describe --scenario $(SCENARIO)
@@ -59,7 +63,8 @@ view: setup  ## replay a run's ground truth in MuJoCo's viewer (RUN_DIR=runs/...
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/view_run.py $(RUN_DIR)
 
 run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $(SCENARIO) \
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan0,$(BUS)),bash tools/vcan/with-vcan.sh) \
+	  $(PY) tools/run_stack.py --scenario $(SCENARIO) \
 	  --mode $(or $(MODE),lockstep) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 
@@ -83,9 +88,10 @@ spy-shot: build  ## screenshot of lcm-spy on a running system (Xvfb) -> docs/lcm
 # minutes); BENCH_SECONDS=60 for the issue's 60 s real-time loop + cyclictest runs.
 BENCH_SECONDS ?= 10
 BENCH_PHYSICS_SECONDS ?= 20
-bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=)
+bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=, BENCH_VCAN_RT=PRIO: UML FIFO on the host)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.bench.run --seconds $(BENCH_SECONDS) \
-	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO)
+	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO) \
+	    $(if $(BENCH_VCAN_RT),--vcan-host-rt $(BENCH_VCAN_RT))
 
 clean:  ## remove build outputs (keeps .venv and runs/)
 	rm -rf build

@@ -19,6 +19,7 @@ from the plugin's diagnostics sensor and state.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -31,6 +32,14 @@ from .native import Sampler, load_plugin
 from .scenario import Scenario
 
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+
+# MuJoCo 4 times every stage of a step with clock_gettime (mjData.timer, statistics only). Where
+# that is a real system call (user-mode Linux has no vDSO: ~100-200 us a call, 5-9 ms a step;
+# tools/vcan/README.md) MIC_MJ_TIMERS=0 gives MuJoCo a constant clock instead: the timer
+# statistics read 0, the physics is the same (tests/vcan/test_mj_timers.py). The native node
+# always runs with a constant clock.
+if os.environ.get("MIC_MJ_TIMERS") == "0":
+    mujoco.set_mjcb_time(lambda: 0.0)
 
 # Signals of a sensor frame that the node fills, not the sensors.
 FRAME_SIGNALS = ("E2eCrc", "E2eCounter", "Saturated", "Cycle", "SampleTime_s")

@@ -1,4 +1,4 @@
-"""Section 7 of `make bench`: does real time hold with the native plant node? Figures a-f, each beside
+"""Section 8 of `make bench`: does real time hold with the native plant node? Figures a-f, each beside
 its baseline measured in the same `make bench` run (and the Python plant's figure from before the
 native node, quoted: it no longer exists to be measured).
 
@@ -155,7 +155,7 @@ def _n(x) -> str:
 
 def markdown(d: Path) -> str:
     f = figures(d)
-    lines = ["## 7. Real time with the native plant node (figures a-g)", "",
+    lines = ["## 8. Real time with the native plant node (figures a-g)", "",
              "| figure | measured | baseline (same run) | target | verdict |", "|---|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {t} | {v} |" for a, b, c, t, v in f["rows"]]
     return "\n".join(lines) + "\n"
