@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs inside the vcan guest after guest_smoke.sh, in the same boot (tests/vcan/test_vcan_guest.py):
 # a short lockstep closed loop over real SocketCAN vcan0 - tools/run_stack.py with the real
-# controller (build/firmware/app/mic_controller) and plant node (python -m plant_sim run) - with
+# controller (build/firmware/app/mic_controller) and plant node (build/firmware/plant/mic_plant) - with
 # the traffic captured independently by `candump -L vcan0`. Records only; the host checks.
 #
 # The loop runs in the guest's root namespace (MIC_NETNS=1: tools/netns-run then runs it as it

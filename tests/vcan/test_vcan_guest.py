@@ -397,8 +397,8 @@ def test_loop_both_processes_exit_0_and_controller_runs(loop, request):
             f"vcan guest closed loop: run_stack lockstep {LOOP_DURATION_S:g} s = {n} cycles over "
             f"real vcan0 in {t['t_end'] - t['t_launch']:.0f} s: start-up (launch to first SYNC, "
             f"Python imports + model build in the guest) {first - t['t_launch']:.0f} s, cycles "
-            f"{n / (last - first):.2f}/s {SLOW}(plant physics p50 "
-            f"{pl['sync_physics_ms']['p50']:.0f} ms wall per SYNC), end {t['t_end'] - last:.0f} s; "
+            f"{n / (last - first):.2f}/s {SLOW}(plant SYNC to sensors p50 "
+            f"{(pl['sync_to_sensors_us'] or {}).get('p50', float('nan')) * 1e-3:.2f} ms), end {t['t_end'] - last:.0f} s; "
             f"final object error {c['final_error_norm_m'] * 1e3:.1f} mm")
 
 
@@ -436,14 +436,15 @@ def test_loop_capture_obeys_e2e_cycle_and_canfd_rules(loop, request):
 
 
 def test_loop_bus_logger_agrees_with_candump(loop):
-    """Two independent captures of one bus: the project's bus logger (python-can socketcan ->
-    bus.log) holds exactly candump's frames, same order, same bytes, same kernel timestamps (both
-    read SO_TIMESTAMP, microseconds)."""
+    """Two independent captures of one bus: the project's bus logger (mic_bus_logger -> bus.log)
+    holds exactly candump's frames, same order, same bytes. Timestamps: candump's is the kernel's
+    (SO_TIMESTAMP); the logger stamps CLOCK_REALTIME when its receive returns, so each of its
+    stamps is at or after candump's, and within 100 ms of it on this emulated, loaded kernel."""
     logged = lc.parse_bus_log((loop["run"] / "bus.log").read_text())
     dumped = [(ts, ident, data) for ts, ident, _, _, _, data in loop["frames"]]
     assert len(logged) == len(dumped), f"bus.log {len(logged)} frames, candump {len(dumped)}"
     for i, (a, b) in enumerate(zip(logged, dumped)):
-        assert a[1:] == b[1:] and abs(a[0] - b[0]) < 2e-6, f"frame {i}: bus.log {a}, candump {b}"
+        assert a[1:] == b[1:] and -2e-6 < a[0] - b[0] < 0.1, f"frame {i}: bus.log {a}, candump {b}"
 
 
 def test_run_stack_sees_only_its_own_namespaces_interfaces(guest):
