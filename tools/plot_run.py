@@ -94,15 +94,24 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
     s["saturation_share"] = {n: float(np.mean((rd.sat_ctrl >> b) & 1))
                              for b, n in enumerate(("Fx", "Fy", "base_torque", "th11", "th12", "th21",
                                                     "th22", "th31"))}
-    fits = ra.impedance_fits(rd, threshold_N)
-    s["impedance_fit"] = {k: (None if f is None else
-                              {q: f[q] for q in ("omega_n_rad_per_s", "zeta", "rel_se_omega", "rel_se_zeta",
-                                                 "t0_s", "t1_s", "r2")}) for k, f in fits.items()}
+    s["impedance_fit"] = _impedance_summary(rd, threshold_N)
     tm = ra.timing_stats(rd)
     s["timing"] = tm
     for k in ("overruns", "e2e_failures", "sensor_timeouts", "deadline_met_share", "telemetry_overflows"):
         s[k] = tm.get(k)
     return s
+
+
+def _impedance_summary(rd: ra.RunData, threshold_N: float) -> dict:
+    """Per controlled variable the fitted omega_n / zeta (run_analysis.impedance_fits); a fit
+    that fails is reported as failed (its "failed" key says why) and never takes the run's
+    other figures down."""
+    keys = ("omega_n_rad_per_s", "zeta", "rel_se_omega", "rel_se_zeta", "t0_s", "t1_s", "r2", "failed")
+    try:
+        fits = ra.impedance_fits(rd, threshold_N)
+    except Exception as ex:  # noqa: BLE001 - any analysis failure is reported, not raised
+        return {"failed": f"impedance fits raised {type(ex).__name__}: {ex}"}
+    return {k: (None if f is None else {q: f.get(q) for q in keys}) for k, f in fits.items()}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -40,6 +40,10 @@ MODE_RUN = 1
 CONTACT_THRESHOLD_N = 1.0
 #: default averaging window for "final" and "steady" figures [s]
 FINAL_WINDOW_S = 0.5
+#: bounds of the output-error fit of ``fit_second_order`` (omega_n [rad/s], zeta): far outside
+#: any designed impedance (omega_n 10-26 rad/s, zeta 0.8-2.6 here); a fit that ends on one is failed
+FIT_OMEGA_BOUNDS = (1e-2, 1e4)
+FIT_ZETA_BOUNDS = (1e-3, 1e3)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -288,22 +292,38 @@ def designed_impedance(m_des: float, kp: float, kd: float) -> dict:
 
 def second_order_response(tau, omega_n: float, zeta: float, e0: float, v0: float, c: float = 0.0):
     """(e, e') of e'' + 2 zeta omega_n e' + omega_n^2 e = c from e(0) = e0,
-    e'(0) = v0, at times ``tau`` >= 0 (closed form, any zeta > 0)."""
+    e'(0) = v0, at times ``tau`` >= 0 (closed form, any zeta > 0).
+
+    Real arithmetic in each regime (no complex powers), and the overdamped
+    roots in their cancellation-free form r1 = -omega_n / (zeta + sqrt(zeta^2 - 1)),
+    r2 = -omega_n (zeta + sqrt(zeta^2 - 1)), so a large zeta gives a finite
+    (slow, single-exponential) response instead of an overflow. Non-finite or
+    non-positive omega_n / zeta raise ValueError."""
     tau = np.asarray(tau, float)
+    if not (np.isfinite(omega_n) and np.isfinite(zeta) and omega_n > 0 and zeta > 0):
+        raise ValueError(f"second_order_response: need finite omega_n > 0 and zeta > 0, got {omega_n}, {zeta}")
     w2 = omega_n * omega_n
     ess = c / w2
     x0 = e0 - ess
-    disc = complex(zeta * zeta - 1.0) ** 0.5 * omega_n
-    if abs(disc) < 1e-7 * omega_n:                     # critically damped
+    if abs(zeta - 1.0) < 1e-12:                         # critically damped
         a = v0 + omega_n * x0
         ex = np.exp(-omega_n * tau)
         return ess + ex * (x0 + a * tau), ex * (a - omega_n * (x0 + a * tau))
-    r1 = -zeta * omega_n + disc
-    r2 = -zeta * omega_n - disc
+    if zeta < 1.0:                                      # underdamped
+        wd = omega_n * np.sqrt(1.0 - zeta * zeta)
+        s = zeta * omega_n
+        ex = np.exp(-s * tau)
+        cs, sn = np.cos(wd * tau), np.sin(wd * tau)
+        b = (v0 + s * x0) / wd
+        e = ex * (x0 * cs + b * sn)
+        v = ex * ((b * wd - s * x0) * cs - (x0 * wd + s * b) * sn)
+        return ess + e, v
+    q = zeta * (1.0 + np.sqrt((1.0 - 1.0 / zeta) * (1.0 + 1.0 / zeta)))   # overdamped: zeta + sqrt(zeta^2 - 1)
+    r1, r2 = -omega_n / q, -omega_n * q
     B = (v0 - r1 * x0) / (r2 - r1)
     A = x0 - B
     E1, E2 = np.exp(r1 * tau), np.exp(r2 * tau)
-    return ess + np.real(A * E1 + B * E2), np.real(A * r1 * E1 + B * r2 * E2)
+    return ess + A * E1 + B * E2, A * r1 * E1 + B * r2 * E2
 
 
 def _noise_std(x) -> float:
@@ -365,14 +385,15 @@ def fit_second_order(t, e, e_rate, with_constant: bool = True) -> dict:
     out = {"a1": float(a1), "a0": float(a0), "c": float(c), "n": int(n),
            "t0_s": float(t[0]), "t1_s": float(t[-1]), "r2": None, "method": "output_error",
            "omega_n_rad_per_s": None, "zeta": None, "rel_se_omega": None, "rel_se_zeta": None,
-           "equation_error": None}
+           "equation_error": None, "failed": None}
     if a0 < 0 and a1 < 0:
         w_ee = float(np.sqrt(-a0))
         out["equation_error"] = {"omega_n_rad_per_s": w_ee, "zeta": float(-a1 / (2 * w_ee))}
         w_init, z_init = w_ee, float(-a1 / (2 * w_ee))
     else:
-        # stage 1 failed (noise-dominated window): start from the signal's own time scale
-        w_init, z_init = 10.0, 1.0
+        # stage 1 failed (noise-dominated window): a generic start (not zeta = 1 exactly, where
+        # the closed form's critical branch has no zeta derivative)
+        w_init, z_init = 10.0, 0.7
     tau = t - t[0]
     se = max(_noise_std(e), 1e-12 * max(np.ptp(e), 1e-300))
     sv = max(_noise_std(v), 1e-12 * max(np.ptp(v), 1e-300))
@@ -386,13 +407,28 @@ def fit_second_order(t, e, e_rate, with_constant: bool = True) -> dict:
         em, vm = second_order_response(tau, w, z, e0, v0, cc)
         return np.concatenate([(em - e) / se, (vm - v) / sv])
 
-    p0 = [np.log(w_init), np.log(max(z_init, 1e-3)), e[0], v[0]] + ([c] if with_constant else [])
+    lo = [np.log(FIT_OMEGA_BOUNDS[0]), np.log(FIT_ZETA_BOUNDS[0]), -np.inf, -np.inf] + ([-np.inf] if with_constant else [])
+    hi = [np.log(FIT_OMEGA_BOUNDS[1]), np.log(FIT_ZETA_BOUNDS[1]), np.inf, np.inf] + ([np.inf] if with_constant else [])
+    p0 = [float(np.clip(np.log(w_init), lo[0] + 1e-9, hi[0] - 1e-9)),
+          float(np.clip(np.log(max(z_init, 1e-3)), lo[1] + 1e-9, hi[1] - 1e-9)), e[0], v[0]] \
+        + ([c] if with_constant else [])
     try:
-        sol = least_squares(resid, p0, method="lm", x_scale="jac", max_nfev=2000)
-    except (ValueError, FloatingPointError):
+        with np.errstate(over="raise"):
+            sol = least_squares(resid, p0, bounds=(lo, hi), method="trf", x_scale="jac", max_nfev=2000)
+    except (ValueError, FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as ex:
+        out["failed"] = f"output-error fit raised {type(ex).__name__}: {ex}"
         return out
     if not sol.success and sol.status <= 0:
+        out["failed"] = f"output-error fit did not converge: {sol.message}"
         return out
+    if not np.all(np.isfinite(sol.x)):
+        out["failed"] = "output-error fit returned non-finite parameters"
+        return out
+    for k, (name, b) in enumerate((("omega_n", FIT_OMEGA_BOUNDS), ("zeta", FIT_ZETA_BOUNDS))):
+        if min(abs(sol.x[k] - lo[k]), abs(sol.x[k] - hi[k])) < 1e-6:
+            out["failed"] = (f"output-error fit ran to the bound of {name} ({b[0]:g}..{b[1]:g}): "
+                             "the window does not determine it")
+            return out
     w, z, *_ = unpack(sol.x)
     out["omega_n_rad_per_s"], out["zeta"] = float(w), float(z)
     em, _ = second_order_response(tau, *unpack(sol.x))
@@ -454,20 +490,31 @@ def fit_signal(t, e, e_rate, ok, min_len_s: float = 0.2, max_len_s: float = 1.5,
     t = np.asarray(t, float)
     best = None
     n_win = 0
+    n_failed = 0
+    last_failure = None
     for i0, i1 in free_windows(t, ok, min_len_s):
         i1 = int(min(i1, np.searchsorted(t, t[i0] + max_len_s, side="right")))
         if np.ptp(e[i0:i1]) <= min_excitation:
             continue
         n_win += 1
         f = fit_second_order(t[i0:i1], e[i0:i1], e_rate[i0:i1])
+        if f.get("failed"):
+            n_failed += 1
+            last_failure = f["failed"]
+            continue
         if f["omega_n_rad_per_s"] is None or f["rel_se_omega"] is None or f["rel_se_zeta"] is None:
             continue
         score = f["rel_se_omega"] + f["rel_se_zeta"]
         if best is None or score < best[0]:
             best = (score, f)
     if best is None:
+        if n_failed:
+            return {"failed": f"every fit failed ({n_failed} of {n_win} windows); last: {last_failure}",
+                    "omega_n_rad_per_s": None, "zeta": None, "rel_se_omega": None, "rel_se_zeta": None,
+                    "t0_s": None, "t1_s": None, "r2": None, "windows_tried": n_win}
         return None
     best[1]["windows_tried"] = n_win
+    best[1]["windows_failed"] = n_failed
     return best[1]
 
 
@@ -482,7 +529,12 @@ def impedance_fits(rd: RunData, threshold_N: float = CONTACT_THRESHOLD_N, **kw) 
     for i, n in enumerate(TASK_NAMES):
         sig[n] = (rd.task_err[:, i], rd.task_err_rate[:, i])
     for n, (e, v) in sig.items():
-        out[n] = fit_signal(rd.t, e, v, ok, **kw)
+        try:
+            out[n] = fit_signal(rd.t, e, v, ok, **kw)
+        except (ValueError, FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as ex:
+            # one signal's failed fit is that signal's result, never the run's
+            out[n] = {"failed": f"{type(ex).__name__}: {ex}", "omega_n_rad_per_s": None, "zeta": None,
+                      "rel_se_omega": None, "rel_se_zeta": None, "t0_s": None, "t1_s": None, "r2": None}
     return out
 
 

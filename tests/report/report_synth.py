@@ -67,6 +67,10 @@ class SynthCfg:
     overrun_cycles: tuple = (100, 2000, 5000)
     crc_error_cycles: tuple = (3000, 3001)
     seed: int = 1
+    # object y replaced by a record that drove the unbounded impedance fit's zeta to overflow:
+    # e = 1 mm sin(t) + white noise, its rate independent white noise (rate and position disagree,
+    # as on a loaded real-time run); None = off, else the noise seed
+    fit_trap_seed: int | None = None
     extra: dict = field(default_factory=dict)
 
 
@@ -161,6 +165,15 @@ def simulate(cfg: SynthCfg) -> dict:
             "omega_n": math.sqrt(kp / m), "zeta": kd / (2 * math.sqrt(kp * m))}
 
 
+def fit_trap_record(t, seed: int):
+    """(e, e') that made the unbounded output-error fit overflow (OverflowError: complex
+    exponentiation, zeta -> inf): a slow 1 mm sine with white noise 1e-6, and a rate that is
+    independent white noise 1e-6 (inconsistent with e)."""
+    rng = np.random.default_rng(seed)
+    t = np.asarray(t, float)
+    return 1e-3 * np.sin(t) + rng.normal(0, 1e-6, t.size), rng.normal(0, 1e-6, t.size)
+
+
 def write_run(path, cfg: SynthCfg) -> dict:
     """Simulate and write ``path`` (a .lcmlog). Returns the answers of ``simulate``."""
     import lcm
@@ -173,6 +186,8 @@ def write_run(path, cfg: SynthCfg) -> dict:
     noise_v = rng.normal(0, cfg.noise_rate_m_per_s, (n, 1 + 1 + N_TASK))
     e_all = np.column_stack([s["ex"], s["lin_e"]]) + noise_e
     v_all = np.column_stack([s["vx"], s["lin_v"]]) + noise_v
+    if cfg.fit_trap_seed is not None:
+        e_all[:, 1], v_all[:, 1] = fit_trap_record(s["t"], cfg.fit_trap_seed)
     sat = (s["t"] < cfg.sat_s).astype(int)     # bit 0: base Fx clipped
     pen = np.maximum(-s["fcx"] / cfg.k_wall_N_per_m, 0.0)
     path = Path(path)
