@@ -143,6 +143,9 @@ SCHEMA: dict[str, Any] = {
         contact_filter_cutoff_Hz=Key("float", rule=">=0", doc="low-pass on the F_c estimate, 0 = off"),
         contact_filter_order=Key("int", choices=(1, 2), doc="1, or 2 (two first-order sections)"),
         contact_force_base_gain=Key("float", rule=">=0", doc="base block of U_fc, 1 = paper, <= 1"),
+        authority_governor=Key("bool", doc="bound the demanded contact force by the base's authority"),
+        governor_torque_share=Key("float", rule=">0", doc="share of the base torque/thrust limit the "
+                                  "contact force may use, <= 1"),
         grasp_weights=Key("float", 2, ">0"),
         hold_after_missed_cycles=Key("int", rule=">=1"),
         safe_after_missed_cycles=Key("int", rule=">=1"),
@@ -495,6 +498,8 @@ class Controller:
     contact_filter_cutoff_Hz: float
     contact_filter_order: int
     contact_force_base_gain: float
+    authority_governor: bool
+    governor_torque_share: float
     grasp_weights: V2
     hold_after_missed_cycles: int
     safe_after_missed_cycles: int
@@ -608,6 +613,8 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
     if c["safe_after_missed_cycles"] < c["hold_after_missed_cycles"]:
         ck.fail(("controller", "safe_after_missed_cycles"),
                 "must be >= hold_after_missed_cycles")
+    if c["governor_torque_share"] > 1.0:
+        ck.fail(("controller", "governor_torque_share"), f"must be in (0, 1], got {c['governor_torque_share']}")
 
 
 def _derive(scn_kw: dict) -> Derived:

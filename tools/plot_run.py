@@ -118,6 +118,14 @@ def _impedance_summary(rd: ra.RunData, threshold_N: float) -> dict:
 # Figures
 # ---------------------------------------------------------------------------------------------
 
+def is_lockstep(rd: ra.RunData) -> bool:
+    """A lockstep run: the controller logs wake-up lateness 0 in every cycle (task_timing_t:
+    "lockstep: 0"); a real-time run has clock_nanosleep jitter in some."""
+    if rd.timing is None or not len(rd.timing["wake_lateness_ns"]):
+        return False
+    return bool(np.all(np.asarray(rd.timing["wake_lateness_ns"]) == 0))
+
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
@@ -228,9 +236,19 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
     fig, axs = plt.subplots(2, 2, figsize=(11, 7))
     if rd.timing is not None:
         tm = rd.timing
+        lockstep = is_lockstep(rd)
         for ax, key, lab in ((axs[0, 0], "wake_lateness_ns", "wake-up lateness [us]"),
                              (axs[0, 1], "execution_ns", "execution time [us]"),
                              (axs[1, 0], "sync_to_last_sensor_ns", "SYNC to last sensor [us]")):
+            if lockstep and key != "execution_ns":
+                # lockstep: the controller waits for the plant's frames, no wall-clock deadline;
+                # these figures measure the host's load, not the loop
+                ax.text(0.5, 0.5, f"{lab.split(' [')[0]}: not shown\n(lockstep run: the cycle waits for the\n"
+                        "plant, no wall-clock deadline; this\nwould measure the host's load)",
+                        ha="center", va="center", transform=ax.transAxes, fontsize=9, color="0.3")
+                ax.set_xticks([])
+                ax.set_yticks([])
+                continue
             x = np.asarray(tm[key], float)
             x = x[x >= 0] * 1e-3
             if x.size:
@@ -247,7 +265,8 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
         axs[1, 1].set_ylabel("execution [us]")
         axs[1, 1].legend(fontsize=7)
         axs[1, 1].grid(True, lw=0.3)
-        fig.suptitle(f"timing: overruns {s['overruns']}, E2E failures {s['e2e_failures']}, "
+        fig.suptitle(("LOCKSTEP run (wall-clock figures are the host's, not the loop's): " if lockstep else "timing: ")
+                     + f"overruns {s['overruns']}, E2E failures {s['e2e_failures']}, "
                      f"deadline met {100 * (s['deadline_met_share'] or 0):.3f} %")
     else:
         fig.suptitle("timing: no MIC_TASK_TIMING in the log")

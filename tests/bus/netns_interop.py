@@ -50,11 +50,11 @@ def cxx_to_py(build: Path) -> dict:
         v = d.values
         if d.name == "CMD_ACTUATORS":
             k = v["Cycle"]
-            want = {"BaseFx_N": 0.001 * k, "BaseFy_N": -0.002 * k, "BaseTau_Nm": 0.0001 * k,
+            want = {"BaseFx_N": 0.001 * k, "BaseFy_N": -0.002 * k, "BaseTau_Nm": 0.001 * k,
                     "TauTh11_Nm": 0.5, "TauTh12_Nm": -0.5, "TauTh21_Nm": 1.25, "TauTh22_Nm": -1.25,
                     "TauTh31_Nm": 0.01 * k}
             for s, w in want.items():
-                if abs(v[s] - w) > 0.5e-4 + 1e-12:  # half the 1e-4 resolution
+                if abs(v[s] - w) > 0.5e-3 + 1e-12:  # half the 1e-3 resolution
                     bad_values.append((k, s, v[s], w))
         if d.name == "SYNC" and (v["Mode"] != 1 or v["Lockstep"] != 1 or abs(v["Period_s"] - 0.001) > 1e-12):
             bad_values.append(("SYNC", v))

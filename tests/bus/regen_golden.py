@@ -42,7 +42,7 @@ CASES = [
      "initial joint angles of base.toml, some rates and forces"),
     ("CMD_ACTUATORS", 2, {"Cycle": 2, "BaseFx_N": 100.0, "BaseFy_N": -100.0, "BaseTau_Nm": 20.0,
                           "TauTh11_Nm": 70.0, "TauTh12_Nm": -70.0, "TauTh21_Nm": 1.2345,
-                          "TauTh22_Nm": -0.0001, "TauTh31_Nm": 0.0},
+                          "TauTh22_Nm": -0.001, "TauTh31_Nm": 0.0},
      "commands at the scenario's actuator limits"),
     ("HB_CONTROLLER", 9, {"State": 1, "SensorMissing": 0, "SensorStale": 1, "E2eError": 1, "Overrun": 0,
                           "CommandLimited": 1, "BusError": 0, "ConfigError": 0, "TelemetryDropped": 0,

@@ -83,4 +83,4 @@ def test_infinite_values_saturate():
     v = {"Cycle": 1, "BaseFx_N": float("inf"), "BaseFy_N": -float("inf"), "BaseTau_Nm": 0, "TauTh11_Nm": 0,
          "TauTh12_Nm": 0, "TauTh21_Nm": 0, "TauTh22_Nm": 0, "TauTh31_Nm": 0}
     d = c.decode_payload(0x100, c.encode_payload("CMD_ACTUATORS", v))
-    assert d["BaseFx_N"] == pytest.approx(838.8607) and d["BaseFy_N"] == pytest.approx(-838.8608)
+    assert d["BaseFx_N"] == pytest.approx(8388.607) and d["BaseFy_N"] == pytest.approx(-8388.608)

@@ -108,7 +108,9 @@ int main(int argc, char** argv) {
   if (!(duration_s > 0))
     return startup_error(path + ": key 'scenario.duration_s': missing (or pass --duration S)");
   auto ctl = std::make_unique<mic::Controller<double>>();
-  if (const char* e = ctl->configure(sc.config)) return startup_error(path + ": " + e);
+  mic::ControllerConfig cfg = sc.config;
+  limit_to_bus(cfg);  // a bus-range clip is the controller's saturation, not a silent one
+  if (const char* e = ctl->configure(cfg)) return startup_error(path + ": " + e);
   if (const char* e = check_fits_bus(*ctl)) return startup_error(path + ": " + e);
 
   std::string bus_err;

@@ -135,15 +135,46 @@ TEST(Frames, SensorFramesFillTheMeasurementSlotsInQOrder) {
 TEST(Frames, CommandClampsIntoTheDbcRangeAndFlagsIt) {
   Output<double> o;
   o.base_force_body_N = {12.5, -3.25};
-  o.joint_torque_Nm[4] = 1.0e4;  // beyond +-838.8607 N m of the DBC
+  o.joint_torque_Nm[4] = 1.0e4;  // beyond +-8388.607 N m of the DBC
   mic_cmd_actuators_t c{};
   EXPECT_TRUE(make_command(o, 77u, c));
   EXPECT_EQ(c.cycle, 77u);
-  EXPECT_EQ(c.base_fx_n, 125000);  // 1e-4 N per bit
-  EXPECT_EQ(c.base_fy_n, -32500);
+  EXPECT_EQ(c.base_fx_n, 12500);  // 1e-3 N per bit
+  EXPECT_EQ(c.base_fy_n, -3250);
   EXPECT_EQ(c.tau_th31_nm, 8388607);
   o.joint_torque_Nm[4] = 70.0;
   EXPECT_FALSE(make_command(o, 78u, c));
+}
+
+TEST(Frames, LimitsAreLoweredToTheDbcRange) {
+  // A scenario limit beyond what CMD_ACTUATORS carries becomes the DBC's range (the
+  // controller clips there and sets its saturation bit; the bus never clips silently);
+  // a limit inside the range is kept.
+  ControllerConfig cfg;
+  cfg.thrust_limit_N = {1.0e5, 100.0};
+  cfg.base_torque_limit_Nm = 2.0e4;
+  cfg.n_appendages = 2;
+  cfg.appendage[0].n_joints = 2;
+  cfg.appendage[0].joint_torque_limit_Nm = {70.0, 1.0e6};
+  cfg.appendage[1].n_joints = 3;
+  cfg.appendage[1].joint_torque_limit_Nm = {9000.0, 70.0, 8388.0};
+  limit_to_bus(cfg);
+  const double r = -db::cmd_actuators::kBaseFx_N.min < db::cmd_actuators::kBaseFx_N.max
+                       ? -db::cmd_actuators::kBaseFx_N.min
+                       : db::cmd_actuators::kBaseFx_N.max;
+  EXPECT_DOUBLE_EQ(cfg.thrust_limit_N[0], r);
+  EXPECT_DOUBLE_EQ(cfg.thrust_limit_N[1], 100.0);
+  EXPECT_DOUBLE_EQ(cfg.base_torque_limit_Nm, db::cmd_actuators::kBaseTau_Nm.max);
+  EXPECT_DOUBLE_EQ(cfg.appendage[0].joint_torque_limit_Nm[0], 70.0);
+  EXPECT_DOUBLE_EQ(cfg.appendage[0].joint_torque_limit_Nm[1], db::cmd_actuators::kTauTh12_Nm.max);
+  EXPECT_DOUBLE_EQ(cfg.appendage[1].joint_torque_limit_Nm[0], db::cmd_actuators::kTauTh21_Nm.max);
+  EXPECT_DOUBLE_EQ(cfg.appendage[1].joint_torque_limit_Nm[1], 70.0);
+  EXPECT_DOUBLE_EQ(cfg.appendage[1].joint_torque_limit_Nm[2], 8388.0);
+  // the limited value survives encoding unclipped
+  Output<double> o;
+  o.base_force_body_N = {cfg.thrust_limit_N[0], -cfg.thrust_limit_N[0]};
+  mic_cmd_actuators_t c{};
+  EXPECT_FALSE(make_command(o, 1u, c));
 }
 
 TEST(Status, LineHasTheContractFields) {

@@ -3,7 +3,7 @@
 //   mic_bus_probe [--bus SPEC] tx --cycles N [--period-us P]
 //       per cycle k = 1..N: SYNC (Cycle k, RUN, lockstep, 1 ms) then
 //       CMD_ACTUATORS (Cycle k, BaseFx_N = 0.001 k, BaseFy_N = -0.002 k,
-//       BaseTau_Nm = 0.0001 k, TauTh11..31_Nm = 0.5, -0.5, 1.25, -1.25, 0.01 k);
+//       BaseTau_Nm = 0.001 k, TauTh11..31_Nm = 0.5, -0.5, 1.25, -1.25, 0.01 k);
 //       one HB_CONTROLLER (RUN) first. Summary JSON on stdout at the end.
 //   mic_bus_probe [--bus SPEC] rx [--count N] [--timeout-s T]
 //       receive, E2E-check, unpack with the generated codec; one JSON line per
@@ -61,7 +61,7 @@ int run_tx(Driver& d, long cycles, long period_us) {
     c.cycle = static_cast<std::uint32_t>(k);
     c.base_fx_n = mic_cmd_actuators_base_fx_n_encode(saturate(0.001 * kd, db::cmd_actuators::kBaseFx_N, sat));
     c.base_fy_n = mic_cmd_actuators_base_fy_n_encode(saturate(-0.002 * kd, db::cmd_actuators::kBaseFy_N, sat));
-    c.base_tau_nm = mic_cmd_actuators_base_tau_nm_encode(saturate(0.0001 * kd, db::cmd_actuators::kBaseTau_Nm, sat));
+    c.base_tau_nm = mic_cmd_actuators_base_tau_nm_encode(saturate(0.001 * kd, db::cmd_actuators::kBaseTau_Nm, sat));
     c.tau_th11_nm = mic_cmd_actuators_tau_th11_nm_encode(0.5);
     c.tau_th12_nm = mic_cmd_actuators_tau_th12_nm_encode(-0.5);
     c.tau_th21_nm = mic_cmd_actuators_tau_th21_nm_encode(1.25);

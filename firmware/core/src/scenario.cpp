@@ -417,6 +417,10 @@ ScenarioResult load_scenario(const std::string& path) {
     c.contact_force_base_gain = rd.non_negative(*t, tn, "contact_force_base_gain");
     if (!rd.failed() && c.contact_force_base_gain > 1.0)
       rd.fail(t->get("contact_force_base_gain"), tn, "contact_force_base_gain", "must be in [0, 1]");
+    c.authority_governor = rd.boolean(*t, tn, "authority_governor");
+    c.governor_torque_share = rd.positive(*t, tn, "governor_torque_share");
+    if (!rd.failed() && c.governor_torque_share > 1.0)
+      rd.fail(t->get("governor_torque_share"), tn, "governor_torque_share", "must be in (0, 1]");
     const auto w = rd.numbers(*t, tn, "grasp_weights", n_manip);
     if (!rd.failed()) {
       for (std::size_t i = 0; i < w.size(); ++i) {

@@ -81,6 +81,11 @@ struct ControllerConfig {
   // Weight of the base block of U_fc (Eq. 22a, 23): 1 = the paper, 0 = the
   // base block does not yield to F_c (departure, see README).
   double contact_force_base_gain = 1.0;
+  // Authority governor (beyond the paper, see README): bound the object's
+  // demanded contact force by what the base can hold, share * torque limit /
+  // measured lever (and share * thrust limit). false = the paper's law.
+  bool authority_governor = false;
+  double governor_torque_share = 0.5;
   std::array<double, kMaxManipulators> grasp_weights{};  // W of Eq. (18)
   int hold_after_missed_cycles = 1;
   int safe_after_missed_cycles = 10;

@@ -23,6 +23,7 @@
 
 #include "mic/config.hpp"
 #include "mic/filter.hpp"
+#include "mic/governor.hpp"
 #include "mic/law.hpp"
 #include "mic/model.hpp"
 #include "mic/object.hpp"
@@ -154,6 +155,14 @@ class Controller {
       return "controller.contact_force_base_gain must be in [0, 1]";
     gains_.ufc_base = static_cast<S>(cfg.contact_force_base_gain);
     fc_filter_.configure(cfg.contact_filter_cutoff_Hz, cfg.contact_filter_order);
+    if (!(cfg.governor_torque_share > 0.0 && cfg.governor_torque_share <= 1.0))
+      return "controller.governor_torque_share must be in (0, 1]";
+    gov_ = GovernorParams<S>{};
+    gov_.enabled = cfg.authority_governor;
+    gov_.share = static_cast<S>(cfg.governor_torque_share);
+    gov_.torque_limit = static_cast<S>(cfg.base_torque_limit_Nm);
+    gov_.thrust_limit = static_cast<S>(cfg.thrust_limit_N[0] < cfg.thrust_limit_N[1] ? cfg.thrust_limit_N[0]
+                                                                                      : cfg.thrust_limit_N[1]);
     hold_after_ = static_cast<std::uint32_t>(cfg.hold_after_missed_cycles);
     safe_after_ = static_cast<std::uint32_t>(cfg.safe_after_missed_cycles);
     safe_damping_ = static_cast<S>(cfg.safe_joint_damping_Nms_per_rad);
@@ -267,6 +276,7 @@ class Controller {
     compute_all(model_, data_, q_, qdot_);
     desired_trajectory(model_, obj_, tr_, static_cast<S>(t_s), des_);
     estimate(static_cast<S>(period_s));
+    if (gov_.enabled) govern(static_cast<S>(period_s));
     evaluate_law(model_, obj_, gains_, data_, des_, in_, law_);
     map_actuators(out);
     last_x_ddot_cmd_ = law_.x_ddot_cmd;
@@ -294,6 +304,8 @@ class Controller {
   const Desired<S>& desired() const { return des_; }
   const Gains<S>& gains() const { return gains_; }
   const Trajectory<S>& trajectory() const { return tr_; }
+  /// The authority governor's state of the last run cycle.
+  const GovernorState<S>& governor() const { return gov_state_; }
   /// The contact estimate of the last run cycle (fx, fy, n), as used by the law
   /// (after the low-pass filter when controller.contact_filter_cutoff_Hz > 0).
   const Vec3<S>& contact_estimate() const { return in_.fc_hat; }
@@ -315,7 +327,13 @@ class Controller {
     history_ = 0;
     in_.fc_hat.setZero();
     fc_raw_.setZero();
-    fc_filter_.reset();
+    // Clean start: the filter's state is F_c = 0 (the estimate the law uses
+    // before the first one). Priming it with the first Eq. (28) estimate held
+    // that one-period-late value (0.2 N at M_des 1, 5 N at 0.2) for ~0.5 s,
+    // and it entered every block through U_fc F_c / M_des.
+    fc_filter_.start(Vec3<S>::Zero());
+    gov_state_ = GovernorState<S>{};
+    last_saturated_ = 0;
     in_.obj_alpha = S(0);
     last_x_ddot_cmd_.setZero();
     held_ = Output<S>{};
@@ -405,6 +423,29 @@ class Controller {
     if (history_ < 2) ++history_;
   }
 
+  /// Authority governor (mic/governor.hpp): anti-windup from the last run
+  /// cycle's base-torque saturation, then the bounded object reference; the
+  /// end-effectors' desired points move with the object's.
+  void govern(S dt) {
+    governor_windup(gov_, (last_saturated_ & 4u) != 0u, dt, gov_state_);
+    Vec2<S> xg, xgd, xgdd;
+    const Vec2<S> x = in_.obj_pose.template head<2>();
+    const Vec2<S> xdot = in_.obj_rate.template head<2>();
+    const Vec2<S> pb(q_(0), q_(1));
+    if (!govern_reference(gov_, gains_.kp, des_.x, x, xdot, pb, gov_state_, &xg, &xgd, &xgdd)) return;
+    const Vec2<S> shift = xg - des_.x;
+    des_.x = xg;
+    des_.x_dot = xgd;
+    des_.x_ddot = xgdd;
+    for (int ia = 0; ia < model_.n_app; ++ia) {
+      const auto& a = model_.app[static_cast<std::size_t>(ia)];
+      if (a.role != Role::kManipulator) continue;
+      des_.xt.template segment<2>(a.out_row) += shift;
+      des_.xt_dot.template segment<2>(a.out_row) = xgd;
+      des_.xt_ddot.template segment<2>(a.out_row) = xgdd;
+    }
+  }
+
   void map_actuators(Output<S>& out) {
     const S psi = q_(2);
     const Vec2<S> fb = rot2(psi).transpose() * law_.Q.template head<2>();
@@ -415,6 +456,7 @@ class Controller {
     if (fx != fb.x()) out.saturated |= 1u;
     if (fy != fb.y()) out.saturated |= 2u;
     if (n0 != law_.Q(2)) out.saturated |= 4u;
+    last_saturated_ = out.saturated;
     out.base_force_body_N = {fx, fy};
     out.base_torque_Nm = n0;
     for (int ia = 0; ia < model_.n_app; ++ia) {
@@ -507,6 +549,9 @@ class Controller {
   LawOutput<S> law_{};
   ContactEstimator estimator_ = ContactEstimator::kFdVelocity;
   LowPass<S, 3> fc_filter_{};
+  GovernorParams<S> gov_{};
+  GovernorState<S> gov_state_{};
+  std::uint32_t last_saturated_ = 0;
   Vec3<S> fc_raw_ = Vec3<S>::Zero();
   std::uint32_t hold_after_ = 1;
   std::uint32_t safe_after_ = 10;

@@ -33,6 +33,15 @@ class LowPass {
   /// Next input starts the filter at that value (no start-up transient).
   void reset() { primed_ = false; }
 
+  /// Starts the filter from the state y0 (both sections): the next input is
+  /// filtered from there. The controller starts its contact filter clean,
+  /// start(0): the first Eq. (28) estimate is not a value to hold.
+  void start(const Vec& y0) {
+    y1_ = y0;
+    y2_ = y0;
+    primed_ = true;
+  }
+
   /// One sample of input x after a period dt (s); returns the filtered value.
   const Vec& update(const Vec& x, S dt) {
     if (!enabled()) {

@@ -23,6 +23,30 @@ namespace db = mic::can::db;
 inline constexpr int kBusJoints = 5;
 inline constexpr int kBusManipulators = 2;
 
+/// Start-up: lowers the controller's actuator limits to what CMD_ACTUATORS can
+/// carry (the DBC's signal ranges), so that a value the bus encoding would clip
+/// is clipped by the controller instead, inside its saturation accounting
+/// (saturation bits, and the governor's view of its authority). A limit below
+/// the range is kept. Joints in q order map to TauTh11..TauTh31.
+inline void limit_to_bus(ControllerConfig& cfg) noexcept {
+  namespace ca = db::cmd_actuators;
+  const auto lim = [](double& v, db::SignalRange r) {
+    const double m = r.max < -r.min ? r.max : -r.min;
+    if (v > m) v = m;
+  };
+  lim(cfg.thrust_limit_N[0], ca::kBaseFx_N);
+  lim(cfg.thrust_limit_N[1], ca::kBaseFy_N);
+  lim(cfg.base_torque_limit_Nm, ca::kBaseTau_Nm);
+  const db::SignalRange joints[kBusJoints] = {ca::kTauTh11_Nm, ca::kTauTh12_Nm, ca::kTauTh21_Nm, ca::kTauTh22_Nm,
+                                              ca::kTauTh31_Nm};
+  int j = 0;
+  for (int ia = 0; ia < cfg.n_appendages; ++ia) {
+    auto& a = cfg.appendage[static_cast<std::size_t>(ia)];
+    for (int k = 0; k < a.n_joints && j < kBusJoints; ++k, ++j)
+      lim(a.joint_torque_limit_Nm[static_cast<std::size_t>(k)], joints[j]);
+  }
+}
+
 /// Start-up check that a configured controller fits the DBC layout; nullptr
 /// when it does, else a message.
 template <class S>
