@@ -44,15 +44,11 @@ run: build  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|
 	  --mode $(or $(MODE),lockstep) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 
-# The paper's five cases (Fig. 4 and Fig. 5), each a lockstep run over the bus, then the report.
-PAPER_CASES := fig4_mdes_1 fig4_mdes_0p5 fig4_mdes_0p2 fig5_mdes_0p15 fig5_mdes_1p0
-paper: build  ## the five cases of Fig. 4/5 in lockstep over the bus -> runs/paper/report.md, fig4.png, fig5.png
-	@for c in $(PAPER_CASES); do \
-	  echo "== paper: $$c"; \
-	  MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $$c --mode lockstep \
-	    --bus $(or $(BUS),auto) $(if $(DURATION),--duration $(DURATION)) --run-dir runs/paper/$$c || exit 1; \
-	done
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/paper_report.py runs/paper
+# The paper's cases (Fig. 4 and Fig. 5) in every reading (verbatim, unsaturated, governor, Fig. 5
+# torque sweep, trace experiments), each a lockstep run over the bus, then the report (tools/paper_run.py).
+paper: build  ## Sec. 4 in both readings + governor + Fig. 5 sweep -> runs/paper/report.md, figures (PAPER_SETS= PAPER_REUSE=1 DURATION=)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.paper_run --bus $(or $(BUS),auto) \
+	  $(if $(PAPER_SETS),--sets $(PAPER_SETS)) $(if $(PAPER_REUSE),--reuse) $(if $(DURATION),--duration $(DURATION))
 
 spy: build  ## lcm-spy decoding every channel (needs a display; LCM_URL=, MIC_NETNS_PID=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) bash tools/spy.sh

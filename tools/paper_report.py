@@ -62,6 +62,7 @@ class Row:
     expected: str
     ok: bool | None            # None: not applicable / not measurable
     why: str = ""              # the reason when it departs
+    tol: str = ""              # the tolerance of the verdict
 
     @property
     def verdict(self) -> str:
@@ -78,11 +79,24 @@ class Case:
     kp: float
     kd: float
     contact: dict = field(default_factory=dict)
+    scenario: str = ""
 
 
-def find_runs(root: Path) -> dict[str, Path]:
-    """{case: run folder} under ``root`` (run.json's "scenario", else the folder name)."""
+def base_case(scenario: str) -> str | None:
+    """The paper case a scenario belongs to: itself, or the case it is a variant of
+    (``fig4_mdes_1_unsat`` -> ``fig4_mdes_1``, ``fig5_mdes_1p0_tq100`` -> ``fig5_mdes_1p0``)."""
+    for c in sorted(CASES, key=len, reverse=True):
+        if scenario == c or scenario.startswith(c + "_"):
+            return c
+    return None
+
+
+def scan_runs(root: Path) -> dict[str, Path]:
+    """{scenario: run folder} of the folders directly under ``root`` that hold a
+    ``telemetry.lcmlog``; the scenario is run.json's "scenario", else the folder name."""
     out = {}
+    if not root.is_dir():
+        return out
     for d in sorted(p for p in root.iterdir() if p.is_dir()):
         if not (d / "telemetry.lcmlog").is_file():
             continue
@@ -94,26 +108,53 @@ def find_runs(root: Path) -> dict[str, Path]:
             except json.JSONDecodeError as e:
                 raise ValueError(f"{rj}: not JSON: {e}") from None
             name = Path(str(name)).stem
-        if name in CASES:
-            out[name] = d
+        out[name] = d
     return out
 
 
-def load_case(name: str, path: Path) -> Case:
+def find_runs(root: Path) -> dict[str, tuple[str, Path]]:
+    """{case: (scenario, run folder)} of one reading's folder: each paper case's run, the
+    scenario being the case itself or a variant of it (one per case)."""
+    out = {}
+    for scn, d in scan_runs(root).items():
+        c = base_case(scn)
+        if c is not None:
+            if c in out:
+                raise ValueError(f"{root}: two runs for case {c}: {out[c][0]} and {scn}")
+            out[c] = (scn, d)
+    return out
+
+
+def load_case(name: str, path: Path, scenario_name: str | None = None) -> Case:
     from plant_sim import scenario
 
-    scn = scenario.load(name)
+    scn = scenario.load(scenario_name or name)
     rd = ra.extract(lcmlog.read(path / "telemetry.lcmlog"))
     c = scn.controller
     case = Case(name, path, rd, scn, c.desired_mass_kg, c.stiffness_N_per_m, c.damping_Ns_per_m)
     if rd.truth is None:
         raise ValueError(f"{path / 'telemetry.lcmlog'}: no MIC_PLANT_TRUTH (contact force and orientation need it)")
     case.contact = ra.contact_onset(rd.truth["t"], rd.truth["contact_force_N"])
+    case.scenario = scenario_name or name
     return case
 
 
 def _f(x, fmt=".4g"):
     return "-" if x is None else format(x, fmt)
+
+
+def _saturation_why(c: Case) -> str:
+    """The reason of a departure when the base torque is clipped after contact (> 1 % of the cycles)."""
+    tc = c.contact.get("time_s")
+    if tc is None:
+        return ""
+    m = c.rd.t >= tc
+    share = float(np.mean((c.rd.sat_ctrl[m] & 0b100) != 0)) if m.any() else 0.0
+    jshare = float(np.mean((c.rd.sat_ctrl[m] >> 3) != 0)) if m.any() else 0.0
+    if share <= 0.01 and jshare <= 0.01:
+        return ""
+    return (f"actuator limits bind after contact (base torque clipped in {100 * share:.0f} %, a joint in "
+            f"{100 * jshare:.0f} % of the cycles): the base cannot hold the contact torque and rotates")
 
 
 def case_rows(c: Case) -> list[Row]:
@@ -130,8 +171,9 @@ def case_rows(c: Case) -> list[Row]:
             and ct["other_axis_max_N"] <= ct["threshold_N"]
         rows.append(Row(c.name, "contact time and axis",
                         f"t = {tc:.3f} s, axis {ct['axis']}, other axis max {ct['other_axis_max_N']:.3g} N",
-                        f"7.5 ± {TOL['contact_time_s']} s, x only (|F_y| < {ct['threshold_N']} N)", ok,
-                        "" if ok else "contact time or axis differs from the paper's"))
+                        "t ~ 7.5 s, x only", ok,
+                        "" if ok else "contact time or axis differs from the paper's",
+                        tol=f"± {TOL['contact_time_s']} s; |F_y| < {ct['threshold_N']} N"))
     # 2-3. y error before / after contact
     yb = ra.error_before_after(rd.t, rd.obj_err[:, 1], tc)
     disturbed = bool(np.any(rd.truth["disturbance_active"]))
@@ -139,13 +181,17 @@ def case_rows(c: Case) -> list[Row]:
                 "-M_des H~^-1 Q~_dist / Kp at rest, which a PD impedance does not remove")
     ok = yb["max_abs_before"] is not None and yb["max_abs_before"] <= TOL["y_before_m"]
     rows.append(Row(c.name, "y error before contact near zero", f"max |e_y| = {_f(yb['max_abs_before'])} m",
-                    f"<= {TOL['y_before_m']} m", ok,
-                    "" if ok else (dist_why if disturbed else "y error before contact is not small")))
+                    "very close to 0", ok,
+                    "" if ok else (dist_why if disturbed else "y error before contact is not small"),
+                    tol=f"max <= {TOL['y_before_m']} m"))
     ok = abs(yb["final"]) <= TOL["y_final_m"]
-    why = "" if ok else (dist_why if disturbed else "y error does not vanish after contact")
+    sat_why = _saturation_why(c)
+    why = "" if ok else (dist_why if disturbed else sat_why or (
+        "y error does not vanish after contact: it follows the object's orientation, which drifts after "
+        "contact (the end-effectors' y errors), see the chain of evidence"))
     rows.append(Row(c.name, "y error vanishes after contact",
                     f"final e_y = {yb['final']:.3g} m (mean of last {yb['final_window_s']} s)",
-                    f"|e_y| <= {TOL['y_final_m']} m", ok, why))
+                    "0 (vanishes)", ok, why, tol=f"|e_y| <= {TOL['y_final_m']} m"))
     # 4-5. final x error vs distance to the obstacle, two readings
     tr = scn.trajectory
     x_des_inf = tr.object_start_m[0] + tr.object_travel_m[0]
@@ -158,14 +204,16 @@ def case_rows(c: Case) -> list[Row]:
                     f"e_x = {fx['final_error_m']:.4f} m",
                     f"x_des(end) - x_w = {fx['literal_expected_m']:.4f} m "
                     f"(t->inf: {fx['literal_expected_asymptote_m']:.4f} m)", ok,
-                    "" if ok else f"the wall is touched by the object's right grasp edge, "
+                    tol=f"± {TOL['final_x_m']} m",
+                    why="" if ok else f"the wall is touched by the object's right grasp edge, "
                     f"{scn.object.grasp_offset_m[1]} m right of the CM, not by the CM, so the CM stops that much short"))
     d = fx["final_error_m"] - fx["edge_expected_m"]
     ok = abs(d) <= TOL["final_x_m"]
     rows.append(Row(c.name, "final x error = final desired x - CM x at rest on the wall (edge reading)",
                     f"e_x = {fx['final_error_m']:.4f} m (penetration {fx['penetration_m'] * 1e3:.3f} mm)",
                     f"x_des(end) - (x_w - {scn.object.grasp_offset_m[1]} + p) = {fx['edge_expected_m']:.4f} m", ok,
-                    "" if ok else "the object does not come to rest against the wall at the end of the run"))
+                    "" if ok else (sat_why or "the object does not come to rest against the wall at the end of the run"),
+                    tol=f"± {TOL['final_x_m']} m"))
     # 6. steady contact force vs Kp e (Eq. 27 at rest)
     if tc is not None and rd.truth["in_contact"][-1]:
         sf = ra.steady_contact_force(rd.t, rd.obj_err[:, 0], rd.obj_err_rate[:, 0],
@@ -175,13 +223,13 @@ def case_rows(c: Case) -> list[Row]:
         rows.append(Row(c.name, "steady contact force = Kp e (Eq. 27 at rest)",
                         f"F_c,x = {sf['force_N']:.2f} N, Kp e_x = {sf['kp_e_N']:.2f} N, -F/(Kp e) = {sf['ratio']:.4f}; "
                         f"Kp e + Kd e' + F_c = {sf['eq27_residual_N']:.3g} N",
-                        f"Kp e + Kd e' + F_c = 0 within {100 * TOL['eq27_rel']:.0f} % of Kp e", ok,
+                        "Kp e + Kd e' + F_c = 0", ok, tol=f"{100 * TOL['eq27_rel']:.0f} % of Kp e", why=
                         "" if ok else ("with the disturbances on, the balance at rest is Eq. 39's, "
                                        "Kp e + F_c = -M_des H~^-1 Q~_dist, not Eq. 27's" if bool(rd.truth["disturbance_active"][-1])
                                        else "the object does not show the designed stiffness against the wall")))
     else:
         rows.append(Row(c.name, "steady contact force = Kp e (Eq. 27 at rest)", "not in contact at the end",
-                        "in contact", False, "no steady contact to measure"))
+                        "in contact", False, "no steady contact to measure", tol="-"))
     # 7-11. designed impedance per subsystem
     des = ra.designed_impedance(c.m_des, c.kp, c.kd)
     fits = ra.impedance_fits(rd)
@@ -190,10 +238,11 @@ def case_rows(c: Case) -> list[Row]:
     for g, names in groups.items():
         cand = [(n, fits[n]) for n in names if fits.get(n) and fits[n]["rel_se_omega"] is not None
                 and fits[n]["rel_se_zeta"] is not None]
-        exp = f"omega_n = {des['omega_n_rad_per_s']:.3f} rad/s, zeta = {des['zeta']:.3f} (± {100 * TOL['impedance_rel']:.0f} %)"
+        exp = f"omega_n = {des['omega_n_rad_per_s']:.3f} rad/s, zeta = {des['zeta']:.3f}"
+        itol = f"± {100 * TOL['impedance_rel']:.0f} %, fit s.e. <= {100 * TOL['impedance_rel_se']:.0f} %"
         if not cand:
             rows.append(Row(c.name, f"designed impedance: {g}", "no free-response window (contact, saturation)",
-                            exp, False, "no window without contact and saturation excites this subsystem"))
+                            exp, False, "no window without contact and saturation excites this subsystem", tol=itol))
             continue
         n, f = min(cand, key=lambda nf: nf[1]["rel_se_omega"] + nf[1]["rel_se_zeta"])
         ew = f["omega_n_rad_per_s"] / des["omega_n_rad_per_s"] - 1
@@ -205,12 +254,16 @@ def case_rows(c: Case) -> list[Row]:
             why = "the free-response window does not determine both parameters (weak excitation of one mode)"
         elif not ok:
             why = "the fitted impedance differs from the designed one"
+            if g == "antenna":
+                why = (f"the antenna starts at rest at its desired angle (a constant); its error, at most "
+                       f"{float(np.max(np.abs(rd.task_err[:, 7]))):.2g} rad, is driven only through the coupling "
+                       "with the other blocks, so the window holds a forced response, not Eq. 27's free one")
         others = ", ".join(f"{m}: {fits[m]['omega_n_rad_per_s']:.2f}/{fits[m]['zeta']:.3f}" for m, _ in cand if m != n)
         rows.append(Row(c.name, f"designed impedance: {g}",
                         f"{n}: omega_n = {f['omega_n_rad_per_s']:.3f} ({100 * ew:+.2f} %), zeta = {f['zeta']:.3f} "
                         f"({100 * ez:+.2f} %), window {f['t0_s']:.3f}-{f['t1_s']:.3f} s, rel. s.e. "
                         f"{100 * max(f['rel_se_omega'], f['rel_se_zeta']):.2f} %" + (f"; others {others}" if others else ""),
-                        exp, ok, why))
+                        exp, ok, why, tol=itol))
     # 12. orientation error
     to, eo, src = ra.orientation_error(rd)
     os_ = ra.orientation_stats(to, eo, tc)
@@ -219,8 +272,12 @@ def case_rows(c: Case) -> list[Row]:
     rows.append(Row(c.name, "orientation error grows until contact, then converges to a limited value",
                     f"{_f(os_['initial'])} -> {_f(os_['at_contact'])} rad at contact -> final {_f(os_['final'])} rad, "
                     f"drift {_f(os_['final_drift_rad_per_s'])} rad/s ({src})",
-                    f"grows from 0; final drift <= {TOL['orientation_drift_rad_per_s']} rad/s", grows and conv,
-                    "" if grows and conv else ("does not grow before contact" if not grows else "still drifting at the end")))
+                    "grows from 0 until contact, then converges", grows and conv,
+                    "" if grows and conv else ("does not grow before contact" if not grows else (sat_why or (
+                        "still drifting at the end: with pivoted grasps the object is a strut compressed between "
+                        "end-effector 1 and the wall, held in orientation only by the end-effectors' y stiffness; "
+                        "see the chain of evidence"))),
+                    tol=f"final drift <= {TOL['orientation_drift_rad_per_s']} rad/s"))
     return rows
 
 
@@ -251,7 +308,7 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
                         f"(x {de[n]['peak_delta'][0] * 1e3:.3f}, y {de[n]['peak_delta'][1] * 1e3:.3f} mm)"
                         + (f"; against undisturbed twin {TWIN[n]}: {de[n]['peak_twin_norm'] * 1e3:.3f} mm"
                            if "peak_twin_norm" in de[n] else ""),
-                        "proportional to M_des (Eq. 39)", None))
+                        "proportional to M_des (Eq. 39)", None, tol="-"))
     extra["disturbance"] = de
     if all(n in de for n in FIG5):
         a, b = cases[FIG5[0]], cases[FIG5[1]]
@@ -259,7 +316,7 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
         got = de[FIG5[0]]["peak_delta_norm"] / de[FIG5[1]]["peak_delta_norm"]
         ok = abs(got - want) <= TOL["ratio_abs"]
         rows.append(Row("fig5 0.15 vs 1.0", "disturbance-driven error ratio (Eq. 39)",
-                        f"{got:.4f}", f"M_des ratio {want:.4f} ± {TOL['ratio_abs']}", ok,
+                        f"{got:.4f}", f"M_des ratio {want:.4f}", ok, tol=f"± {TOL['ratio_abs']}", why=
                         "" if ok else "the error does not scale with M_des: saturation of the base actuators "
                         "during the disturbance, or a different configuration (H~) between the runs, breaks Eq. 39's "
                         "proportionality"))
@@ -271,17 +328,18 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
         ok = all(ma < mb for _, ma, mb in smaller)
         rows.append(Row("fig5 0.15 vs 1.0", "smaller M_des, smaller errors under disturbance (before contact)",
                         "; ".join(f"{lab} {ma * 1e3:.2f} vs {mb * 1e3:.2f} mm" for lab, ma, mb in smaller),
-                        "each 0.15 < 1.0", ok, "" if ok else "a subsystem's error is not smaller with the smaller M_des"))
+                        "each 0.15 < 1.0", ok, "" if ok else "a subsystem's error is not smaller with the smaller M_des",
+                        tol="strict"))
     if all(n in cases for n in FIG4):
         ys = [_pre_contact_max(cases[n], cases[n].rd.obj_err[:, 1]) for n in FIG4]
         rs = [_pre_contact_max(cases[n], cases[n].rd.obj_err_rate) for n in FIG4]
         ok = ys[0] >= ys[1] >= ys[2]
         rows.append(Row("fig4 1 / 0.5 / 0.2", "decreasing M_des keeps the y error closer to zero before contact",
                         " / ".join(f"{y * 1e3:.3f}" for y in ys) + " mm", "non-increasing", ok,
-                        "" if ok else "the y error does not decrease with M_des"))
+                        "" if ok else "the y error does not decrease with M_des", tol="-"))
         ok = rs[0] >= rs[1] >= rs[2]
         rows.append(Row("fig4 1 / 0.5 / 0.2", "decreasing M_des gives smaller error rates (smoother tracking)",
-                        " / ".join(f"{r:.4f}" for r in rs) + " m/s (max before contact)", "non-increasing", ok,
+                        " / ".join(f"{r:.4f}" for r in rs) + " m/s (max before contact)", "non-increasing", ok, tol="-", why=
                         "" if ok else "the error rates do not decrease with M_des (the start-up transient, "
                         "limited by actuator saturation, dominates the maximum)"))
     return rows, extra
@@ -291,32 +349,210 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
 # Figures
 # ---------------------------------------------------------------------------------------------
 
-def paper_figure(cases: dict[str, Case], names, titles, out: Path, suptitle: str) -> Path:
+READING_STYLE = {"verbatim": "the paper's limits", "unsaturated": "every limit lifted"}
+
+
+def _robust_ylim(ax, series, t_view: float, pad: float = 0.15):
+    """y limits from the samples with t <= t_view of every (t, y) in ``series`` (so the
+    approach and the contact stay readable when a case diverges later); returns True when
+    some later sample falls outside (the panel then says so)."""
+    lo, hi, off = np.inf, -np.inf, False
+    for t, y in series:
+        t = np.asarray(t, float)
+        y = np.asarray(y, float)
+        m = t <= t_view
+        if m.any():
+            lo, hi = min(lo, float(np.nanmin(y[m]))), max(hi, float(np.nanmax(y[m])))
+    if not np.isfinite(lo):
+        return False
+    span = max(hi - lo, 1e-6)
+    lo, hi = lo - pad * span, hi + pad * span
+    for t, y in series:
+        y = np.asarray(y, float)
+        if np.any(y < lo) or np.any(y > hi):
+            off = True
+    ax.set_ylim(lo, hi)
+    return off
+
+
+def _panels(col, c: Case, t_view: float, first: bool, ylims=None):
+    """Rows a) object position error x, y; b) error rates; c) orientation error (plant truth);
+    d) base and end-effector position errors X~ - the paper's Figs. 4 and 5."""
+    rd, tc = c.rd, c.contact["time_s"]
+    t = rd.t
+    data = [[(t, rd.obj_err[:, 0]), (t, rd.obj_err[:, 1])],
+            [(t, rd.obj_err_rate[:, 0]), (t, rd.obj_err_rate[:, 1])], None, None]
+    col[0].plot(t, rd.obj_err[:, 0], lw=0.9, label="e_x")
+    col[0].plot(t, rd.obj_err[:, 1], lw=0.9, label="e_y")
+    col[1].plot(t, rd.obj_err_rate[:, 0], lw=0.9, label="de_x/dt")
+    col[1].plot(t, rd.obj_err_rate[:, 1], lw=0.9, label="de_y/dt")
+    to, eo, _ = ra.orientation_error(rd)
+    col[2].plot(to, eo, lw=0.9, color="C2", label="theta_des - theta")
+    data[2] = [(to, eo)]
+    d = []
+    for i, lab in ((0, "x0"), (1, "y0"), (3, "xE1"), (4, "yE1"), (5, "xE2"), (6, "yE2")):
+        col[3].plot(t, rd.task_err[:, i], lw=0.8, label=lab)
+        d.append((t, rd.task_err[:, i]))
+    data[3] = d
+    labels = ("a) object position error [m]", "b) error rate [m/s]", "c) orientation error [rad]",
+              "d) base / EE errors [m]")
+    for k, ax in enumerate(col):
+        if ylims is not None:
+            ax.set_ylim(*ylims[k])
+            off = any(np.any((np.asarray(y) < ylims[k][0]) | (np.asarray(y) > ylims[k][1])) for _, y in data[k])
+        else:
+            off = _robust_ylim(ax, data[k], t_view)
+        if tc is not None:
+            ax.axvline(tc, color="k", lw=0.8, ls=":")
+        if off:
+            ax.text(0.99, 0.03, "off scale later", transform=ax.transAxes, ha="right", va="bottom",
+                    fontsize=7, color="C3")
+        ax.grid(True, lw=0.3)
+        if first:
+            ax.set_ylabel(labels[k], fontsize=8)
+        ax.legend(fontsize=6, loc="upper right", ncol=2)
+    col[-1].set_xlabel("t [s]")
+    return [ax.get_ylim() for ax in col]
+
+
+def paper_figure(readings: dict[str, dict[str, Case]], names, titles, out: Path, suptitle: str) -> Path:
+    """One column pair per case: each reading's run (verbatim, unsaturated) side by side, rows
+    a)-d) as in the paper; dotted line: contact (|F| > 1 N). Each pair shares the y scale of
+    its unsaturated run (which does not diverge), or of the first 10 s without one, so the
+    approach and the contact stay readable and a divergence goes off scale (marked)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from plot_run import error_panels
 
-    fig, axs = plt.subplots(4, len(names), figsize=(5.2 * len(names), 11), sharex=True, squeeze=False)
+    rnames = [r for r in ("verbatim", "unsaturated") if r in readings] or list(readings)
+    ncol = len(names) * len(rnames)
+    fig, axs = plt.subplots(4, ncol, figsize=(3.3 * ncol, 10.5), sharex=True, squeeze=False)
     for j, (n, ti) in enumerate(zip(names, titles)):
-        col = axs[:, j]
-        if n not in cases:
-            col[0].set_title(f"{ti}: run missing")
-            continue
-        c = cases[n]
-        error_panels(col[:3], c.rd, c.contact["time_s"], title=ti, subsystems=False)
-        for i in (0, 1, 3, 4, 5, 6):
-            col[3].plot(c.rd.t, c.rd.task_err[:, i], lw=0.8, label=ra.TASK_NAMES[i])
-        col[3].set_ylabel("base / EE errors X~ [m]")
-        col[3].set_xlabel("t [s]")
-        col[3].grid(True, lw=0.3)
-        col[3].legend(fontsize=6, ncol=3)
-        col[3].text(0.01, 0.92, "d)", transform=col[3].transAxes, fontsize=8, va="top")
-        if c.contact["time_s"] is not None:
-            col[3].axvline(c.contact["time_s"], color="0.5", lw=0.8, ls=":")
-    fig.suptitle(suptitle)
+        ylims = None
+        order = sorted(range(len(rnames)), key=lambda k: rnames[k] != "unsaturated")
+        for k in order:
+            r = rnames[k]
+            col = axs[:, j * len(rnames) + k]
+            c = readings[r].get(n)
+            head = f"{ti}\n{r} ({READING_STYLE.get(r, r)})"
+            if c is None:
+                col[0].set_title(head + ": run missing", fontsize=8)
+                continue
+            tc = c.contact["time_s"]
+            col[0].set_title(head + (f"\ncontact {tc:.2f} s" if tc is not None else "\nno contact"), fontsize=8)
+            lims = _panels(col, c, t_view=np.inf if r == "unsaturated" else 10.0, first=(j == 0 and k == 0),
+                           ylims=ylims)
+            if ylims is None:
+                ylims = lims
+    fig.suptitle(suptitle, fontsize=10)
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def _configs(c: Case, times):
+    """System configurations (plant_sim.kinematics) at the truth samples nearest to ``times``."""
+    from plant_sim import kinematics
+
+    tr = c.rd.truth
+    out = []
+    for t in times:
+        i = int(np.clip(np.searchsorted(tr["t"], t), 0, len(tr["t"]) - 1))
+        q = np.asarray(tr["q"][i], float)
+        th = float(tr["object_angle_rad"][i])
+        g = kinematics.configuration(c.scn.appendages, c.scn.base, c.scn.object, (q[0], q[1]), q[2], q[3:], th)
+        out.append((float(tr["t"][i]), g, np.asarray(tr["object_position_m"][i], float), th))
+    return out
+
+
+def _draw_config(ax, c: Case, t, g, obj, th, alpha=1.0, label=True):
+    import matplotlib.patches as mp
+
+    b, psi = g.base_position, g.base_angle
+    h = 0.5   # half side of the drawn base (mount radius 0.5 m)
+    R = np.array([[np.cos(psi), -np.sin(psi)], [np.sin(psi), np.cos(psi)]])
+    sq = (R @ np.array([[-h, -h], [h, -h], [h, h], [-h, h]]).T).T + np.asarray(b)
+    ax.add_patch(mp.Polygon(sq, closed=True, fill=False, lw=1.2, color="C0", alpha=alpha))
+    for js, tip in zip(g.joints, g.tips):
+        pts = np.array(list(js) + [tip])
+        ax.plot(pts[:, 0], pts[:, 1], "-o", color="C1", lw=1.5, ms=2.5, alpha=alpha)
+    u = np.array([np.cos(th), np.sin(th)])
+    ge = c.scn.object.grasp_offset_m
+    p1, p2 = obj - ge[0] * u, obj + ge[1] * u
+    ax.plot([p1[0], p2[0]], [p1[1], p2[1]], "-", color="C3", lw=3.0, alpha=alpha)
+    ax.plot(*obj, "o", color="C3", ms=3, alpha=alpha)
+    if label:
+        ax.annotate(f"{t:.1f} s", xy=(b[0], b[1] - 0.75), ha="center", fontsize=7, alpha=alpha)
+
+
+def maneuver_figure(c: Case, out: Path, times=(0.0, 3.0, 6.0, 7.5, 12.0, 20.0), title: str = "") -> Path:
+    """The maneuver in the x-y plane from the telemetry log (plant truth): one panel per
+    instant with the base (square), the links (joints as dots), the object (red bar between
+    its grasp points), the wall, and the base and object CM paths so far."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tmax = float(c.rd.truth["t"][-1])
+    cfgs = _configs(c, sorted({min(t, tmax) for t in times}))
+    ncol = 3
+    nrow = (len(cfgs) + ncol - 1) // ncol
+    fig, axs = plt.subplots(nrow, ncol, figsize=(5.0 * ncol, 2.9 * nrow), squeeze=False, sharex=True, sharey=True)
+    tr = c.rd.truth
+    po, q = np.asarray(tr["object_position_m"]), np.asarray(tr["q"])
+    xw = c.scn.obstacle.x_m
+    for ax, (t, g, obj, th) in zip(axs.flat, cfgs):
+        m = tr["t"] <= t
+        ax.plot(po[m, 0], po[m, 1], lw=0.7, color="C3", ls="--")
+        ax.plot(q[m, 0], q[m, 1], lw=0.7, color="C0", ls="--")
+        _draw_config(ax, c, t, g, obj, th, label=False)
+        ax.axvline(xw, color="k", lw=2.5)
+        fc = tr["contact_force_N"][int(np.clip(np.searchsorted(tr["t"], t), 0, len(tr["t"]) - 1))][0]
+        ax.set_title(f"t = {t:.1f} s   psi0 = {g.base_angle:+.3f} rad   F_c,x = {fc:.1f} N", fontsize=8)
+        ax.set_aspect("equal")
+        ax.set_xlim(-1.6, xw + 0.4)
+        ax.set_ylim(-1.5, 1.5)
+        ax.grid(True, lw=0.3)
+    for ax in list(axs.flat)[len(cfgs):]:
+        ax.axis("off")
+    for ax in axs[-1]:
+        ax.set_xlabel("x [m]")
+    for ax in axs[:, 0]:
+        ax.set_ylabel("y [m]")
+    fig.suptitle(title or f"{c.scenario}: the maneuver from the telemetry log (plant truth). Blue: base and its CM "
+                 "path; orange: arms and antenna; red: object and its CM path; black: the wall", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def maneuver_animation(c: Case, out: Path, step_s: float = 0.25, fps: int = 12) -> Path:
+    """GIF of the maneuver (matplotlib PillowWriter), one frame per ``step_s`` of plant time."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import PillowWriter
+
+    tmax = float(c.rd.truth["t"][-1])
+    cfgs = _configs(c, np.arange(0.0, tmax + 1e-9, step_s))
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    xw = c.scn.obstacle.x_m
+    w = PillowWriter(fps=fps)
+    with w.saving(fig, str(out), dpi=70):
+        for t, g, obj, th in cfgs:
+            ax.clear()
+            _draw_config(ax, c, t, g, obj, th, label=False)
+            ax.axvline(xw, color="k", lw=2)
+            ax.set_aspect("equal")
+            ax.set_xlim(-1.6, xw + 0.4)
+            ax.set_ylim(-1.5, 1.5)
+            ax.grid(True, lw=0.3)
+            f = c.rd.truth["contact_force_N"][int(np.clip(np.searchsorted(c.rd.truth["t"], t), 0,
+                                                          len(c.rd.truth["t"]) - 1))]
+            ax.set_title(f"{c.scenario}  t = {t:5.2f} s  F_c,x = {f[0]:7.1f} N", fontsize=9)
+            w.grab_frame()
     plt.close(fig)
     return out
 
@@ -353,54 +589,282 @@ METHOD = """\
 """
 
 
-def write_report(root: Path, cases: dict[str, Case], missing: list[str], rows: list[Row], xrows: list[Row]) -> Path:
-    L = ["# Paper Sec. 4 reproduced: claims and measured figures", "",
-         f"Runs: `{root}`. Cases: " + ", ".join(f"`{n}` ({cases[n].path.name}, M_des {cases[n].m_des:g})"
-                                                 for n in CASES if n in cases) + ".", ""]
-    if missing:
-        L += [f"**Missing runs: {', '.join(missing)}** (no folder with telemetry.lcmlog for them).", ""]
-    L += ["Figures: `fig4.png` (M_des 1, 0.5, 0.2; no disturbance), `fig5.png` (M_des 0.15, 1.0; with disturbances).",
-          "", "## Actuator authority", "",
-          "The scenario is the paper's, verbatim: base thrust 100 N per axis, base torque 20 N m. "
-          "Share of control cycles whose command was clipped, from the controller status "
-          "(`saturation_mask`); after contact the wall force acts ~0.43 m from the base CM and "
-          "holding it needs base torque, and the Fig. 5 base disturbance alone is 50 N m "
-          "(see firmware/core/README.md, \"Departures from the paper and why\").", "",
-          "| case | base torque clipped (whole run) | ... after contact | thrust clipped (whole run) |",
-          "|---|---|---|---|"]
-    for n in CASES:
-        if n not in cases:
-            continue
-        rd, tc = cases[n].rd, cases[n].contact.get("time_s")
-        sat = rd.sat_ctrl
-        tq = (sat & 0b100) != 0
-        th = (sat & 0b011) != 0
-        after = rd.t >= tc if tc is not None else np.zeros_like(tq)
-        share_after = f"{100 * tq[after].mean():.1f} %" if after.any() else "no contact"
-        L.append(f"| {n} | {100 * tq.mean():.1f} % | {share_after} | {100 * th.mean():.1f} % |")
-    L += ["", "## Case by case", "", "| case | claim | measured | expected | verdict |", "|---|---|---|---|---|"]
-    esc = lambda s: str(s).replace("|", "\\|")  # noqa: E731
-    for r in rows:
-        L.append(f"| {r.case} | {esc(r.claim)} | {esc(r.measured)} | {esc(r.expected)} | {r.verdict} |")
-    L += ["", "## Across cases", "", "| cases | claim | measured | expected | verdict |", "|---|---|---|---|---|"]
-    for r in xrows:
-        L.append(f"| {r.case} | {esc(r.claim)} | {esc(r.measured)} | {esc(r.expected)} | {r.verdict} |")
-    dep = [r for r in rows + xrows if r.ok is False]
-    L += ["", "## Where the reproduction departs, and why", ""]
+def _esc(s) -> str:
+    return str(s).replace("|", "\\|")
+
+
+def reading_rows(cases: dict[str, Case]) -> tuple[list[Row], list[Row], dict]:
+    rows = [r for n in CASES if n in cases for r in case_rows(cases[n])]
+    xrows, extra = cross_rows(cases)
+    return rows, xrows, extra
+
+
+def counts(rows: list[Row]) -> dict:
+    return {"PASS": sum(r.ok is True for r in rows), "DEPART": sum(r.ok is False for r in rows),
+            "n/a": sum(r.ok is None for r in rows)}
+
+
+def headline(all_rows: dict[str, list[Row]]) -> str:
+    return "; ".join(f"{r}: PASS {c['PASS']}, DEPART {c['DEPART']}" for r, c in
+                     ((r, counts(rows)) for r, rows in all_rows.items()))
+
+
+def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
+    """One row per (case, claim): expected and tolerance once, then measured and verdict per reading."""
+    rnames = list(all_rows)
+    keys: list[tuple[str, str]] = []
+    by: dict[tuple[str, str], dict[str, Row]] = {}
+    for r in rnames:
+        for row in all_rows[r]:
+            k = (row.case, row.claim)
+            if k not in by:
+                keys.append(k)
+                by[k] = {}
+            by[k][r] = row
+    L = ["| case | claim | expected | tolerance | " + " | ".join(f"{r}: measured | {r}: verdict" for r in rnames) + " |",
+         "|---|---|---|---|" + "---|---|" * len(rnames)]
+    for k in keys:
+        any_row = next(iter(by[k].values()))
+        cells = []
+        for r in rnames:
+            row = by[k].get(r)
+            cells += [_esc(row.measured), row.verdict] if row else ["(no run)", "-"]
+        L.append(f"| {_esc(k[0])} | {_esc(k[1])} | {_esc(any_row.expected)} | {_esc(any_row.tol)} | " + " | ".join(cells) + " |")
+    return L
+
+
+def departures(rows: list[Row]) -> list[str]:
+    dep = [r for r in rows if r.ok is False]
     if not dep:
-        L.append("Every claim checked holds within the stated tolerances.")
-    else:
-        by: dict[str, list[Row]] = {}
-        for r in dep:
-            by.setdefault(r.claim, []).append(r)
-        for claim, rs in by.items():
-            # one clause per reason, naming the cases it explains (cases differ: with and
-            # without disturbances)
-            cases_of: dict[str, list[str]] = {}
-            for r in rs:
-                cases_of.setdefault(r.why or "see the table", []).append(r.case)
-            parts = [f"{why} ({', '.join(cs)})" for why, cs in cases_of.items()]
-            L.append(f"- **{claim}**: " + "; ".join(parts) + ".")
+        return ["Every claim checked holds within the stated tolerances."]
+    by: dict[str, list[Row]] = {}
+    for r in dep:
+        by.setdefault(r.claim, []).append(r)
+    L = []
+    for claim, rs in by.items():
+        cases_of: dict[str, list[str]] = {}
+        for r in rs:
+            cases_of.setdefault(r.why or "see the table", []).append(r.case)
+        L.append(f"- **{claim}**: " + "; ".join(f"{why} ({', '.join(cs)})" for why, cs in cases_of.items()) + ".")
+    return L
+
+
+def saturation_lines(readings: dict[str, dict[str, Case]]) -> list[str]:
+    L = ["| reading | case | limits (thrust / base torque / joints) | base torque clipped (run) | ... after contact "
+         "| thrust clipped | joints clipped |", "|---|---|---|---|---|---|---|"]
+    for r, cases in readings.items():
+        for n in CASES:
+            if n not in cases:
+                continue
+            c = cases[n]
+            rd, tc = c.rd, c.contact.get("time_s")
+            sat = rd.sat_ctrl
+            tq, th, jt = (sat & 0b100) != 0, (sat & 0b011) != 0, (sat >> 3) != 0
+            after = rd.t >= tc if tc is not None else np.zeros_like(tq)
+            share_after = f"{100 * tq[after].mean():.1f} %" if after.any() else "no contact"
+            lim = (f"{c.scn.base.thrust_limit_N[0]:g} N / {c.scn.base.torque_limit_Nm:g} N m / "
+                   f"{max(x for a in c.scn.appendages for x in a.joint_torque_limit_Nm):g} N m")
+            L.append(f"| {r} | {n} | {lim} | {100 * tq.mean():.1f} % | {share_after} | {100 * th.mean():.1f} % "
+                     f"| {100 * jt.mean():.1f} % |")
+    return L
+
+
+#: governor targets (with the paper's limits, Fig. 4 cases)
+GOV = {"object_band_m": 0.05, "attitude_rad": 0.2, "torque_sat_share": 0.05, "identity": 1e-9}
+
+
+def governor_metrics(c: Case) -> dict:
+    rd, tr, tc = c.rd, c.rd.truth, c.contact["time_s"]
+    psi = np.asarray(tr["q"])[:, 2]
+    out = {"contact_s": tc, "in_contact_end": bool(tr["in_contact"][-1]),
+           "max_attitude_rad": float(np.max(np.abs(psi)))}
+    edge = c.scn.object.grasp_offset_m[1]
+    rest_x = c.scn.obstacle.x_m - edge
+    po = np.asarray(tr["object_position_m"], float)
+    if tc is not None:
+        m = tr["t"] >= tc
+        y_des = c.scn.trajectory.object_start_m[1] + c.scn.trajectory.object_travel_m[1]
+        out["max_off_wall_m"] = float(np.max(rest_x - po[m, 0]))
+        out["max_abs_y_err_m"] = float(np.max(np.abs(po[m, 1] - y_des)))
+        ma = rd.t >= tc
+        out["torque_sat_share_after"] = float(np.mean((rd.sat_ctrl[ma] & 0b100) != 0)) if ma.any() else None
+        fc = np.asarray(tr["contact_force_N"])[:, 0]
+        fin = tr["t"] >= tr["t"][-1] - ra.FINAL_WINDOW_S
+        out["final_force_N"] = float(np.mean(fc[fin]))
+    return out
+
+
+def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[list[str], dict]:
+    runs = scan_runs(root / "governor")
+    if not runs:
+        return [], {}
+    L = ["## Beyond the paper: the authority governor", "",
+         "`controller.authority_governor = true` (firmware/core/include/mic/governor.hpp): the demanded "
+         "object force Kp e is bounded by share x min(base torque limit / measured lever, thrust limit), "
+         "share 0.5, with anti-windup while the base torque saturates. Runs with the paper's limits. "
+         f"Targets (Fig. 4): contact held to the end; after contact the object within {GOV['object_band_m']} m "
+         f"of its rest position on the wall (x) and of y_des (y); base attitude within {GOV['attitude_rad']} rad; "
+         f"base torque clipped in < {100 * GOV['torque_sat_share']:.0f} % of the cycles after contact.", "",
+         "| scenario | contact | in contact at end | off the wall max | abs y error max | max abs attitude "
+         "| base torque clipped after contact | final F_c,x | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+    res = {}
+    for scn, d in runs.items():
+        if scn.endswith("_unsat_gov"):
+            continue
+        c = load_case(base_case(scn), d, scn)
+        g = governor_metrics(c)
+        ok = None
+        if g["contact_s"] is not None:
+            ok = (g["in_contact_end"] and g["max_off_wall_m"] <= GOV["object_band_m"]
+                  and g["max_abs_y_err_m"] <= GOV["object_band_m"] and g["max_attitude_rad"] <= GOV["attitude_rad"]
+                  and g["torque_sat_share_after"] < GOV["torque_sat_share"])
+        else:
+            ok = False
+        target = c.name in FIG4
+        res[scn] = dict(g, ok=ok, target=target)
+        L.append(f"| {scn} | {_f(g['contact_s'], '.3f')} s | {g['in_contact_end']} | {_f(g.get('max_off_wall_m'), '.4f')} m "
+                 f"| {_f(g.get('max_abs_y_err_m'), '.4f')} m | {g['max_attitude_rad']:.4f} rad "
+                 f"| {_f(None if g.get('torque_sat_share_after') is None else 100 * g['torque_sat_share_after'], '.2f')} % "
+                 f"| {_f(g.get('final_force_N'), '.2f')} N | {('PASS' if ok else 'DEPART') if target else ('(no target) ' + ('meets' if ok else 'misses'))} |")
+    # identity where no limit binds
+    u = readings.get("unsaturated", {}).get("fig4_mdes_1")
+    if "fig4_mdes_1_unsat_gov" in runs and u is not None:
+        g = ra.extract(lcmlog.read(runs["fig4_mdes_1_unsat_gov"] / "telemetry.lcmlog"))
+        n = min(len(g.t), len(u.rd.t))
+        diffs = {k: float(np.max(np.abs(np.asarray(getattr(g, k))[:n] - np.asarray(getattr(u.rd, k))[:n])))
+                 for k in ("obj_err", "task_err", "task_err_rate", "fc_est")}
+        for k in ("base_force_N", "base_torque_Nm", "joint_torque_Nm"):
+            diffs[k] = float(np.max(np.abs(np.asarray(g.cmd[k])[:n] - np.asarray(u.rd.cmd[k])[:n])))
+        worst = max(diffs.values())
+        ok = worst <= GOV["identity"] and len(g.t) == len(u.rd.t)
+        res["identity"] = {"max_abs_diff": worst, "ok": ok, "rows": n}
+        L += ["", f"Where no limit binds the governor changes nothing: fig4_mdes_1_unsat_gov against fig4_mdes_1_unsat, "
+              f"largest difference over errors, rates, contact estimate and commands in {n} status rows: "
+              f"**{worst:.3g}** (target <= {GOV['identity']:g}): **{'PASS' if ok else 'DEPART'}**."]
+    L += ["", "Default: off (`scenarios/base.toml`). The scenarios are the paper's law, and the paper's verbatim "
+          "reading must stay the paper's; a user who wants a robot that respects its actuators switches it on "
+          "(`*_gov`). Where no limit binds the two are the same run (above), so the choice only matters where "
+          "the paper's own limits cannot hold its maneuver.", ""]
+    return L, res
+
+
+def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: float = 0.2) -> tuple[list[str], dict]:
+    L = ["## Fig. 5 with the paper's limits: what the system can still do", ""]
+    res: dict = {}
+    v = readings.get("verbatim", {})
+    L += [f"The 50 N m base disturbance exceeds the 20 N m base torque. Time from the disturbance onset until "
+          f"the base attitude first exceeds {att_limit} rad, and until the object error first exceeds 5 cm:", "",
+          "| case | onset | attitude > 0.2 rad after | object error > 5 cm after | max abs attitude |", "|---|---|---|---|---|"]
+    for n in FIG5:
+        c = v.get(n)
+        if c is None:
+            continue
+        tr = c.rd.truth
+        on = np.flatnonzero(tr["disturbance_active"])
+        if on.size == 0:
+            continue
+        t_on = float(tr["t"][on[0]])
+        psi = np.abs(np.asarray(tr["q"])[:, 2])
+        k = np.flatnonzero((psi > att_limit) & (tr["t"] >= t_on))
+        t_att = float(tr["t"][k[0]] - t_on) if k.size else None
+        e = np.linalg.norm(c.rd.obj_err, axis=1)
+        k2 = np.flatnonzero((e > 0.05) & (c.rd.t >= t_on))
+        t_e = float(c.rd.t[k2[0]] - t_on) if k2.size else None
+        res[n] = {"onset_s": t_on, "attitude_limit_after_s": t_att, "object_5cm_after_s": t_e}
+        L.append(f"| {n} | {t_on:.3f} s | {_f(t_att, '.3f')} s | {_f(t_e, '.3f')} s | {float(psi.max()):.3f} rad |")
+    sweep = scan_runs(root / "sweep")
+    if sweep:
+        u_rows = []
+        if readings.get("unsaturated"):
+            ur, ux, _ = reading_rows({n: c for n, c in readings["unsaturated"].items() if n in FIG5})
+            u_rows = ur + ux
+        u_pass = {(r.case, r.claim) for r in u_rows if r.ok}
+        L += ["", "Base torque sweep (every other limit the paper's). A Fig. 5 claim *holds at T* when it passes "
+              "as it does in the unsaturated reading (claims that depart there for other causes are not asked of "
+              "the sweep):", "", "| base torque limit | claims held / asked | departing |", "|---|---|---|"]
+        torques = sorted({int(s.rsplit("_tq", 1)[1]) for s in sweep if "_tq" in s})
+        t_min = None
+        for T in torques:
+            cs = {}
+            for s_, d in sweep.items():
+                if s_.endswith(f"_tq{T}"):
+                    cs[base_case(s_)] = load_case(base_case(s_), d, s_)
+            r_, x_, _ = reading_rows(cs)
+            asked = [r for r in r_ + x_ if (r.case, r.claim) in u_pass]
+            held = [r for r in asked if r.ok]
+            miss = [f"{r.case}: {r.claim}" for r in asked if not r.ok]
+            res.setdefault("sweep", {})[T] = {"held": len(held), "asked": len(asked), "departing": miss}
+            if asked and len(held) == len(asked) and t_min is None:
+                t_min = T
+            L.append(f"| {T} N m | {len(held)} / {len(asked)} | {_esc('; '.join(miss)) or '-'} |")
+        res["min_torque_Nm"] = t_min
+        L += ["", f"Smallest base torque in the sweep at which every asked Fig. 5 claim holds: "
+              f"**{str(t_min) + ' N m' if t_min else 'none of ' + ', '.join(f'{t} N m' for t in torques)}**."]
+    return L + [""], res
+
+
+def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
+    runs = scan_runs(root / "trace")
+    if not runs:
+        return [], {}
+    dep = {(r.case, r.claim): r for r in unsat_rows if r.ok is False}
+    L = ["## Chain of evidence: departures of the unsaturated reading", "",
+         "Each experiment removes one suspected cause from the unsaturated case (its scenario file says "
+         "what it changes) and re-measures the claims that departed there.", "",
+         "| experiment (scenario) | what it removes | case | claim | unsaturated | experiment | verdict |",
+         "|---|---|---|---|---|---|---|"]
+    res = {}
+    for scn, d in runs.items():
+        c = load_case(base_case(scn), d, scn)
+        rows = case_rows(c)
+        for r in rows:
+            k = (r.case, r.claim)
+            if k in dep:
+                res.setdefault(scn, {})[r.claim] = r.verdict
+                L.append(f"| {scn} | {_esc(c.scn.description)} | {r.case} | {_esc(r.claim)} | "
+                         f"{_esc(dep[k].measured)} (DEPART) | {_esc(r.measured)} | {r.verdict} |")
+    L.append("")
+    for scn, v in res.items():
+        passed = [k for k, x in v.items() if x == "PASS"]
+        L.append(f"- `{scn}`: " + (f"with the cause removed, {len(passed)} of {len(v)} traced claims pass "
+                                   f"({'; '.join(passed) or '-'})" if v else "no departing claim of its case to trace")
+                 + (": the cause is confirmed for those." if passed else ": the cause is not confirmed."))
+    rest = sorted({k[1] for k in dep} - {cl for v in res.values() for cl in v if v[cl] == "PASS"})
+    if rest:
+        L.append("- Not traced to a cause by an experiment that then passes: " + "; ".join(rest) + " (see the "
+                 "departures of the unsaturated reading for the reading of each).")
+    return L + [""], res
+
+
+def write_report(root: Path, readings: dict[str, dict[str, Case]], missing: dict[str, list[str]],
+                 all_rows: dict[str, list[Row]], sections: list[list[str]]) -> Path:
+    L = ["# Paper Sec. 4 reproduced: claims and measured figures, in both readings", "",
+         f"**Headline: {headline(all_rows)}** (n/a rows are figures without a verdict).", "",
+         f"Runs: `{root}`. Readings: " + "; ".join(
+             f"**{r}** ({READING_STYLE.get(r, r)}): " + ", ".join(f"`{c.scenario}`" for n in CASES if (c := cs.get(n)))
+             for r, cs in readings.items()) + ".", ""]
+    for r, m in missing.items():
+        if m:
+            L += [f"**Missing runs ({r}): {', '.join(m)}** (no folder with telemetry.lcmlog for them).", ""]
+    L += ["Why two readings: the paper's printed limits (base thrust 100 N, base torque 20 N m, joints 70 N m) "
+          "cannot hold its own maneuver: holding the contact force (~92 N at ~0.43 m from the base CM) needs "
+          "~40 N m of base torque, and the Fig. 5 base disturbance alone is 50 N m; the paper's figures show "
+          "neither the divergence nor any saturation, so its results imply actuators that do not saturate. "
+          "The unsaturated reading lifts every limit: base thrust and torque, joints, and the bus encoding "
+          "range (CMD_ACTUATORS in mic.dbc carries +-8388.607 N / N m; the controller clips there itself and "
+          "counts it). The saturation table below is the evidence: no clipping at all in the unsaturated reading.",
+          "", "Figures: `fig4.png`, `fig5.png` (each case: verbatim | unsaturated side by side), "
+          "`maneuver.png` and `maneuver.gif` (the unsaturated fig4_mdes_1 run), `maneuver_verbatim.png`.", "",
+          "## Actuator authority: share of control cycles clipped (controller saturation mask)", ""]
+    L += saturation_lines(readings)
+    L += ["", "## Claims of Sec. 4, both readings", ""]
+    L += claims_table(all_rows)
+    for r, rows in all_rows.items():
+        L += ["", f"## Where the {r} reading departs, and why", ""]
+        L += departures(rows)
+    L.append("")
+    for sec in sections:
+        L += sec
     L += ["", METHOD.format(se=100 * TOL["impedance_rel_se"]), "Tolerances: " +
           ", ".join(f"`{k}` = {v}" for k, v in TOL.items()) + "."]
     out = root / "report.md"
@@ -408,40 +872,77 @@ def write_report(root: Path, cases: dict[str, Case], missing: list[str], rows: l
     return out
 
 
-def run(root) -> dict:
+def load_readings(root: Path) -> tuple[dict[str, dict[str, Case]], dict[str, list[str]]]:
+    """{reading: {case: Case}}: root/verbatim and root/unsaturated when present, else root
+    itself as the one (verbatim) reading."""
+    dirs = {r: root / r for r in ("verbatim", "unsaturated") if (root / r).is_dir()}
+    if not dirs:
+        dirs = {"verbatim": root}
+    readings, missing = {}, {}
+    for r, d in dirs.items():
+        found = find_runs(d)
+        readings[r] = {n: load_case(n, p, scn) for n, (scn, p) in found.items()}
+        missing[r] = [n for n in CASES if n not in readings[r]]
+    return readings, missing
+
+
+def run(root, animation_step_s: float = 0.25) -> dict:
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"runs folder not found: {root}")
-    found = find_runs(root)
-    cases = {n: load_case(n, p) for n, p in found.items()}
-    missing = [n for n in CASES if n not in cases]
-    rows = [r for n in CASES if n in cases for r in case_rows(cases[n])]
-    xrows, extra = cross_rows(cases)
-    rep = write_report(root, cases, missing, rows, xrows)
-    f4 = paper_figure(cases, FIG4, ("a) M_des = diag(1)", "b) M_des = diag(0.5)", "c) M_des = diag(0.2)"),
-                      root / "fig4.png", "Fig. 4: no disturbance (rows: a position error, b rates, "
-                      "c orientation, d base/EE errors)")
-    f5 = paper_figure(cases, FIG5, ("M_des = diag(0.15)", "M_des = diag(1.0)"), root / "fig5.png",
-                      "Fig. 5: disturbances on the base and arm 2 (rows: a position error, b rates, "
-                      "c orientation, d base/EE errors)")
-    return {"report": rep, "figures": [f4, f5], "missing": missing, "rows": rows, "cross_rows": xrows,
-            "extra": extra}
+    readings, missing = load_readings(root)
+    all_rows, extras = {}, {}
+    for r, cases in readings.items():
+        rows, xrows, extra = reading_rows(cases)
+        all_rows[r] = rows + xrows
+        extras[r] = extra
+    sections, results = [], {}
+    gl, results["governor"] = governor_section(root, readings)
+    sections.append(gl)
+    fl, results["fig5"] = fig5_section(root, readings)
+    sections.append(fl)
+    tl, results["trace"] = trace_section(root, all_rows.get("unsaturated", []))
+    sections.append(tl)
+    rep = write_report(root, readings, missing, all_rows, sections)
+    f4 = paper_figure(readings, FIG4, ("M_des = diag(1)", "M_des = diag(0.5)", "M_des = diag(0.2)"),
+                      root / "fig4.png", "Fig. 4: no disturbance. Rows: a) object position error, b) error rates, "
+                      "c) orientation error, d) base and end-effector errors; dotted: contact")
+    f5 = paper_figure(readings, FIG5, ("M_des = diag(0.15)", "M_des = diag(1.0)"), root / "fig5.png",
+                      "Fig. 5: disturbances on the base and arm 2. Rows: a) object position error, b) error rates, "
+                      "c) orientation error, d) base and end-effector errors; dotted: contact")
+    figs = [f4, f5]
+    main_case = readings.get("unsaturated", {}).get("fig4_mdes_1") or readings.get("verbatim", {}).get("fig4_mdes_1")
+    if main_case is not None:
+        figs.append(maneuver_figure(main_case, root / "maneuver.png"))
+        figs.append(maneuver_animation(main_case, root / "maneuver.gif", step_s=animation_step_s))
+    vc = readings.get("verbatim", {}).get("fig4_mdes_1") if "unsaturated" in readings else None
+    if vc is not None:
+        figs.append(maneuver_figure(vc, root / "maneuver_verbatim.png"))
+    summary = {r: counts(rows) for r, rows in all_rows.items()}
+    (root / "report.json").write_text(json.dumps({"headline": summary, "results": results}, indent=2,
+                                                 default=lambda o: o.item() if hasattr(o, "item") else str(o)) + "\n")
+    return {"report": rep, "figures": figs, "missing": missing, "rows": all_rows, "headline": summary,
+            "results": results, "extra": extras}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("runs_root", help="folder with one run folder per case (e.g. runs/paper)")
+    ap.add_argument("runs_root", help="runs folder: RUNS/verbatim/<case>, RUNS/unsaturated/<case>, ... "
+                    "(or one folder per case: a single reading)")
+    ap.add_argument("--animation-step", type=float, default=0.25, help="plant time per GIF frame [s] (default 0.25)")
     a = ap.parse_args(argv)
     try:
-        r = run(a.runs_root)
+        r = run(a.runs_root, a.animation_step)
     except (FileNotFoundError, ValueError, KeyError) as e:
         print(f"paper_report: {e}", file=sys.stderr)
         return 1
     print(f"wrote {r['report']}")
     for f in r["figures"]:
         print(f"wrote {f}")
-    if r["missing"]:
-        print(f"paper_report: missing runs: {', '.join(r['missing'])}", file=sys.stderr)
+    print("headline: " + "; ".join(f"{k}: PASS {v['PASS']}, DEPART {v['DEPART']}" for k, v in r["headline"].items()))
+    miss = {k: v for k, v in r["missing"].items() if v}
+    if miss:
+        print("paper_report: missing runs: " + "; ".join(f"{k}: {', '.join(v)}" for k, v in miss.items()), file=sys.stderr)
         return 1
     return 0
 

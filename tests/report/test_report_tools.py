@@ -75,25 +75,33 @@ def _table_rows(md: str, header: str) -> list[list[str]]:
     return [[c.strip() for c in ln.strip("|").split(" | ")] for ln in rows]
 
 
+CLAIMS = "## Claims of Sec. 4, both readings"
+
+
 def test_paper_report_one_row_per_claim_per_case(synth_runs):
-    """report.md has exactly one row per claim per case, each with a verdict, the cross-case
-    rows (Eq. 39 ratio), a departures section, and fig4.png / fig5.png."""
+    """report.md has exactly one row per claim per case, each with expected, tolerance,
+    measured and a verdict, the cross-case rows (Eq. 39 ratio), the headline with PASS and
+    DEPART counts, a departures section, the figures and the maneuver picture and GIF."""
     root, answers = synth_runs
-    r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root)], capture_output=True, text=True,
+    r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], capture_output=True, text=True,
                        env=_env())
     assert r.returncode == 0, r.stderr
     md = (root / "report.md").read_text()
-    rows = _table_rows(md, "## Case by case")
+    rows = _table_rows(md, CLAIMS)
     for case in answers:
-        claims = [row[1] for row in rows if row[0] == case]
+        claims = [row[1] for row in rows if row[0] == case and row[-1] != "n/a"]
         assert sorted(claims) == sorted(CASE_CLAIMS), case
-    assert all(row[-1] in ("PASS", "DEPART") for row in rows)
-    x = _table_rows(md, "## Across cases")
-    ratio = [row for row in x if row[1] == "disturbance-driven error ratio (Eq. 39)"]
+    case_rows = [row for row in rows if row[0] in answers and row[-1] != "n/a"]
+    assert all(len(row) == 6 and row[-1] in ("PASS", "DEPART") and row[3] for row in case_rows)
+    ratio = [row for row in rows if row[1] == "disturbance-driven error ratio (Eq. 39)"]
     assert len(ratio) == 1 and ratio[0][-1] == "PASS"
-    assert float(ratio[0][2]) == pytest.approx(0.15, abs=0.01)
-    assert "## Where the reproduction departs, and why" in md
-    for f in ("fig4.png", "fig5.png"):
+    assert float(ratio[0][4]) == pytest.approx(0.15, abs=0.01)
+    n_pass = sum(row[-1] == "PASS" for row in rows)
+    n_dep = sum(row[-1] == "DEPART" for row in rows)
+    assert f"verbatim: PASS {n_pass}, DEPART {n_dep}" in md.split("\n", 3)[2]
+    assert f"verbatim: PASS {n_pass}, DEPART {n_dep}" in r.stdout
+    assert "## Where the verbatim reading departs, and why" in md
+    for f in ("fig4.png", "fig5.png", "maneuver.png", "maneuver.gif"):
         assert (root / f).stat().st_size > 0
 
 
@@ -103,8 +111,8 @@ def test_paper_report_verdicts_on_the_ideal_loop(synth_runs):
     (0.2 m grasp edge)."""
     root, _ = synth_runs
     if not (root / "report.md").exists():
-        subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root)], check=True, env=_env())
-    rows = _table_rows((root / "report.md").read_text(), "## Case by case")
+        subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], check=True, env=_env())
+    rows = _table_rows((root / "report.md").read_text(), CLAIMS)
     for row in rows:
         if row[1].startswith("designed impedance") or "edge reading" in row[1] or row[1] == "contact time and axis":
             assert row[-1] == "PASS", row
@@ -120,7 +128,7 @@ def test_paper_report_missing_case_exit_1(tmp_path, synth_runs):
     src = root / "run_fig4_mdes_1"
     (only / "fig4_mdes_1").mkdir()
     (only / "fig4_mdes_1" / "telemetry.lcmlog").symlink_to(src / "telemetry.lcmlog")
-    r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(only)], capture_output=True, text=True,
+    r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(only), "--animation-step", "3"], capture_output=True, text=True,
                        env=_env())
     assert r.returncode == 1
     assert "fig5_mdes_0p15" in r.stderr

@@ -1,0 +1,43 @@
+"""The unsaturated reading of the paper's Fig. 4, M_des = 1 (scenarios/fig4_mdes_1_unsat.toml: every
+actuator limit lifted), over the bus in lockstep: the Sec. 4 claims that this reading reproduces,
+measured by tools/paper_report.py's own code on the run's telemetry.
+
+One 20 s lockstep run (about 20-60 s of wall time on an idle 2-core host; more when loaded).
+The claims that depart in this reading for a traced physical cause (the literal reading of the
+final x error, the antenna fit, the orientation after contact) are the report's business, not
+asserted here."""
+from __future__ import annotations
+
+import pytest
+
+import paper_report as pr
+
+EXPECT_PASS = ("contact time and axis", "y error before contact near zero",
+               "final x error = final desired x - CM x at rest on the wall (edge reading)",
+               "steady contact force = Kp e (Eq. 27 at rest)", "designed impedance: base",
+               "designed impedance: end-effector 1", "designed impedance: end-effector 2",
+               "designed impedance: object")
+
+
+@pytest.fixture(scope="module")
+def unsat_rows(stack, tmp_path_factory):
+    d = stack("fig4_mdes_1_unsat", "lockstep", 20.0, tmp_path_factory.mktemp("paper") / "fig4_mdes_1_unsat")
+    c = pr.load_case("fig4_mdes_1", d, "fig4_mdes_1_unsat")
+    return c, {r.claim: r for r in pr.case_rows(c)}
+
+
+@pytest.mark.parametrize("claim", EXPECT_PASS)
+def test_unsaturated_fig4_mdes_1_claim_passes(unsat_rows, claim):
+    """Sec. 4 with every limit lifted: contact at ~7.5 s in x only; e_y ~ 0 before contact;
+    e_x -> x_des - CM rest position on the wall; F_c = Kp e at rest (Eq. 27); omega_n and zeta
+    of Eq. 27 within 5 % for the base, both end-effectors and the object."""
+    _, rows = unsat_rows
+    r = rows[claim]
+    assert r.ok is True, f"{claim}: measured {r.measured}; expected {r.expected} ({r.tol}); {r.why}"
+
+
+def test_unsaturated_reading_clips_nothing(unsat_rows):
+    """The unsaturated reading is unsaturated: no actuator command clipped in any cycle,
+    neither by a scenario limit nor by the bus range (the controller counts both)."""
+    c, _ = unsat_rows
+    assert int((c.rd.sat_ctrl != 0).sum()) == 0
