@@ -33,33 +33,44 @@ TEST(Governor, BoundIsShareOfTorqueOverLeverOrThrust) {
   for (double ang = 0.0; ang < 6.28; ang += 0.1) {
     const Vec2<double> u(std::cos(ang), std::sin(ang));
     const Vec2<double> d(0.7, 0.43);
-    const double f = contact_force_bound(g, d, Vec2<double>::Zero(), u, 1.0, &lever);
+    const double f = contact_force_bound(g, d, Vec2<double>(0.0, 0.0), u, 1.0, &lever);
     EXPECT_LE(std::abs(d.x() * u.y() - d.y() * u.x()) * f, g.share * g.torque_limit + 1e-12) << ang;
     EXPECT_LE(f, g.share * g.thrust_limit + 1e-12);
   }
 }
 
-TEST(Governor, ReferenceHeldOnTheBoundAndUntouchedInside) {
-  // Kp |e| above the bound: the governed reference lies at F_max / Kp from the measured
-  // object along e, with the object's rate and zero acceleration; inside the bound the
-  // outputs are not written (the paper's law, bit-identical).
+TEST(Governor, ReferenceAdvancesToTheBoundThenHoldsAndIsUntouchedInside) {
+  // A reference governor: x_g advances toward x_des only up to Kp |x_g - x| = F_max (then
+  // holds, rate 0), retreats toward the object at most retreat_m_per_s * dt when above the
+  // bound, and inside the bound equals x_des with the outputs not written (the paper's law,
+  // bit-identical).
   const auto g = paper_limits();
+  const double kp = 100.0, dt = 1e-3;
+  const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03), xdes(3.74, 0.4);  // Kp e = 84 N > 23.3 N
   GovernorState<double> st;
-  const Vec2<double> x(2.9, 0.4), xd(0.01, -0.02), pb(2.0, -0.03);
-  const Vec2<double> xdes(3.74, 0.4);  // e = 0.84 m, Kp e = 84 N > 23.3 N
+  st.primed = true;
+  st.xg = x + Vec2<double>(0.1, 0.0);
   Vec2<double> xg(-1, -1), xgd(-1, -1), xgdd(-1, -1);
-  ASSERT_TRUE(govern_reference(g, 100.0, xdes, x, xd, pb, st, &xg, &xgd, &xgdd));
+  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
   EXPECT_TRUE(st.active);
-  EXPECT_NEAR(100.0 * (xg - x).norm(), st.bound_N, 1e-9);
   EXPECT_NEAR(st.bound_N, 0.5 * 20.0 / 0.43, 1e-9);
+  EXPECT_NEAR(kp * (xg - x).norm(), st.bound_N, 1e-9);
   EXPECT_NEAR(xg.y(), 0.4, 1e-15);
-  EXPECT_EQ(xgd, xd);
-  EXPECT_EQ(xgdd, Vec2<double>::Zero());
-  const Vec2<double> near(2.95, 0.4);  // Kp e = 5 N
+  EXPECT_NEAR(xgd.x(), (xg.x() - 3.0) / dt, 1e-6);
+  EXPECT_EQ(xgdd, Vec2<double>(0.0, 0.0));
+  const Vec2<double> held = xg;
+  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));  // held
+  EXPECT_NEAR((xg - held).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(xgd.norm(), 0.0, 1e-9);
+  st.scale = 0.5;  // the bound halves: retreat, rate-limited
+  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
+  EXPECT_NEAR((held - xg).norm(), g.retreat_m_per_s * dt, 1e-12);
+  const Vec2<double> near(2.95, 0.4);  // Kp e = 5 N: inside
   Vec2<double> a(7, 7), b(7, 7), c(7, 7);
-  EXPECT_FALSE(govern_reference(g, 100.0, near, x, xd, pb, st, &a, &b, &c));
+  EXPECT_FALSE(govern_reference(g, kp, near, x, pb, dt, st, &a, &b, &c));
   EXPECT_FALSE(st.active);
   EXPECT_EQ(a, Vec2<double>(7, 7));
+  EXPECT_EQ(st.xg, near);
 }
 
 TEST(Governor, AntiWindupShrinksWhileSaturatedAndRecovers) {
@@ -75,12 +86,11 @@ TEST(Governor, AntiWindupShrinksWhileSaturatedAndRecovers) {
   EXPECT_DOUBLE_EQ(st.scale, 1.0);
 }
 
-TEST(Governor, ControllerBaseTorqueStaysBelowItsLimitAgainstAWallForce) {
-  // A controller with the governor, at the paper's initial state, with the object pushed
-  // 0.8 m behind its desired point (Kp e = 80 N demanded) and that force measured as the
-  // contact estimate: the governed reference brings the impedance's demanded force to the
-  // bound, and the same step without the governor asks for more. Property: the governed
-  // object error is F_max / Kp, F_max = share * min(tau / lever, thrust) of the measured state.
+TEST(Governor, ControllerDemandSettlesOnTheBoundAgainstAWallForce) {
+  // A controller with the governor at the paper's initial state, the object held 0.8 m behind
+  // its desired point (Kp e = 80 N demanded), repeated: the governed reference comes back to
+  // the bound, Kp |e| = F_max = share * min(tau / lever, thrust) of the measured state, and
+  // stays there; the lever is the measured arm of the force about the base CM.
   ControllerConfig cfg = load_or_die("base");
   cfg.authority_governor = true;
   Controller<double> ctl;
@@ -92,15 +102,15 @@ TEST(Governor, ControllerBaseTorqueStaysBelowItsLimitAgainstAWallForce) {
   Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
   m.object_pose[0] -= 0.8;
   Output<double> o;
-  ctl.step(m, 0.0, 1e-3, o);
+  for (int k = 0; k < 12000; ++k) ctl.step(m, 0.0, 1e-3, o);
   ASSERT_EQ(o.mode, Mode::kRun);
   const auto& st = ctl.governor();
   ASSERT_TRUE(st.active);
   const double e = std::hypot(o.object_error_m[0], o.object_error_m[1]);
-  EXPECT_NEAR(cfg.stiffness_N_per_m * e, st.bound_N, 1e-9);
+  EXPECT_NEAR(cfg.stiffness_N_per_m * e, st.bound_N, 1e-6);
   const double lever = std::abs(m.object_pose[1] - m.base_pose[1]);
-  EXPECT_NEAR(st.lever_m, lever, 1e-3);  // e is almost along x
-  EXPECT_LE(st.bound_N, 0.5 * 20.0 / lever * 1.01);
+  EXPECT_NEAR(st.lever_m, lever, 5e-3);  // e is almost along x
+  EXPECT_LE(st.bound_N, 0.5 * 20.0 / st.lever_m * (1 + 1e-12));
 }
 
 TEST(ContactFilterStart, FirstEstimateIsNotHeld) {

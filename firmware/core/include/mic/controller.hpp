@@ -430,9 +430,8 @@ class Controller {
     governor_windup(gov_, (last_saturated_ & 4u) != 0u, dt, gov_state_);
     Vec2<S> xg, xgd, xgdd;
     const Vec2<S> x = in_.obj_pose.template head<2>();
-    const Vec2<S> xdot = in_.obj_rate.template head<2>();
     const Vec2<S> pb(q_(0), q_(1));
-    if (!govern_reference(gov_, gains_.kp, des_.x, x, xdot, pb, gov_state_, &xg, &xgd, &xgdd)) return;
+    if (!govern_reference(gov_, gains_.kp, des_.x, x, pb, dt, gov_state_, &xg, &xgd, &xgdd)) return;
     const Vec2<S> shift = xg - des_.x;
     des_.x = xg;
     des_.x_dot = xgd;
