@@ -88,7 +88,7 @@ TEST(Governor, AntiWindupShrinksWhileSaturatedAndRecovers) {
 
 TEST(Governor, ControllerDemandSettlesOnTheBoundAgainstAWallForce) {
   // A controller with the governor at the paper's initial state, the object held 0.8 m behind
-  // its desired point (Kp e = 80 N demanded), repeated: the governed reference comes back to
+  // its desired point (Kp e = 80 N demanded), repeated for 17 s: the governed reference comes back to
   // the bound, Kp |e| = F_max = share * min(tau / lever, thrust) of the measured state, and
   // stays there; the lever is the measured arm of the force about the base CM.
   ControllerConfig cfg = load_or_die("base");
@@ -102,7 +102,7 @@ TEST(Governor, ControllerDemandSettlesOnTheBoundAgainstAWallForce) {
   Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
   m.object_pose[0] -= 0.8;
   Output<double> o;
-  for (int k = 0; k < 12000; ++k) ctl.step(m, 0.0, 1e-3, o);
+  for (int k = 0; k < 17000; ++k) ctl.step(m, 0.0, 1e-3, o);  // retreat <= 0.05 m/s: 0.8 m in < 16 s
   ASSERT_EQ(o.mode, Mode::kRun);
   const auto& st = ctl.governor();
   ASSERT_TRUE(st.active);
