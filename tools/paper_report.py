@@ -821,7 +821,7 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
             k = (r.case, r.claim)
             if k in dep:
                 res.setdefault(scn, {})[r.claim] = r.verdict
-                L.append(f"| {scn} | {_esc(c.scn.description)} | {r.case} | {_esc(r.claim)} | "
+                L.append(f"| {scn} | {_esc(c.scn.scenario.description)} | {r.case} | {_esc(r.claim)} | "
                          f"{_esc(dep[k].measured)} (DEPART) | {_esc(r.measured)} | {r.verdict} |")
     L.append("")
     for scn, v in res.items():
