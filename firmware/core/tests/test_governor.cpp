@@ -1,0 +1,142 @@
+// The authority governor (mic/governor.hpp) and the contact filter's clean
+// start (controller.hpp): the properties they promise.
+#include <cmath>
+
+#include "plant.hpp"
+
+namespace mic::test {
+namespace {
+
+GovernorParams<double> paper_limits() {
+  GovernorParams<double> g;
+  g.enabled = true;
+  g.share = 0.5;
+  g.torque_limit = 20.0;   // the paper's base torque
+  g.thrust_limit = 100.0;  // and thrust
+  return g;
+}
+
+TEST(Governor, BoundIsShareOfTorqueOverLeverOrThrust) {
+  // F_max = share * min(tau / |d x u|, thrust): a force along x at 0.43 m above the base CM
+  // (the paper's contact) is bounded by 0.5 * 20 / 0.43 N; along y through the base CM the
+  // lever is 0 and the thrust bounds it (0.5 * 100 N).
+  const auto g = paper_limits();
+  double lever = 0;
+  const double fx = contact_force_bound(g, Vec2<double>(2.9, 0.4), Vec2<double>(2.0, -0.03),
+                                        Vec2<double>(1.0, 0.0), 1.0, &lever);
+  EXPECT_NEAR(lever, 0.43, 1e-12);
+  EXPECT_NEAR(fx, 0.5 * 20.0 / 0.43, 1e-12);
+  const double fy = contact_force_bound(g, Vec2<double>(2.0, 0.4), Vec2<double>(2.0, -0.03),
+                                        Vec2<double>(0.0, 1.0), 1.0);
+  EXPECT_NEAR(fy, 0.5 * 100.0, 1e-12);
+  // the held base torque of a force at the bound never exceeds share * tau_max
+  for (double ang = 0.0; ang < 6.28; ang += 0.1) {
+    const Vec2<double> u(std::cos(ang), std::sin(ang));
+    const Vec2<double> d(0.7, 0.43);
+    const double f = contact_force_bound(g, d, Vec2<double>(0.0, 0.0), u, 1.0, &lever);
+    EXPECT_LE(std::abs(d.x() * u.y() - d.y() * u.x()) * f, g.share * g.torque_limit + 1e-12) << ang;
+    EXPECT_LE(f, g.share * g.thrust_limit + 1e-12);
+  }
+}
+
+TEST(Governor, ReferenceAdvancesToTheBoundThenHoldsAndIsUntouchedInside) {
+  // A reference governor: x_g advances toward x_des only up to Kp |x_g - x| = F_max (then
+  // holds, rate 0), retreats toward the object at most retreat_m_per_s * dt when above the
+  // bound, and inside the bound equals x_des with the outputs not written (the paper's law,
+  // bit-identical).
+  const auto g = paper_limits();
+  const double kp = 100.0, dt = 1e-3;
+  const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03), xdes(3.74, 0.4);  // Kp e = 84 N > 23.3 N
+  GovernorState<double> st;
+  st.primed = true;
+  st.xg = x + Vec2<double>(0.1, 0.0);
+  Vec2<double> xg(-1, -1), xgd(-1, -1), xgdd(-1, -1);
+  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
+  EXPECT_TRUE(st.active);
+  EXPECT_NEAR(st.bound_N, 0.5 * 20.0 / 0.43, 1e-9);
+  EXPECT_NEAR(kp * (xg - x).norm(), st.bound_N, 1e-9);
+  EXPECT_NEAR(xg.y(), 0.4, 1e-15);
+  EXPECT_NEAR(xgd.x(), (xg.x() - 3.0) / dt, 1e-6);
+  EXPECT_EQ(xgdd, Vec2<double>(0.0, 0.0));
+  const Vec2<double> held = xg;
+  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));  // held
+  EXPECT_NEAR((xg - held).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(xgd.norm(), 0.0, 1e-9);
+  st.scale = 0.5;  // the bound halves: retreat, rate-limited
+  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
+  EXPECT_NEAR((held - xg).norm(), g.retreat_m_per_s * dt, 1e-12);
+  const Vec2<double> near(2.95, 0.4);  // Kp e = 5 N: inside
+  Vec2<double> a(7, 7), b(7, 7), c(7, 7);
+  EXPECT_FALSE(govern_reference(g, kp, near, x, pb, dt, st, &a, &b, &c));
+  EXPECT_FALSE(st.active);
+  EXPECT_EQ(a, Vec2<double>(7, 7));
+  EXPECT_EQ(st.xg, near);
+}
+
+TEST(Governor, AntiWindupShrinksWhileSaturatedAndRecovers) {
+  // s decreases at scale_down_per_s while the base torque saturates, to scale_min at the
+  // lowest, and comes back to 1 at scale_up_per_s.
+  const auto g = paper_limits();
+  GovernorState<double> st;
+  for (int k = 0; k < 100; ++k) governor_windup(g, true, 1e-3, st);
+  EXPECT_NEAR(st.scale, 1.0 - 0.1 * g.scale_down_per_s, 1e-12);
+  for (int k = 0; k < 2000; ++k) governor_windup(g, true, 1e-3, st);
+  EXPECT_DOUBLE_EQ(st.scale, g.scale_min);
+  for (int k = 0; k < 10000; ++k) governor_windup(g, false, 1e-3, st);
+  EXPECT_DOUBLE_EQ(st.scale, 1.0);
+}
+
+TEST(Governor, ControllerDemandSettlesOnTheBoundAgainstAWallForce) {
+  // A controller with the governor at the paper's initial state, the object held 0.8 m behind
+  // its desired point (Kp e = 80 N demanded), repeated for 17 s: the governed reference comes back to
+  // the bound, Kp |e| = F_max = share * min(tau / lever, thrust) of the measured state, and
+  // stays there; the lever is the measured arm of the force about the base CM.
+  ControllerConfig cfg = load_or_die("base");
+  cfg.authority_governor = true;
+  Controller<double> ctl;
+  ASSERT_EQ(ctl.configure(cfg), nullptr);
+  TestPlant plant(cfg);
+  PlantState s = plant.initial(cfg);
+  PlantInput u;
+  u.Q.setZero(plant.model.nq);
+  Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
+  m.object_pose[0] -= 0.8;
+  Output<double> o;
+  for (int k = 0; k < 17000; ++k) ctl.step(m, 0.0, 1e-3, o);  // retreat <= 0.05 m/s: 0.8 m in < 16 s
+  ASSERT_EQ(o.mode, Mode::kRun);
+  const auto& st = ctl.governor();
+  ASSERT_TRUE(st.active);
+  const double e = std::hypot(o.object_error_m[0], o.object_error_m[1]);
+  EXPECT_NEAR(cfg.stiffness_N_per_m * e, st.bound_N, 1e-6);
+  const double lever = std::abs(m.object_pose[1] - m.base_pose[1]);
+  EXPECT_NEAR(st.lever_m, lever, 5e-3);  // e is almost along x
+  EXPECT_LE(st.bound_N, 0.5 * 20.0 / st.lever_m * (1 + 1e-12));
+}
+
+TEST(ContactFilterStart, FirstEstimateIsNotHeld) {
+  // The filter starts clean (state 0): a first Eq. (28) estimate F1 (one period late: the
+  // object's rate jumped before the forces are seen) enters with the filter's one-sample
+  // weight a^2 (order 2, a = 1 - exp(-2 pi fc dt)), not as a held value; a later constant
+  // input then follows the filter's step response. Regression: priming with F1 held it for
+  // ~0.5 s, and it entered every block through U_fc F_c / M_des.
+  ControllerConfig cfg = load_or_die("base");  // 1 Hz, order 2
+  Controller<double> ctl;
+  ASSERT_EQ(ctl.configure(cfg), nullptr);
+  TestPlant plant(cfg);
+  PlantState s = plant.initial(cfg);
+  PlantInput u;
+  u.Q.setZero(plant.model.nq);
+  Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
+  Output<double> o;
+  ctl.step(m, 0.0, 1e-3, o);  // init -> run, no history yet
+  m.object_rate[0] += 1e-3;   // +1 m/s^2 over one period: raw F_c,x = m_obj * 1 = 3 N
+  ctl.step(m, 1e-3, 1e-3, o);
+  const double raw = ctl.contact_estimate_raw()(0);
+  ASSERT_NEAR(raw, cfg.object_mass_kg * 1.0, 0.05);
+  const double a = 1.0 - std::exp(-2.0 * M_PI * cfg.contact_filter_cutoff_Hz * 1e-3);
+  EXPECT_NEAR(ctl.contact_estimate()(0), a * a * raw, 1e-9 + 1e-6 * std::abs(raw));
+  EXPECT_LT(std::abs(ctl.contact_estimate()(0)), 1e-3 * std::abs(raw));
+}
+
+}  // namespace
+}  // namespace mic::test
