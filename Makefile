@@ -65,7 +65,7 @@ view: setup  ## replay a run's ground truth in MuJoCo's viewer (RUN_DIR=runs/...
 run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan0,$(BUS)),bash tools/vcan/with-vcan.sh) \
 	  $(PY) tools/run_stack.py --scenario $(SCENARIO) \
-	  --mode $(or $(MODE),lockstep) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
+	  --mode $(or $(MODE),realtime) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 
 # The paper's cases (Fig. 4 and Fig. 5) in every reading (verbatim, unsaturated, governor, Fig. 5

@@ -416,9 +416,10 @@ def _short(status_line: str) -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="fig4_mdes_1")
-    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="lockstep",
-                    help="lockstep (default: deterministic, the plant advances one period per SYNC) "
-                         "or realtime (wall clock; needs a machine that keeps the 1 kHz deadline)")
+    ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
+                    help="realtime (default: the wall clock at the control rate, SCHED_FIFO; the run "
+                         "ends with a verdict on the deadline share) or lockstep (deterministic: the "
+                         "plant advances one period per SYNC; make paper and the determinism tests)")
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--bus", default="auto", help="auto | vcan0 | udp")
     ap.add_argument("--run-dir", default=None)
