@@ -430,6 +430,7 @@ class Controller {
   }
 
   void safe_command(bool rates_valid, Output<S>& out) {
+    using std::isfinite;  // and the scalar's own (ADL) for a non-built-in S
     out.base_force_body_N = {S(0), S(0)};
     out.base_torque_Nm = S(0);
     out.saturated = 0;
@@ -437,7 +438,7 @@ class Controller {
       const auto& a = model_.app[static_cast<std::size_t>(ia)];
       for (int k = 0; k < a.n_joints; ++k) {
         const int col = a.first_col + k;
-        const S tau = rates_valid && std::isfinite(qdot_(col)) ? -safe_damping_ * qdot_(col) : S(0);
+        const S tau = rates_valid && isfinite(qdot_(col)) ? -safe_damping_ * qdot_(col) : S(0);
         out.joint_torque_Nm[static_cast<std::size_t>(col - 3)] =
             clamp_abs(tau, a.torque_limit[static_cast<std::size_t>(k)]);
       }

@@ -1,0 +1,15 @@
+# Cross toolchain: Debian's gcc-arm-none-eabi (newlib), Cortex-M7 with the
+# double-precision FPU (FPv5-D16), hard-float ABI, Thumb-2.
+set(CMAKE_SYSTEM_NAME Generic)
+set(CMAKE_SYSTEM_PROCESSOR cortex-m7)
+set(CMAKE_C_COMPILER arm-none-eabi-gcc)
+set(CMAKE_CXX_COMPILER arm-none-eabi-g++)
+set(CMAKE_ASM_COMPILER arm-none-eabi-gcc)
+set(CMAKE_SIZE arm-none-eabi-size)
+set(CMAKE_NM arm-none-eabi-nm)
+set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
+set(MIC_ARCH_FLAGS "-mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -mthumb")
+set(CMAKE_C_FLAGS_INIT "${MIC_ARCH_FLAGS}")
+set(CMAKE_CXX_FLAGS_INIT "${MIC_ARCH_FLAGS}")
+set(CMAKE_EXE_LINKER_FLAGS_INIT "${MIC_ARCH_FLAGS}")
+set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
