@@ -9,13 +9,13 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot
+.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot firmware-arm
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
 
 setup: .venv/.requirements.sha256  ## install Debian packages (root) and the pinned .venv
-.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/vcan/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
+.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/vcan/apt-packages.txt firmware/arm/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
 	bash tools/bootstrap.sh
 
 build: setup  ## configure and build the firmware (CMake, Ninja)
@@ -67,6 +67,19 @@ BENCH_PHYSICS_SECONDS ?= 20
 bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.bench.run --seconds $(BENCH_SECONDS) \
 	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO)
+
+# Cortex-M7 cross build of the core (firmware/arm), its QEMU replay against the host build,
+# sizes, stack and instruction counts -> runs/arm/report.md (SCENARIO=, ARM_SECONDS=).
+ARM_BUILD_DIR ?= build/arm
+ARM_SECONDS ?= 20
+firmware-arm: build  ## Cortex-M7 build + QEMU replay vs host -> runs/arm/report.md (SCENARIO=, ARM_SECONDS=)
+	cmake -S firmware/arm/target -B $(ARM_BUILD_DIR) -G Ninja \
+	  -DCMAKE_TOOLCHAIN_FILE=$(abspath firmware/arm/target/toolchain-cortex-m7.cmake) \
+	  -DMIC_CONFIG_HEADER_TOOL=$(abspath $(BUILD_DIR))/arm/mic_config_header \
+	  -DMIC_SCENARIO_FILE=$(abspath scenarios/$(SCENARIO).toml) >/dev/null
+	cmake --build $(ARM_BUILD_DIR) -j $(JOBS)
+	$(PY) -m firmware.arm.report --host-build $(abspath $(BUILD_DIR)) --arm-build $(abspath $(ARM_BUILD_DIR)) \
+	  --scenario $(SCENARIO) --seconds $(ARM_SECONDS) --out runs/arm
 
 clean:  ## remove build outputs (keeps .venv and runs/)
 	rm -rf build

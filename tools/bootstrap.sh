@@ -8,6 +8,8 @@ top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 
 bash tools/apt-install.sh tools/apt-packages.txt
+# The Cortex-M cross toolchain and QEMU of make firmware-arm (and its tests in make test).
+bash tools/apt-install.sh firmware/arm/apt-packages.txt
 # The real-vcan harness's packages (QEMU, Debian's kernel), so `make test` boots the guest; they
 # are optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
 if [ "${VCAN_SKIP:-}" != 1 ]; then

@@ -69,3 +69,10 @@ __attribute__((section(".vectors"), used)) void* const mic_vectors[16] = {
     reinterpret_cast<void*>(mic_fault_handler),  // PendSV
     reinterpret_cast<void*>(mic_fault_handler),  // SysTick (not enabled as an interrupt)
 };
+
+// Static objects are never destroyed (the firmware does not return from main
+// in flight; the harness exits through semihosting): no destructor list.
+extern "C" {
+void* __dso_handle = nullptr;
+int __cxa_atexit(void (*)(void*), void*, void*) { return 0; }
+}
