@@ -53,7 +53,7 @@ TEST(FixedSaturation, AddSubMulDivClampAndCount) {
   EXPECT_EQ(c.since(), 14u);
   const SatCounter c2;
   EXPECT_DOUBLE_EQ(static_cast<double>(Fixed(46340) * Fixed(46340)), 46340.0 * 46340.0);
-  EXPECT_DOUBLE_EQ(static_cast<double>(Fixed(-1 << 30) + Fixed(-1 << 30)), -2147483648.0);
+  EXPECT_DOUBLE_EQ(static_cast<double>(Fixed(-(1 << 30)) + Fixed(-(1 << 30))), -2147483648.0);
   EXPECT_EQ(c2.since(), 0u);
 }
 
@@ -120,8 +120,7 @@ TEST(FixedDecompositions, LltAndLdltOnAKnownMatrix) {
   const Eigen::Matrix<double, N, 1> xd = ldlt.solve(bf).template cast<double>();
   const Eigen::PartialPivLU<Eigen::Matrix<Fixed, N, N>> lu(af);
   const Eigen::Matrix<double, N, 1> xu = lu.solve(bf).template cast<double>();
-  const double cond = 1.0 / Eigen::LDLT<Eigen::Matrix<double, N, N>>(a).rcond();
-  std::printf("known 9x9 SPD, cond ~%.3g: |x - x_true| LLT %.3g, LDLT %.3g, PartialPivLU %.3g\n", cond,
+  std::printf("known 9x9 SPD: |x - x_true| LLT %.3g, LDLT %.3g, PartialPivLU %.3g\n",
               (xl - x).cwiseAbs().maxCoeff(), (xd - x).cwiseAbs().maxCoeff(), (xu - x).cwiseAbs().maxCoeff());
   EXPECT_LT((xl - x).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_LT((xd - x).cwiseAbs().maxCoeff(), 1e-6);
