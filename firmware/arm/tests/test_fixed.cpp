@@ -48,8 +48,8 @@ TEST(FixedSaturation, AddSubMulDivClampAndCount) {
   EXPECT_EQ(sqrt(Fixed(-1)).raw(), 0);
   EXPECT_EQ(exp(Fixed(22)).raw(), Fixed::kMaxRaw);
   EXPECT_EQ(c.since(), 13u);
-  // In range: no count. Largest sums and products that still fit.
-  EXPECT_EQ((Fixed(1 << 30) + Fixed(1 << 30) - Fixed::epsilon()).raw(), Fixed::kMaxRaw);  // saturates: 2^31
+  // 2^30 + 2^30 = 2^31 clamps (counted); the next operation starts from the clamped value.
+  EXPECT_EQ((Fixed(1 << 30) + Fixed(1 << 30) - Fixed::epsilon()).raw(), Fixed::kMaxRaw - 1);
   EXPECT_EQ(c.since(), 14u);
   const SatCounter c2;
   EXPECT_DOUBLE_EQ(static_cast<double>(Fixed(46340) * Fixed(46340)), 46340.0 * 46340.0);
@@ -80,13 +80,15 @@ TEST(FixedRounding, ToNearestTiesAwayFromZero) {
     s = s * 6364136223846793005u + 1442695040888963407u;
     const double b = (static_cast<double>(s >> 11) / 9007199254740992.0 - 0.5) * 2.0;
     const Fixed fa(a), fb(b);
-    const long double exact_p = static_cast<long double>(static_cast<double>(fa)) * static_cast<double>(fb);
-    const long double exact_q = static_cast<long double>(static_cast<double>(fa)) / static_cast<double>(fb);
-    worst = std::max(worst, static_cast<double>(std::fabs(static_cast<long double>(static_cast<double>(fa * fb)) - exact_p)));
-    if (std::fabs(exact_q) < 2e9)
-      worst = std::max(worst, static_cast<double>(std::fabs(static_cast<long double>(static_cast<double>(fa / fb)) - exact_q)));
+    // exact results in units of the resolution (long double: 64-bit mantissa, |raw| < 2^52 here)
+    const long double ra = static_cast<long double>(fa.raw()), rb = static_cast<long double>(fb.raw());
+    const long double exact_p = ra * rb / 4294967296.0L;
+    worst = std::max(worst, static_cast<double>(std::fabs(static_cast<long double>((fa * fb).raw()) - exact_p)));
+    const long double exact_q = ra * 4294967296.0L / rb;
+    if (std::fabs(exact_q) < 4503599627370496.0L)  // |q| < 2^20
+      worst = std::max(worst, static_cast<double>(std::fabs(static_cast<long double>((fa / fb).raw()) - exact_q)));
   }
-  EXPECT_LE(worst, 0.5 * kRes * (1 + 1e-6));
+  EXPECT_LE(worst, 0.5 + 1e-6);  // resolutions
   EXPECT_EQ(c.since(), 0u);
 }
 
