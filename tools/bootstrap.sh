@@ -8,6 +8,8 @@ top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 
 bash tools/apt-install.sh tools/apt-packages.txt
+# The Cortex-M cross toolchain and QEMU of make firmware-arm (and its tests in make test).
+bash tools/apt-install.sh firmware/arm/apt-packages.txt
 # The real-vcan tier's packages (user-mode Linux with its CAN modules), so `make test` runs
 # tests/vcan; optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
 # (The QEMU guest's larger set is tools/vcan/qemu-apt-packages.txt: `make test-vcan-qemu`.)
