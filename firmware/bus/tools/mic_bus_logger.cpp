@@ -6,7 +6,8 @@
 // FD, F = flags nibble: 1 BRS, 2 ESI), CLOCK_REALTIME at reception: what `candump -l` writes and
 // `cantools decode`, `canplayer` and python-can's log reader read. CHANNEL: the bus's own name
 // (`udp` for the udp_multicast transport, the interface name for SocketCAN) unless --channel.
-// Writes through a 1 MB stdio buffer; SIGINT/SIGTERM stop it (flushing). Exit 0; 2 on a bad
+// Writes through a 1 MB stdio buffer; SIGINT/SIGTERM stop it after the frames still queued in the
+// socket (flushing). Exit 0; 2 on a bad
 // flag or a bus that cannot be opened. On exit one line on stderr: frames logged and the driver's
 // counters of what it could not decode (malformed, unsupported): counted, never logged.
 #include <csignal>
@@ -64,8 +65,15 @@ int main(int argc, char** argv) {
   std::uint64_t frames = 0;
   mic::bus::Frame fr;
   char line[256];
-  while (!g_stop) {
-    if (bus->receive(fr, mic::bus::monotonic_ns() + 50'000'000) != mic::bus::Status::kOk) continue;
+  // On SIGINT/SIGTERM: what is still queued in the socket is logged first (the stack stops the
+  // loggers after the nodes: their last frames may not have been read yet).
+  for (bool draining = false;;) {
+    if (g_stop) draining = true;
+    const std::int64_t deadline = draining ? mic::bus::kPoll : mic::bus::monotonic_ns() + 50'000'000;
+    if (bus->receive(fr, deadline) != mic::bus::Status::kOk) {
+      if (draining) break;
+      continue;
+    }
     timespec ts{};
     clock_gettime(CLOCK_REALTIME, &ts);
     int n = std::snprintf(line, sizeof line, "(%lld.%06ld) %s %0*X#", static_cast<long long>(ts.tv_sec),
