@@ -53,6 +53,13 @@ bool UdpMulticastDriver::open(const UdpMulticastConfig& c, char* error,
   const int on = 1;
   if (::setsockopt(rx_fd_, SOL_SOCKET, SO_REUSEADDR, &on, sizeof on) != 0) return fail("SO_REUSEADDR");
   if (::setsockopt(rx_fd_, SOL_SOCKET, SO_REUSEPORT, &on, sizeof on) != 0) return fail("SO_REUSEPORT");
+  // 4 MB receive buffer (the kernel's default of ~208 kB holds ~70 ms of this bus's traffic, so a
+  // reader stalled longer on a loaded machine lost frames); FORCE past rmem_max when permitted
+  // (root), else as much as rmem_max allows. Not an error when refused: the default still works.
+  const int rcvbuf = 4 << 20;
+  if (::setsockopt(rx_fd_, SOL_SOCKET, SO_RCVBUFFORCE, &rcvbuf, sizeof rcvbuf) != 0) {
+    (void)::setsockopt(rx_fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
+  }
   sockaddr_in any{};
   any.sin_family = AF_INET;
   any.sin_addr.s_addr = htonl(INADDR_ANY);
