@@ -399,7 +399,7 @@ def realtime_verdict(mode: str, ctl: dict | None, plant: dict | None) -> list[st
         out.append(f"  plant: CPU {plant.get('cpu_per_sync_ms', float('nan')):.3f} ms per SYNC, SYNC to "
                    f"sensors sent p50/p99 {s2s.get('p50')}/{s2s.get('p99')} us, worst lag behind the wall "
                    f"clock {plant.get('realtime_lag_max_ms')} ms")
-    out.append("  MODE=lockstep (the default) runs the same binaries over the same bus "
+    out.append("  MODE=lockstep runs the same binaries over the same bus "
                "deterministically; `make bench` measures this machine's timer latency "
                "(cyclictest) beside the loop's; `tools/run_stack.py --rate-hz` lowers the control rate.")
     return out

@@ -58,23 +58,20 @@ def test_lateness_histogram_is_produced(rt_run, tmp_path):
     assert len(late_ns) == tt.n and np.median(late_ns) >= 0
 
 
-def test_realtime_ground_truth_on_every_nth_sync(rt_run):
-    """In real time the plant publishes MIC_PLANT_TRUTH on the SYNCs whose Cycle % N == 0,
-    N = plant_sim.node.REALTIME_TRUTH_PERIOD_S / T (here 4 ms / 4 ms: every SYNC): every cycle
-    the plant answered (the controller got its sensors) has its truth, in increasing plant time."""
+def test_realtime_ground_truth_on_every_sync(rt_run):
+    """In real time the plant node publishes MIC_PLANT_TRUTH on every SYNC it answers
+    (docs/cycle-contract.md): every cycle the controller got its sensors for has its truth, in
+    increasing plant time."""
     import lcmlog
-    from plant_sim.node import REALTIME_TRUTH_PERIOD_S
     log = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)
     truth = log["MIC_PLANT_TRUTH"]
-    n = max(1, round(REALTIME_TRUTH_PERIOD_S / (PERIOD_US * 1e-6)))
     # the first message of each sync_cycle is the SYNC's; later ones with the same cycle are the
     # plant's every-10-ms truth while no SYNC comes (a stalled controller)
     _, first = np.unique(truth["sync_cycle"], return_index=True)
     on_sync = np.sort(first[truth["sync_cycle"][first] >= 0])
     assert np.all(np.diff(truth["utime"][on_sync]) > 0)
     published = truth["sync_cycle"][on_sync]
-    assert np.all(published % n == 0)
     st = log["MIC_CONTROLLER_STATUS"]
-    answered = st["cycle"][(st["sensor_plant_utime"] >= 0) & (st["cycle"] % n == 0)]
+    answered = st["cycle"][st["sensor_plant_utime"] >= 0]
     missing = np.setdiff1d(answered, published)
     assert len(answered) > 0 and len(missing) == 0, f"answered cycles without ground truth: {missing[:10]}"

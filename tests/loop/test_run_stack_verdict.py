@@ -11,14 +11,15 @@ from run_stack import DEADLINE_SHARE_OK, realtime_verdict  # noqa: E402
 CTL = {"deadline_share_met": 0.185, "final_mode": "safe", "overruns": 7119, "sensor_timeouts": 9993,
        "period_s": 0.001, "lateness_us": {"p50": 115, "p99": 1247},
        "sync_to_last_sensor_us": {"p50": 1008, "p99": 2402}}
-PLANT = {"cpu_per_sync_ms": 1.09, "realtime_lag_at_sync_ms": {"p99": 6.7}, "forces": "native"}
+PLANT = {"cpu_per_sync_ms": 1.09, "sync_to_sensors_us": {"p50": 61, "p99": 98}, "realtime_lag_max_ms": 6.7}
 
 
 def test_missed_deadline_is_reported_with_its_figures():
     lines = realtime_verdict("realtime", CTL, PLANT)
     text = "\n".join(lines)
     assert lines[0].startswith("WARNING") and "18.5%" in lines[0] and "final mode safe" in lines[0]
-    assert "115/1247 us" in text and "1008/2402 us" in text and "1.09 ms per SYNC" in text
+    assert "115/1247 us" in text and "1008/2402 us" in text and "1.090 ms per SYNC" in text
+    assert "61/98 us" in text and "6.7 ms" in text      # the plant node's own figures
     assert "MODE=lockstep" in text
 
 

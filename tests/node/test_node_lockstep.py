@@ -24,6 +24,13 @@ def sensor_frames(r, name):
     return [f for f in r["plant_frames"] if f["name"] == name]
 
 
+def cycle_heartbeats(frames):
+    """The plant frames without the wall-timed heartbeats: HB_PLANT with SyncMissing goes out every
+    100 ms of wall time while no SYNC comes (a stalled stand-in on a loaded machine), which is by
+    design not part of the cycle-driven, deterministic traffic."""
+    return [f for f in frames if not (f["name"] == "HB_PLANT" and f["hb"]["SyncMissing"])]
+
+
 def test_node_exits_0_after_duration(run):
     """Contract: exit 0 at the end of the run; plant time = duration."""
     assert run["node_rc"] == 0, run["node_stderr"]
@@ -82,7 +89,7 @@ def test_bad_frames_rejected_counted_and_node_keeps_answering(run):
     assert kinds == {"SYNC:WRONG_LENGTH": 1, "CMD_ACTUATORS:BAD_CRC": 1, "CMD_ACTUATORS:REPEATED": 1,
                      "CMD_ACTUATORS:SKIPPED": 1, "?:UNKNOWN_ID": 1, "?:MALFORMED": 1}
     assert run["node"]["commands_applied"] == 199          # 200 sent, the skipped one rejected
-    hbs = [f["hb"] for f in run["plant_frames"] if f["name"] == "HB_PLANT"]
+    hbs = [f["hb"] for f in cycle_heartbeats(run["plant_frames"]) if f["name"] == "HB_PLANT"]
     assert hbs[1]["E2eRejects"] == 6 and hbs[1]["E2eError"] == 1   # first heartbeat after the injection
     assert hbs[2]["E2eError"] == 0                                  # cleared: none since the last one
 
@@ -90,7 +97,7 @@ def test_bad_frames_rejected_counted_and_node_keeps_answering(run):
 def test_heartbeats_on_cycle_multiple_of_100(run):
     """Contract step 5: HB_PLANT exactly on the SYNCs with Cycle % 100 == 0 (sent right after
     that cycle's sensor frames: nothing but the sensors on the SYNC -> sensor path), State RUN."""
-    fr = run["plant_frames"]
+    fr = cycle_heartbeats(run["plant_frames"])
     at = [fr[i - 1]["cycle"] for i, f in enumerate(fr) if f["name"] == "HB_PLANT" and i > 0
           and fr[i - 1]["name"] == "SENSOR_ARMS"]
     assert at == [0, 100, 200]
@@ -100,8 +107,11 @@ def test_heartbeats_on_cycle_multiple_of_100(run):
 def _assert_same_payloads(a, b, names=("SENSOR_NAV", "SENSOR_ARMS", "HB_PLANT")):
     """The plant's frames of two runs: the same non-empty payload sequence per message."""
     for name in names:
-        pa = [f["hex"] for f in a["plant_frames"] if f["name"] == name]
-        pb = [f["hex"] for f in b["plant_frames"] if f["name"] == name]
+        # a wall-timed heartbeat takes an HB_PLANT alive counter: heartbeats compare from byte 3
+        # (after CRC and counter), sensor frames whole
+        cut = 6 if name == "HB_PLANT" else 0
+        pa = [f["hex"][cut:] for f in cycle_heartbeats(a["plant_frames"]) if f["name"] == name]
+        pb = [f["hex"][cut:] for f in cycle_heartbeats(b["plant_frames"]) if f["name"] == name]
         assert len(pa) == len(pb) > 0 and pa == pb, name
 
 
