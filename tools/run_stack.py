@@ -17,8 +17,12 @@ its log) and the others are stopped. Ctrl-C (SIGINT/SIGTERM): SIGINT to each chi
 SIGKILL after a timeout. Then run.json, `tools/plot_run.py RUN_DIR` when that file exists, and
 where the outputs are. Exit 0 (all children 0), 1 (a child failed), 2 (start-up), 130 (Ctrl-C).
 
-Bus: auto = vcan0 if that interface exists on this host, else udp. With vcan0 the namespace gets
-its own vcan0 (`ip link add vcan0 type vcan`); if the kernel cannot, a start-up error. With
+Bus: auto = vcan0 if that interface exists on this host, else udp. With vcan0 (any vcan*) the
+namespace gets its own (`ip link add vcan0 type vcan`); if the kernel cannot, a start-up error.
+Any other name (can0) is a real SocketCAN interface of the host: used as it is, moved into the
+run's namespace for the run (root) and back to the host when the namespace ends; a missing one
+is a start-up error, never replaced by a virtual one. Run folders are unique (-2, -3 ... for runs
+started in the same second); a failed start leaves no empty folder and no stale netns.pid. With
 MIC_NETNS=1 already set (tools/netns-run then runs the command as it is: tests/vcan/guest_loop.sh
 in the vcan guest) the current namespace's vcan0 is used, so candump there sees the traffic.
 Environment: MIC_PLANT_READY_TIMEOUT_S (default 60): how long to wait for the plant node's
@@ -149,11 +153,17 @@ def outer(a) -> int:
     bus = a.bus
     if bus == "auto":
         bus = "vcan0" if os.path.exists("/sys/class/net/vcan0") else "udp"
-    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    run_dir = Path(a.run_dir) if a.run_dir else REPO / "runs" / f"{Path(a.scenario).stem}-{stamp}"
-    if not run_dir.is_absolute():
-        run_dir = REPO / run_dir
-    run_dir.mkdir(parents=True, exist_ok=True)
+    if not is_udp(bus) and not is_virtual(bus) and not _has_interface(bus):
+        die(f"BUS={bus}: no such network interface on this host; a real SocketCAN interface is used "
+            "as it is (moved into the run's namespace), never created (vcan* and udp are the virtual buses)")
+    if a.run_dir:
+        run_dir = Path(a.run_dir)
+        if not run_dir.is_absolute():
+            run_dir = REPO / run_dir
+        created = not run_dir.exists()
+        run_dir.mkdir(parents=True, exist_ok=True)
+    else:
+        run_dir, created = new_run_dir(REPO / "runs", Path(a.scenario).stem), True
     argv = [str(PY if PY.exists() else sys.executable), str(Path(__file__).resolve()), "--inside",
             "--scenario", a.scenario, "--mode", a.mode, "--bus", bus, "--run-dir", str(run_dir),
             "--controller", a.controller]
@@ -168,8 +178,72 @@ def outer(a) -> int:
     netns = REPO / "tools" / "netns-run"
     # Ctrl-C reaches the whole foreground group: the inner run_stack handles it; we just wait
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    r = subprocess.run([str(netns), *argv])
-    return r.returncode
+    p = subprocess.Popen([str(netns), *argv])
+    rc = None
+    if not is_udp(bus) and not is_virtual(bus):
+        rc = move_interface(bus, run_dir / "netns.pid", p)
+    rc = p.wait() if rc is None else rc
+    if rc != 0:
+        cleanup_failed_start(run_dir, created)
+    return rc
+
+
+def is_udp(bus: str) -> bool:
+    return bus == "udp" or bus.startswith("udp:")
+
+
+def is_virtual(bus: str) -> bool:
+    """A vcan interface: the run creates its own inside the namespace (if it has none)."""
+    return bus.startswith("vcan")
+
+
+def new_run_dir(parent: Path, stem: str) -> Path:
+    """A run folder that no other run has: SCENARIO-YYYYmmdd-HHMMSS, with -2, -3, ... when
+    another run started in the same second. mkdir without exist_ok is the atomic claim."""
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    parent.mkdir(parents=True, exist_ok=True)
+    for n in range(1, 10000):
+        d = parent / (f"{stem}-{stamp}" if n == 1 else f"{stem}-{stamp}-{n}")
+        try:
+            d.mkdir()
+            return d
+        except FileExistsError:
+            continue
+    die(f"{parent}: cannot find a free run folder name for {stem}-{stamp}")
+
+
+def cleanup_failed_start(run_dir: Path, created: bool) -> None:
+    """After a failed run: the namespace is gone, so its netns.pid is stale (removed); a folder
+    this run created and left empty is removed too."""
+    (run_dir / "netns.pid").unlink(missing_ok=True)
+    if created and run_dir.is_dir() and not any(run_dir.iterdir()):
+        run_dir.rmdir()
+
+
+def move_interface(bus: str, pid_file: Path, child: subprocess.Popen, timeout_s: float = 20.0):
+    """Move the host's SocketCAN interface `bus` into the run's namespace once the inner
+    run_stack has written its PID (the namespace returns a physical interface to the host when
+    it ends). Returns the child's exit code if it ended first, else None."""
+    t_end = time.monotonic() + timeout_s
+    while not pid_file.exists():
+        if child.poll() is not None:
+            return child.returncode
+        if time.monotonic() > t_end:
+            child.terminate()
+            child.wait()
+            print(f"run_stack: error: BUS={bus}: the run's namespace did not start within {timeout_s:g} s",
+                  file=sys.stderr)
+            return 2
+        time.sleep(0.05)
+    pid = pid_file.read_text().strip()
+    r = subprocess.run(["ip", "link", "set", "dev", bus, "netns", pid], capture_output=True, text=True)
+    if r.returncode != 0:
+        child.terminate()
+        child.wait()
+        print(f"run_stack: error: BUS={bus}: cannot move the interface into the run's namespace "
+              f"({r.stderr.strip()}); needs root", file=sys.stderr)
+        return 2
+    return None
 
 
 def _has_interface(name: str) -> bool:
@@ -192,13 +266,23 @@ def inside(a) -> int:
     # nsenter): removed at the end of the run.
     (run_dir / "netns.pid").write_text(f"{os.getpid()}\n")
     bus = a.bus
-    if bus == "vcan0" or (bus not in ("udp",) and not bus.startswith("udp:")):
+    if is_virtual(bus):
         if not _has_interface(bus):
             r = subprocess.run(f"ip link add dev {bus} type vcan && ip link set {bus} mtu 72 up",
                                shell=True, capture_output=True, text=True)
             if r.returncode != 0:
                 die(f"BUS={bus}: cannot create {bus} in the private namespace ({r.stderr.strip()}); "
                     "this kernel has no vcan: use BUS=udp")
+    elif not is_udp(bus):
+        # a real interface: the outer run_stack moves the host's one in (never a stand-in)
+        t_end = time.monotonic() + 10.0
+        while not _has_interface(bus) and time.monotonic() < t_end:
+            time.sleep(0.05)
+        if not _has_interface(bus):
+            die(f"BUS={bus}: the host's interface did not arrive in the run's namespace")
+        r = subprocess.run(["ip", "link", "set", bus, "up"], capture_output=True, text=True)
+        if r.returncode != 0:
+            die(f"BUS={bus}: cannot bring it up in the run's namespace ({r.stderr.strip()})")
     from plant_sim.scenario import ScenarioError, load
     try:
         scn = load(a.scenario)

@@ -1,0 +1,45 @@
+"""run_stack's start-up rules (no closed loop is run; each test takes well under a second):
+- run folders are unique: two runs started in the same second get two folders;
+- a failed start leaves neither an empty run folder nor a stale netns.pid;
+- BUS=<name> that is not udp and not vcan* is a real SocketCAN interface of the host: a missing
+  one is a start-up error naming it, never a virtual interface created in its place.
+"""
+from __future__ import annotations
+
+import subprocess
+
+import pytest
+
+import run_stack  # tools/ is on sys.path (conftest)
+from conftest import PY, REPO, netns_unavailable
+
+
+def test_run_folders_started_in_the_same_second_are_distinct(tmp_path):
+    dirs = [run_stack.new_run_dir(tmp_path, "fig4_mdes_1") for _ in range(3)]
+    assert len({d.name for d in dirs}) == 3, dirs
+    assert all(d.is_dir() for d in dirs)
+    assert all(d.name.startswith("fig4_mdes_1-") for d in dirs)
+
+
+def test_missing_real_interface_is_an_error_not_a_virtual_one(tmp_path):
+    run_dir = tmp_path / "run"
+    r = subprocess.run([str(PY), "tools/run_stack.py", "--scenario", "fig4_mdes_1", "--bus", "mic_nosuch0",
+                        "--run-dir", str(run_dir), "--duration", "0.1"],
+                       cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "mic_nosuch0" in r.stderr and "no such network interface" in r.stderr, r.stderr
+    assert not run_dir.exists(), "a refused start must not leave a run folder"
+
+
+def test_failed_start_leaves_no_folder_and_no_stale_pid(tmp_path):
+    why = netns_unavailable()
+    if why:
+        pytest.skip(why)
+    run_dir = tmp_path / "run"
+    r = subprocess.run([str(PY), "tools/run_stack.py", "--scenario", "fig4_mdes_1", "--bus", "udp",
+                        "--run-dir", str(run_dir), "--duration", "0.1", "--controller", str(tmp_path / "none")],
+                       cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "not found" in r.stderr, r.stderr
+    assert not (run_dir / "netns.pid").exists(), "stale netns.pid after a failed start"
+    assert not run_dir.exists(), "empty run folder left after a failed start"
