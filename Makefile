@@ -9,13 +9,13 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot
+.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot fuzz test-asan test-tsan
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
 
 setup: .venv/.requirements.sha256  ## install Debian packages (root) and the pinned .venv
-.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/vcan/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
+.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/fuzz/apt-packages.txt tools/vcan/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
 	bash tools/bootstrap.sh
 
 build: setup  ## configure and build the firmware (CMake, Ninja)
@@ -67,6 +67,35 @@ BENCH_PHYSICS_SECONDS ?= 20
 bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.bench.run --seconds $(BENCH_SECONDS) \
 	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO)
+
+# Fuzzing (libFuzzer + ASan + UBSan, clang-14; atheris for the LCM log reader): each target to
+# FUZZ_RUNS executions, at most FUZZ_SECONDS each -> runs/fuzz/report.md. Outside `make test`
+# (ctest's fuzz_replay.* run the committed corpus and crash reproducers there).
+FUZZ_RUNS ?= 10000000
+FUZZ_SECONDS ?= 900
+fuzz: setup  ## libFuzzer/atheris campaign, 1e7 runs per target (FUZZ_RUNS=, FUZZ_SECONDS= cap each) -> runs/fuzz/report.md
+	$(PY) -m tools.fuzz.run --runs $(FUZZ_RUNS) --seconds $(FUZZ_SECONDS) --jobs $(JOBS)
+
+# Sanitizer builds (clang-14) in their own build dirs: ctest, then a 5 s lockstep closed loop.
+SAN_CMAKE = cmake -S firmware -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
+  -DCMAKE_CXX_COMPILER=clang++-14 -DPython3_EXECUTABLE=$(abspath $(PY))
+SAN_ENV = UBSAN_OPTIONS=suppressions=$(abspath tools/sanitizers/ubsan.supp):print_stacktrace=1:halt_on_error=1 \
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
+test-asan: setup  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
+	$(SAN_CMAKE) -B build/asan -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer" \
+	  -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer" \
+	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+	cmake --build build/asan -j $(JOBS)
+	cd build/asan && $(SAN_ENV) ctest --output-on-failure -j $(JOBS)
+	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/asan) $(PY) tools/run_stack.py --scenario fig4_mdes_1 --mode lockstep \
+	  --bus udp --duration 5 --no-plots --run-dir runs/sanitizers/asan-loop
+test-tsan: setup  ## TSan build (build/tsan): ctest + a 5 s lockstep loop (task, telemetry queue, status threads)
+	$(SAN_CMAKE) -B build/tsan -DCMAKE_C_FLAGS="-fsanitize=thread" -DCMAKE_CXX_FLAGS="-fsanitize=thread" \
+	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" >/dev/null
+	cmake --build build/tsan -j $(JOBS)
+	cd build/tsan && $(SAN_ENV) ctest --output-on-failure -j $(JOBS)
+	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/tsan) $(PY) tools/run_stack.py --scenario fig4_mdes_1 --mode lockstep \
+	  --bus udp --duration 5 --no-plots --run-dir runs/sanitizers/tsan-loop
 
 clean:  ## remove build outputs (keeps .venv and runs/)
 	rm -rf build

@@ -29,7 +29,7 @@ if(EXISTS ${MIC_REPO_ROOT}/lcm_types/CMakeLists.txt)
 endif()
 
 # Each part lives in its own folder and adds itself when present.
-foreach(part core can bus telemetry app bench)
+foreach(part testing core can bus telemetry app bench fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
     add_subdirectory(${part})
   endif()

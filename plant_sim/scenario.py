@@ -167,10 +167,15 @@ SCHEMA: dict[str, Any] = {
 _UNIT_TAIL = re.compile(r"^[A-Za-z0-9]{1,6}(_per_[A-Za-z0-9]{1,6})?$")
 
 
+#: The unit suffixes of key names, in matching order (also read by the controller's loader
+#: through firmware/core/gen_scenario_schema.py).
+UNITS: tuple[str, ...] = ("N_per_m", "Ns_per_m", "Nms_per_rad", "per_s", "kgm2", "Nms", "Nm", "Hz",
+                          "kg", "rad", "deg", "m", "s", "N")
+
+
 def _unit_stem(key: str) -> tuple[str, str] | None:
     """Split 'link_mass_kg' -> ('link_mass', 'kg') for keys that carry a unit suffix."""
-    for unit in ("N_per_m", "Ns_per_m", "Nms_per_rad", "per_s", "kgm2", "Nms", "Nm", "Hz",
-                 "kg", "rad", "deg", "m", "s", "N"):
+    for unit in UNITS:
         if key.endswith("_" + unit):
             return key[: -len(unit) - 1], unit
     return None

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything `make` needs on a fresh Debian 12 machine:
-#  1. the Debian packages of tools/apt-packages.txt and tools/vcan/apt-packages.txt (apt-get, root);
+#  1. the Debian packages of tools/apt-packages.txt, tools/fuzz/apt-packages.txt and
+#     tools/vcan/apt-packages.txt (apt-get, root);
 #  2. a virtual environment .venv with the pinned packages of requirements.txt.
 # Idempotent: does nothing that is already done. Called by `make setup`.
 set -euo pipefail
@@ -8,6 +9,10 @@ top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 
 bash tools/apt-install.sh tools/apt-packages.txt
+# clang + libFuzzer/sanitizer runtimes: `make fuzz`, `make test-asan`, `make test-tsan` and the
+# fuzz smoke of `make test` (without them, not root, that smoke skips and says why).
+bash tools/apt-install.sh tools/fuzz/apt-packages.txt ||
+  echo "bootstrap: clang-14 / libclang-rt-14-dev missing: the fuzz smoke will skip" >&2
 # The real-vcan harness's packages (QEMU, Debian's kernel), so `make test` boots the guest; they
 # are optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
 if [ "${VCAN_SKIP:-}" != 1 ]; then

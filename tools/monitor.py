@@ -25,7 +25,7 @@ try:
 except ImportError:
     import telemetry_types as tt
 
-MODE = {0: "INIT", 1: "RUN", 2: "HOLD", 3: "SAFE", 4: "STOPPED"}
+MODE = {num: name for name, num in tt.node_states().items()}  # the DBC NodeState table
 REASON = {0: "-", 1: "startup", 2: "sensor missing", 3: "sensor stale", 4: "E2E", 5: "peer lost",
           6: "non-finite", 7: "recovered", 8: "end", 9: "operator"}
 TASK = ("x0", "y0", "psi0", "xE1", "yE1", "xE2", "yE2", "phi3")

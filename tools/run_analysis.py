@@ -34,8 +34,13 @@ import numpy as np
 TASK_NAMES = ("x0", "y0", "psi0", "xE1", "yE1", "xE2", "yE2", "phi3")
 #: subsystem -> indices into X~ (Eq. 22: one M_des, Kp, Kd block each)
 SUBSYSTEMS = {"base": (0, 1, 2), "ee1": (3, 4), "ee2": (5, 6), "antenna": (7,)}
-#: controller_status_t mode constants
-MODE_RUN = 1
+try:
+    from . import telemetry_types as _tt
+except ImportError:  # run as a script or with tools/ on sys.path
+    import telemetry_types as _tt
+
+#: controller_status_t mode RUN (the DBC NodeState numbers)
+MODE_RUN = _tt.node_states()["RUN"]
 #: default threshold on |true contact force| for "in contact" [N]
 CONTACT_THRESHOLD_N = 1.0
 #: default averaging window for "final" and "steady" figures [s]

@@ -26,6 +26,17 @@ CHANNELS_TXT = REPO / "lcm_types" / "channels.txt"
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
 
 
+def node_states() -> dict[str, int]:
+    """The NodeState value table of firmware/can/mic.dbc, {name: number} (INIT, RUN, HOLD,
+    SAFE, FAULT, STOPPED): the numbers of controller_status_t.mode (MODE_*), node_health_t.state
+    and the SYNC / heartbeat frames. Read with cantools, never retyped."""
+    import cantools
+
+    db = cantools.database.load_file(str(REPO / "firmware" / "can" / "mic.dbc"))
+    choices = db.get_message_by_name("SYNC").get_signal_by_name("Mode").choices
+    return {str(name): int(num) for num, name in choices.items()}
+
+
 class TelemetryTypesError(RuntimeError):
     """The generated types or the channel list cannot be loaded."""
 

@@ -15,8 +15,7 @@ target_compile_definitions(mic_controller PRIVATE MIC_SCENARIO_DIR="${MIC_SCENAR
 
 add_executable(mic_app_tests
   tests/test_cycle.cpp
-  tests/test_units.cpp
-  tests/alloc_counter.cpp)
-target_link_libraries(mic_app_tests PRIVATE mic_app mic_scenario GTest::gtest_main mic_warnings)
+  tests/test_units.cpp)
+target_link_libraries(mic_app_tests PRIVATE mic_app mic_scenario mic_alloc_counter GTest::gtest_main mic_warnings)
 target_compile_definitions(mic_app_tests PRIVATE MIC_SCENARIO_DIR="${MIC_SCENARIO_DIR}")
 gtest_discover_tests(mic_app_tests DISCOVERY_TIMEOUT 60)

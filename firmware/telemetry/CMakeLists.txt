@@ -11,8 +11,8 @@ target_link_libraries(mic_telemetry PUBLIC mic_lcm_types_cpp Threads::Threads PR
 add_executable(mic_telemetry_bench telemetry_bench.cc)
 target_link_libraries(mic_telemetry_bench PRIVATE mic_telemetry mic_warnings)
 
-add_executable(test_telemetry test_spsc_queue.cc test_publisher.cc test_alloc_counter.cc)
-target_link_libraries(test_telemetry PRIVATE mic_telemetry GTest::gtest_main mic_warnings)
+add_executable(test_telemetry test_spsc_queue.cc test_publisher.cc)
+target_link_libraries(test_telemetry PRIVATE mic_telemetry mic_alloc_counter GTest::gtest_main mic_warnings)
 gtest_discover_tests(test_telemetry DISCOVERY_TIMEOUT 30)
 # The UDP multicast test, inside a private network namespace (skipped, exit 77,
 # where none can be created).

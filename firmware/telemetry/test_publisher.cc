@@ -6,7 +6,7 @@
 
 #include <gtest/gtest.h>
 
-#include "test_alloc_counter.h"
+#include "alloc_counter.hpp"  // firmware/testing
 #include <unistd.h>
 
 #include <atomic>
@@ -17,8 +17,6 @@
 
 #include "mic_lcm_channels.h"
 
-using mic::telemetry::test::allocs_counted;
-using mic::telemetry::test::count_allocs_on_this_thread;
 
 namespace mic::telemetry {
 namespace {
@@ -54,7 +52,7 @@ TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
     cfg.lcm_url = "file://" + path + "?mode=w";
     Publisher pub(cfg);
     ASSERT_TRUE(pub.start()) << pub.error();
-    count_allocs_on_this_thread = true;  // this thread plays the control task
+    mic::testing::start_counting_allocs();  // this thread plays the control task
     std::int64_t accepted = 0;
     for (std::int64_t c = 0; c < kN; ++c) {
       CycleRecord r = make_record(c);
@@ -70,8 +68,7 @@ TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
     h.utime = 1000 * kN;
     h.node = mic_lcm::node_health_t::NODE_CONTROLLER;
     bool health_ok = pub.try_push(h);
-    count_allocs_on_this_thread = false;
-    EXPECT_EQ(allocs_counted.load(), 0) << "try_push allocated on the control thread";
+    EXPECT_EQ(mic::testing::stop_counting_allocs(), 0) << "try_push allocated on the control thread";
     ASSERT_EQ(accepted, kN) << "queue of " << Publisher::kCycleQueueCapacity << " overflowed";
     ASSERT_TRUE(health_ok);
     pub.stop();

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "test_alloc_counter.h"
+#include "alloc_counter.hpp"  // firmware/testing
 
 #include <atomic>
 #include <cstdlib>
@@ -12,8 +12,6 @@
 #include <thread>
 #include <vector>
 
-using mic::telemetry::test::allocs_counted;
-using mic::telemetry::test::count_allocs_on_this_thread;
 
 namespace mic::telemetry {
 namespace {
@@ -87,13 +85,12 @@ TEST(SpscQueue, OverflowCountWhenConsumerStopped) {
 TEST(SpscQueue, PushPopDoNotAllocate) {
   auto q = std::make_unique<SpscQueue<Item, 128>>();  // start-up allocation, not counted
   Item out{};
-  count_allocs_on_this_thread = true;
+  mic::testing::start_counting_allocs();
   for (std::uint64_t i = 0; i < 10'000; ++i) {
     q->try_push(Item{i, ~i, {}});
     if (i % 3 == 0) q->try_pop(out);
   }
-  count_allocs_on_this_thread = false;
-  EXPECT_EQ(allocs_counted.load(), 0);
+  EXPECT_EQ(mic::testing::stop_counting_allocs(), 0);
   EXPECT_GT(q->overflows(), 0u);  // the loop did exercise the full path
 }
 

@@ -18,6 +18,8 @@ import subprocess
 import pytest
 from pathlib import Path
 
+import telemetry_types  # tools/ is on sys.path (conftest)
+
 REPO = Path(__file__).resolve().parents[2]
 
 SCENARIO = "scenarios/fig4_mdes_1.toml"
@@ -79,11 +81,12 @@ def test_lockstep_cycle_frames_heartbeats_and_telemetry_counts(netns, build, tmp
     assert list(st["cycle"]) == list(range(2000))
     assert list(st["utime"][:3]) == [0, 1000, 2000], "lockstep: utime = k * T"
     assert list(st["sensor_plant_utime"][:3]) == [0, 1000, 2000], "plant time of the sample = k * T"
-    assert set(st["mode"][1:]) == {1}
+    states = telemetry_types.node_states()  # DBC NodeState = controller_status_t MODE_*
+    assert set(st["mode"][1:]) == {states["RUN"]}
     assert set(tt["sensor_frames_received"]) == {2} and tt["sensor_timeouts_total"][-1] == 0
     assert tt["e2e_crc_errors_total"][-1] == 0 and tt["telemetry_overflows_total"][-1] == 0
     assert (tt["sync_to_last_sensor_ns"] > 0).all()
-    assert hh["state"][-1] == 5, "last health record: STOPPED"
+    assert hh["state"][-1] == states["STOPPED"], "last health record: STOPPED"
 
 
 def test_missing_and_stale_sets_hold_safe_recover_and_are_counted(netns, build, tmp_path):

@@ -13,7 +13,9 @@ import pytest
 from conftest import CONTROLLER, PY, REPO, netns_unavailable
 from netns_faults import RATE_HZ
 
-MODE_RUN, MODE_SAFE = 1, 3
+import telemetry_types  # noqa: E402  (tools/ is on sys.path: conftest)
+
+MODE_RUN, MODE_SAFE = (telemetry_types.node_states()[m] for m in ("RUN", "SAFE"))  # DBC NodeState
 LOSS_REASONS = {2, 3, 5}          # REASON_SENSOR_MISSING, _SENSOR_STALE, _PEER_LOST (controller_status_t)
 COMMAND_TIMEOUT_BIT = 1 << 0      # node_health_t.fault_bits of the plant (HB_PLANT CommandTimeout)
 SAFE_WITHIN_CYCLES = 10           # issue 4: safe within 10 cycles of the plant's loss

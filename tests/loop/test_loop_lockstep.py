@@ -11,6 +11,9 @@ import numpy as np
 import pytest
 
 from conftest import PY, REPO
+import telemetry_types  # tools/ is on sys.path (conftest)
+
+RUN = telemetry_types.node_states()["RUN"]  # DBC NodeState
 
 DBC = REPO / "firmware" / "can" / "mic.dbc"
 SCENARIO = "fig4_mdes_1"
@@ -55,7 +58,7 @@ def test_object_follows_desired_trajectory_before_contact(runs):
     assert err[window].max() < 1e-3, f"max object error {err[window].max():.3e} m in 2..7 s"
     at5 = err[np.argmin(np.abs(t - 5.0))]
     print(f"object error at t = 5 s: {at5:.3e} m; max over 2..7 s: {err[window].max():.3e} m")
-    assert np.all(st["mode"][t >= 0.01] == 1), "controller left mode run"
+    assert np.all(st["mode"][t >= 0.01] == RUN), "controller left mode run"
 
 
 def test_every_logged_frame_decodes_with_cantools(runs):

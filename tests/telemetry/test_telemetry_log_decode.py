@@ -133,7 +133,7 @@ def test_python_decodes_every_event(real_log, build):
     assert truth["q"].shape == (1, 8) and truth["ee_force_true_N"].shape == (1, 2, 2)
     st = log["MIC_CONTROLLER_STATUS"]
     # the C++ records are the ones whose mode is RUN (the sample's mode differs)
-    cpp = st["mode"] == 1
+    cpp = st["mode"] == tt.node_states()["RUN"]
     assert int(cpp.sum()) == BENCH_CYCLES
     np.testing.assert_array_equal(st["cycle"][cpp], np.arange(BENCH_CYCLES))
     assert np.all(np.diff(st["utime"][cpp]) > 0)

@@ -67,3 +67,13 @@ def test_python_round_trip_every_field(build):
             np.testing.assert_array_equal(np.asarray(getattr(back, f)), np.asarray(getattr(m, f)), err_msg=f"{name}.{f}")
         fps.add(cls._get_packed_fingerprint())
     assert len(fps) == len(tt.types())
+
+
+def test_lcm_modes_are_the_dbc_node_states():
+    """controller_status_t MODE_* carry the numbers of the DBC's NodeState table (SYNC Mode,
+    heartbeat State, node_health_t.state): one numbering, read from the DBC with cantools."""
+    import telemetry_types as tt
+
+    cls = tt.types()["controller_status_t"]
+    lcm_modes = {n[len("MODE_"):]: getattr(cls, n) for n in dir(cls) if n.startswith("MODE_")}
+    assert lcm_modes == tt.node_states()

@@ -73,6 +73,11 @@ class FakePlant final : public mic::bus::Driver {
   std::size_t sent_count() const { return log_n_; }
   const mic::bus::Frame& sent(std::size_t i) const { return log_[i % kLog]; }
   std::uint64_t syncs_seen() const { return syncs_; }
+  /// What a real driver does with garbage on the wire: count it, return nothing.
+  void drop_garbage(std::uint64_t malformed, std::uint64_t unsupported) {
+    stats_.rx_malformed += malformed;
+    stats_.rx_unsupported += unsupported;
+  }
 
   PlantState state_;
 

@@ -13,7 +13,7 @@
 
 #include <memory>
 
-#include "alloc_counter.hpp"
+#include "alloc_counter.hpp"  // firmware/testing
 #include "fake_plant.hpp"
 #include "mic/app/cycle.hpp"
 #include "mic/scenario.hpp"
@@ -247,6 +247,36 @@ TEST(Cycle, RealtimeDeadlineAndLatenessAgainstTheScheduledWake) {
   EXPECT_LT(r.rec.timing.execution_ns, 1'000'000) << "wake to command well inside the period";
 }
 
+// The object angle in telemetry (and the one the core gets) is continuous: a sensor that
+// reports it wrapped into (-pi, pi] (3.10 -> -3.10 rad is a turn of +0.083 rad) gives
+// 3.10, 3.1832; its error against the nominal angle grows past pi without a 2 pi jump.
+TEST(Cycle, ObjectAngleIsUnwrappedAcrossPlusMinusPi) {
+  Rig r;
+  const double kPi = 3.14159265358979323846;
+  const double steps[] = {3.00, 3.10, -3.10, -3.00, 3.10};  // the last one: back across +-pi
+  const double want[] = {3.00, 3.10, 2 * kPi - 3.10, 2 * kPi - 3.00, 3.10};
+  for (int i = 0; i < 5; ++i) {
+    r.plant->state_.object_pose[2] = steps[i];
+    r.step();
+    EXPECT_NEAR(r.rec.status.object_angle_rad, want[i], 2e-6) << "cycle " << i;
+    const double nominal = r.sc.config.object_initial_angle_rad;
+    EXPECT_NEAR(r.rec.status.object_angle_error_rad, nominal - want[i], 2e-6) << "cycle " << i;
+  }
+}
+
+// Garbage per kind reaches telemetry: the driver's dropped datagrams (bad envelope,
+// unsupported) and the E2E layer's unknown IDs / wrong lengths, as running totals.
+TEST(Cycle, GarbageCountsPerKindInTelemetry) {
+  Rig r;
+  r.step();
+  r.plant->drop_garbage(7, 2);
+  r.step();
+  EXPECT_EQ(r.rec.timing.bus_malformed_total, 7);
+  EXPECT_EQ(r.rec.timing.bus_unsupported_total, 2);
+  EXPECT_EQ(r.cycle->bus_stats().rx_malformed, 7u);
+  EXPECT_EQ(r.rec.timing.unknown_id_total, 0);
+}
+
 TEST(Cycle, NoHeapAllocationInsideRun) {
   Rig r;
   r.plant->script = [](std::uint32_t k) {
@@ -258,11 +288,9 @@ TEST(Cycle, NoHeapAllocationInsideRun) {
     }
   };
   r.step();  // first cycle outside the count (lazy static init in libc, if any)
-  g_allocs = 0;
-  g_count_allocs = true;
+  mic::testing::start_counting_allocs();
   for (int i = 0; i < 300; ++i) r.step();
-  g_count_allocs = false;
-  EXPECT_EQ(g_allocs.load(), 0);
+  EXPECT_EQ(mic::testing::stop_counting_allocs(), 0);
   EXPECT_GT(r.cycle->counters().sensor_timeouts, 0u);
 }
 

@@ -4,9 +4,14 @@
 
 #include <toml++/toml.h>
 
+#include "mic_scenario_schema.hpp"  // generated from plant_sim/scenario.py SCHEMA
+
+#include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 namespace mic {
@@ -34,13 +39,23 @@ void deep_merge(toml::table& base, const toml::table& over) {
 }
 
 bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<std::string>& chain,
-                 std::string& err) {
-  if (depth > 8) {
-    err = path.string() + ": `extends` nested deeper than 8 files (a cycle?)";
+                 std::string& err, const std::string_view* text = nullptr) {
+  std::error_code ec;
+  const std::string canon = fs::weakly_canonical(path, ec).string();
+  for (const std::string& c : chain) {
+    if (fs::weakly_canonical(c, ec).string() == canon) {
+      std::string cyc;
+      for (const std::string& x : chain) cyc += x + " -> ";
+      err = path.string() + ": extends: cycle " + cyc + path.string();
+      return false;
+    }
+  }
+  if (depth > 64) {
+    err = path.string() + ": extends: chain longer than 64 files";
     return false;
   }
   chain.push_back(path.string());
-  toml::parse_result res = toml::parse_file(path.string());
+  toml::parse_result res = text != nullptr ? toml::parse(*text, path.string()) : toml::parse_file(path.string());
   if (!res) {
     std::ostringstream os;
     os << path.string() << ":" << res.error().source().begin.line << ": TOML parse error: "
@@ -58,6 +73,10 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     std::string base_name = *s;  // as plant_sim/scenario.py: ".toml" may be omitted
     if (base_name.size() < 5 || base_name.compare(base_name.size() - 5, 5, ".toml") != 0) base_name += ".toml";
     const fs::path base_path = fs::path(base_name).is_absolute() ? fs::path(base_name) : path.parent_path() / base_name;
+    if (!fs::exists(base_path)) {
+      err = path.string() + ": extends: no such file " + base_path.string();
+      return false;
+    }
     toml::table base;
     if (!load_merged(base_path, depth + 1, base, chain, err)) return false;
     tbl.erase("extends");
@@ -67,6 +86,248 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     out = std::move(tbl);
   }
   return true;
+}
+
+// ---- the complete schema (generated from plant_sim/scenario.py SCHEMA) -------------------
+// Every key of the merged file is checked against it before any value is read: unknown
+// keys (with "wrong unit" when only the unit suffix differs), missing keys, types, array
+// lengths, value rules and choices, with the rules of the Python validator.
+namespace sch = mic::scenario_schema;
+
+std::optional<std::pair<std::string, std::string>> unit_stem(const std::string& key) {
+  for (const char* u : sch::kUnits) {
+    const std::string tail = std::string("_") + u;
+    if (key.size() > tail.size() && key.compare(key.size() - tail.size(), tail.size(), tail) == 0)
+      return std::make_pair(key.substr(0, key.size() - tail.size()), std::string(u));
+  }
+  return std::nullopt;
+}
+
+bool alnum_run(const std::string& s, std::size_t b, std::size_t e) {  // [A-Za-z0-9]{1,6}
+  if (e <= b || e - b > 6) return false;
+  for (std::size_t i = b; i < e; ++i)
+    if (!std::isalnum(static_cast<unsigned char>(s[i]))) return false;
+  return true;
+}
+
+bool unit_tail_ok(const std::string& t) {  // ^[A-Za-z0-9]{1,6}(_per_[A-Za-z0-9]{1,6})?$
+  const std::size_t p = t.find("_per_");
+  if (p == std::string::npos) return alnum_run(t, 0, t.size());
+  return alnum_run(t, 0, p) && alnum_run(t, p + 5, t.size());
+}
+
+std::string parent_of(const std::string& path) {
+  const std::size_t d = path.rfind('.');
+  return d == std::string::npos ? std::string() : path.substr(0, d);
+}
+std::string last_of(const std::string& path) {
+  const std::size_t d = path.rfind('.');
+  return d == std::string::npos ? path : path.substr(d + 1);
+}
+
+class SchemaChecker {
+ public:
+  SchemaChecker(std::string top, long n_joints) : top_(std::move(top)), n_joints_(n_joints) {}
+  const std::string& error() const { return err_; }
+
+  bool table(const toml::table& t, const std::string& spath, const std::string& dotted, long links) {
+    for (auto&& [k, node] : t) {
+      const std::string key(k.str());
+      if (!is_key(spath, key) && !is_table(spath, key)) return unknown(node, spath, join(dotted, key), key);
+    }
+    for (const sch::Key& k : sch::kKeys) {
+      if (spath != k.table || (spath.empty() && std::string(k.key) == "extends")) continue;
+      const toml::node* n = t.get(k.key);
+      if (n == nullptr) return fail(nullptr, join(dotted, k.key), "missing key (not set in the file or any file it extends)");
+      if (!leaf(*n, k, join(dotted, k.key), links)) return false;
+    }
+    for (const sch::Table& st : sch::kTables) {
+      if (parent_of(st.path) != spath) continue;
+      const std::string name = last_of(st.path);
+      const std::string d = join(dotted, name);
+      const toml::node* n = t.get(name);
+      if (n == nullptr) return fail(nullptr, d, "missing key (not set in the file or any file it extends)");
+      if (st.array) {
+        const toml::array* a = n->as_array();
+        if (a == nullptr || !a->is_array_of_tables()) return fail(n, d, "must be an array of tables ([[...]])");
+        if (a->empty()) return fail(n, d, "must have at least one entry");
+        for (std::size_t i = 0; i < a->size(); ++i) {
+          const toml::table& e = *(*a)[i].as_table();
+          long nl = -1;
+          if (const toml::array* lr = e.get_as<toml::array>("link_r_m")) nl = static_cast<long>(lr->size());
+          if (!table(e, st.path, d + "[" + std::to_string(i) + "]", nl)) return false;
+        }
+      } else {
+        const toml::table* sub = n->as_table();
+        if (sub == nullptr) return fail(n, d, std::string("must be a table, got ") + type_of(*n));
+        if (!table(*sub, st.path, d, links)) return false;
+      }
+    }
+    return true;
+  }
+
+ private:
+  static std::string join(const std::string& a, const std::string& b) { return a.empty() ? b : a + "." + b; }
+  static bool is_key(const std::string& spath, const std::string& key) {
+    for (const sch::Key& k : sch::kKeys)
+      if (spath == k.table && key == k.key) return true;
+    return false;
+  }
+  static bool is_table(const std::string& spath, const std::string& key) {
+    for (const sch::Table& t : sch::kTables)
+      if (parent_of(t.path) == spath && last_of(t.path) == key) return true;
+    return false;
+  }
+  static const char* type_of(const toml::node& n) {
+    switch (n.type()) {
+      case toml::node_type::string: return "str";
+      case toml::node_type::integer: return "int";
+      case toml::node_type::floating_point: return "float";
+      case toml::node_type::boolean: return "bool";
+      case toml::node_type::array: return "array";
+      case toml::node_type::table: return "table";
+      default: return "date/time";
+    }
+  }
+  static const char* kind_name(char k) {
+    return k == 'f' ? "float" : k == 'i' ? "int" : k == 's' ? "str" : "bool";
+  }
+
+  bool fail(const toml::node* n, const std::string& dotted, const std::string& what) {
+    if (!err_.empty()) return false;
+    std::string file = top_, line;
+    if (n != nullptr && n->source().path) {
+      file = *n->source().path;
+      line = ":" + std::to_string(n->source().begin.line);
+    }
+    err_ = file + line + ": key '" + dotted + "': " + what;
+    return false;
+  }
+
+  bool unknown(const toml::node& n, const std::string& spath, const std::string& dotted, const std::string& key) {
+    const auto su = unit_stem(key);
+    std::string names;
+    for (const sch::Key& k : sch::kKeys) {
+      if (spath != k.table || (spath.empty() && std::string(k.key) == "extends")) continue;
+      names += std::string(names.empty() ? "" : ", ") + k.key;
+      const auto es = unit_stem(k.key);
+      if (!es) continue;
+      const std::string& stem = es->first;
+      if (key.size() > stem.size() + 1 && key.compare(0, stem.size() + 1, stem + "_") == 0 &&
+          unit_tail_ok(key.substr(stem.size() + 1)) && (!su || su->first == stem))
+        return fail(&n, dotted, "wrong unit: expected " + std::string(k.key) + " (unit " + es->second + "), got " + key);
+    }
+    for (const sch::Table& t : sch::kTables)
+      if (parent_of(t.path) == spath) names += std::string(names.empty() ? "" : ", ") + last_of(t.path);
+    return fail(&n, dotted, "unknown key (known here: " + names + ")");
+  }
+
+  bool scalar(const toml::node& n, const sch::Key& k, const std::string& dotted) {
+    const char kind = k.kind;
+    const bool ok = kind == 'f' ? (n.is_floating_point() || n.is_integer())
+                  : kind == 'i' ? n.is_integer()
+                  : kind == 's' ? n.is_string() : n.is_boolean();
+    if (!ok) return fail(&n, dotted, std::string("wrong type: must be ") + kind_name(kind) + ", got " + type_of(n));
+    const std::string choices = k.choices;
+    if (!choices.empty()) {
+      std::string v = n.is_string() ? n.as_string()->get() : n.is_integer() ? std::to_string(n.as_integer()->get()) : "";
+      bool found = false;
+      std::istringstream is(choices);
+      for (std::string c; std::getline(is, c, '|');) found = found || c == v;
+      if (!found) {
+        std::string list = choices;
+        for (char& ch : list) if (ch == '|') ch = ',';
+        return fail(&n, dotted, "must be one of " + list + ", got " + v);
+      }
+    }
+    if (kind == 'f' || kind == 'i') {
+      const double v = n.is_integer() ? static_cast<double>(n.as_integer()->get()) : n.as_floating_point()->get();
+      const std::string r = k.rule;
+      std::ostringstream os;
+      os << v;
+      if (!std::isfinite(v)) return fail(&n, dotted, "must be finite, got " + os.str());
+      if (r == ">0" && !(v > 0)) return fail(&n, dotted, "must be > 0, got " + os.str());
+      if (r == ">=0" && !(v >= 0)) return fail(&n, dotted, "must be >= 0, got " + os.str());
+      if (r == ">=1" && !(v >= 1)) return fail(&n, dotted, "must be >= 1, got " + os.str());
+    }
+    return true;
+  }
+
+  bool leaf(const toml::node& n, const sch::Key& k, const std::string& dotted, long links) {
+    if (k.length == -1) return scalar(n, k, dotted);
+    const long want = k.length >= 0 ? k.length : k.length == -2 ? links : n_joints_;
+    const toml::array* a = n.as_array();
+    if (a == nullptr) return fail(&n, dotted, std::string("must be an array of ") + kind_name(k.kind) + ", got " + type_of(n));
+    if (want >= 0 && static_cast<long>(a->size()) != want) {
+      const char* what = k.length == -2 ? " = the number of links (length of link_r_m)"
+                         : k.length == -3 ? " = the number of joints of all appendages" : "";
+      return fail(&n, dotted, "must have " + std::to_string(want) + " elements" + what + ", got " + std::to_string(a->size()));
+    }
+    if (k.length == -2 && a->empty()) return fail(&n, dotted, "must have at least one element");
+    for (std::size_t i = 0; i < a->size(); ++i)
+      if (!scalar((*a)[i], k, dotted + "[" + std::to_string(i) + "]")) return false;
+    return true;
+  }
+
+  std::string top_;
+  long n_joints_;
+  std::string err_;
+};
+
+std::string check_schema(const toml::table& root, const std::string& top) {
+  long n_joints = -1;
+  if (const toml::array* apps = root.get_as<toml::array>("appendage")) {
+    n_joints = 0;
+    for (const toml::node& e : *apps) {
+      const toml::table* t = e.as_table();
+      const toml::array* lr = t != nullptr ? t->get_as<toml::array>("link_r_m") : nullptr;
+      if (lr == nullptr) { n_joints = -1; break; }
+      n_joints += static_cast<long>(lr->size());
+    }
+  }
+  SchemaChecker ck(top, n_joints);
+  if (!ck.table(root, "", "", -1)) return ck.error();
+  // The cross-key rules of plant_sim/scenario.py _cross_checks (the schema holds for the file now).
+  const toml::array& apps = *root.get_as<toml::array>("appendage");
+  const auto name_of = [&](std::size_t i) { return apps[i].as_table()->get_as<std::string>("name")->get(); };
+  const auto at = [&](const toml::node* n, const std::string& key, const std::string& what) {
+    std::string f = top, line;
+    if (n != nullptr && n->source().path) {
+      f = *n->source().path;
+      line = ":" + std::to_string(n->source().begin.line);
+    }
+    return f + line + ": key '" + key + "': " + what;
+  };
+  for (std::size_t i = 0; i < apps.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      if (name_of(i) == name_of(j))
+        return at(apps[i].as_table()->get("name"), "appendage[" + std::to_string(i) + "].name",
+                  "duplicate appendage name '" + name_of(i) + "'");
+  for (const char* ee : {"pivot", "rcc"}) {
+    std::size_t count = 0, idx = 0;
+    for (std::size_t i = 0; i < apps.size(); ++i)
+      if (apps[i].as_table()->get_as<std::string>("end_effector")->get() == ee) ++count, idx = i;
+    if (count != 1)
+      return at(root.get("appendage"), "appendage", std::string("exactly one appendage must have end_effector = '") + ee +
+                "', found " + std::to_string(count));
+    if (apps[idx].as_table()->get_as<std::string>("role")->get() != "manipulator")
+      return at(apps[idx].as_table()->get("role"), "appendage[" + std::to_string(idx) + "].role",
+                std::string("the ") + ee + " end-effector needs role 'manipulator'");
+  }
+  const toml::table& arm = *root.at_path("disturbance.arm").as_table();
+  const std::string dn = arm.get_as<std::string>("appendage")->get();
+  long joints_of = -1;
+  for (std::size_t i = 0; i < apps.size(); ++i)
+    if (name_of(i) == dn) joints_of = static_cast<long>(apps[i].as_table()->get_as<toml::array>("link_r_m")->size());
+  if (joints_of < 0) return at(arm.get("appendage"), "disturbance.arm.appendage", "no appendage named '" + dn + "'");
+  if (arm.get_as<std::int64_t>("joint")->get() > joints_of)
+    return at(arm.get("joint"), "disturbance.arm.joint",
+              "appendage " + dn + " has " + std::to_string(joints_of) + " joints");
+  const toml::table& ctl = *root.get_as<toml::table>("controller");
+  if (ctl.get_as<std::int64_t>("safe_after_missed_cycles")->get() < ctl.get_as<std::int64_t>("hold_after_missed_cycles")->get())
+    return at(ctl.get("safe_after_missed_cycles"), "controller.safe_after_missed_cycles",
+              "must be >= hold_after_missed_cycles");
+  return {};
 }
 
 class Reader {
@@ -219,18 +480,30 @@ class Reader {
   std::string error_;
 };
 
+ScenarioResult load_scenario_impl(const std::string& path, const std::string_view* text);
+
 }  // namespace
 
 ScenarioResult load_scenario(const std::string& path) {
+  if (!fs::exists(path)) {
+    ScenarioResult r;
+    r.error = path + ": scenario file not found";
+    return r;
+  }
+  return load_scenario_impl(path, nullptr);
+}
+
+ScenarioResult load_scenario_text(std::string_view text, const std::string& path) {
+  return load_scenario_impl(path, &text);
+}
+
+namespace {
+ScenarioResult load_scenario_impl(const std::string& path, const std::string_view* text) {
   ScenarioResult r;
   toml::table root;
   std::vector<std::string> chain;
   std::string err;
-  if (!fs::exists(path)) {
-    r.error = path + ": scenario file not found";
-    return r;
-  }
-  if (!load_merged(fs::path(path), 0, root, chain, err)) {
+  if (!load_merged(fs::path(path), 0, root, chain, err, text)) {
     r.error = err;
     return r;
   }
@@ -239,6 +512,10 @@ ScenarioResult load_scenario(const std::string& path) {
     top += " (merged with";
     for (std::size_t i = 1; i < chain.size(); ++i) top += " " + chain[i];
     top += ")";
+  }
+  if (std::string e = check_schema(root, top); !e.empty()) {
+    r.error = e;
+    return r;
   }
   Reader rd(root, top);
   ControllerConfig& c = r.config;
@@ -329,8 +606,8 @@ ScenarioResult load_scenario(const std::string& path) {
         if (rd.failed()) break;
         for (int k = 0; k < nj; ++k) {
           const auto uk = static_cast<std::size_t>(k);
-          if (!(lr[uk] >= 0.0)) rd.fail(t->get("link_r_m"), tn, "link_r_m", "must be >= 0");
-          if (!(ll[uk] >= 0.0)) rd.fail(t->get("link_l_m"), tn, "link_l_m", "must be >= 0");
+          if (!(lr[uk] > 0.0)) rd.fail(t->get("link_r_m"), tn, "link_r_m", "must be > 0");
+          if (!(ll[uk] > 0.0)) rd.fail(t->get("link_l_m"), tn, "link_l_m", "must be > 0");
           if (!(lm[uk] > 0.0)) rd.fail(t->get("link_mass_kg"), tn, "link_mass_kg", "must be > 0");
           if (!(li[uk] > 0.0)) rd.fail(t->get("link_inertia_kgm2"), tn, "link_inertia_kgm2", "must be > 0");
           if (!(tl[uk] > 0.0)) rd.fail(t->get("joint_torque_limit_Nm"), tn, "joint_torque_limit_Nm", "must be > 0");
@@ -383,10 +660,10 @@ ScenarioResult load_scenario(const std::string& path) {
     };
     pair("object_start_m", c.object_start_m);
     pair("object_travel_m", c.object_travel_m);
-    c.object_rate_per_s = rd.non_negative(*t, tn, "object_rate_per_s");
+    c.object_rate_per_s = rd.positive(*t, tn, "object_rate_per_s");
     pair("base_start_m", c.base_start_m);
     pair("base_travel_m", c.base_travel_m);
-    c.base_rate_per_s = rd.non_negative(*t, tn, "base_rate_per_s");
+    c.base_rate_per_s = rd.positive(*t, tn, "base_rate_per_s");
     c.base_angle_rad = rd.number(*t, tn, "base_angle_rad");
   }
 
@@ -394,7 +671,7 @@ ScenarioResult load_scenario(const std::string& path) {
     const std::string tn = "controller";
     c.rate_Hz = rd.positive(*t, tn, "rate_Hz");
     c.desired_mass_kg = rd.positive(*t, tn, "desired_mass_kg");
-    c.stiffness_N_per_m = rd.non_negative(*t, tn, "stiffness_N_per_m");
+    c.stiffness_N_per_m = rd.positive(*t, tn, "stiffness_N_per_m");
     c.damping_Ns_per_m = rd.non_negative(*t, tn, "damping_Ns_per_m");
     const std::string est = rd.string(*t, tn, "contact_estimator");
     if (est == "fd_velocity") {
@@ -443,5 +720,7 @@ ScenarioResult load_scenario(const std::string& path) {
   r.ok = true;
   return r;
 }
+
+}  // namespace
 
 }  // namespace mic

@@ -9,6 +9,7 @@
 #include "mic/config.hpp"
 
 #include <string>
+#include <string_view>
 
 namespace mic {
 
@@ -28,5 +29,10 @@ struct ScenarioResult {
 /// value (numbers, strings, arrays, arrays of tables such as [[appendage]])
 /// in the derived file replaces the base's value.
 ScenarioResult load_scenario(const std::string& path);
+
+/// The same rules for a scenario held in memory (`text`), as if it were the
+/// file `path` (which need not exist): `extends` resolves next to it, and
+/// messages name it. The fuzz target's entry point.
+ScenarioResult load_scenario_text(std::string_view text, const std::string& path);
 
 }  // namespace mic

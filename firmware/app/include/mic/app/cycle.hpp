@@ -167,6 +167,7 @@ class ControlCycle {
           stale_frame(stale_seen);
         } else if (!nav) {
           apply_nav(n, meas_);
+          unwrap_object_angle();
           nav = true;
           ++received;
           sample_time_raw = n.sample_time_s;
@@ -283,6 +284,8 @@ class ControlCycle {
   CycleCounters& counters() noexcept { return counters_; }
   const CycleCounters& counters() const noexcept { return counters_; }
   const mic::bus::E2EMonitor& e2e() const noexcept { return rx_; }
+  /// The driver's counters (garbage it dropped: rx_malformed, rx_unsupported).
+  const mic::bus::DriverStats& bus_stats() const noexcept { return bus_.stats(); }
   const Output<S>& output() const noexcept { return out_; }
   const DurationHistogram& lateness() const noexcept { return lateness_; }
   const DurationHistogram& execution() const noexcept { return execution_; }
@@ -295,6 +298,16 @@ class ControlCycle {
       ++counters_.tx_errors;
       faults_ |= kFaultBusError;
     }
+  }
+
+  /// The object angle as a continuous function of time: the measured angle (which a sensor
+  /// may report wrapped into (-pi, pi]) plus the multiple of 2 pi closest to the previous
+  /// value. The first value is taken as it is.
+  void unwrap_object_angle() noexcept {
+    S& a = meas_.object_pose[2];
+    if (have_object_angle_) a = object_angle_ + wrap_angle(a - object_angle_);
+    object_angle_ = a;
+    have_object_angle_ = true;
   }
 
   void stale_frame(bool& seen) noexcept {
@@ -357,7 +370,8 @@ class ControlCycle {
       }
     }
     st.object_angle_rad = d(meas_.object_pose[2]);
-    st.object_angle_error_rad = d(wrap_angle(ctl_.trajectory().object_angle - meas_.object_pose[2]));
+    // continuous (the angle is unwrapped on reception): no jump of 2 pi when it passes +-pi
+    st.object_angle_error_rad = d(ctl_.trajectory().object_angle - meas_.object_pose[2]);
     st.base_angle_rad = d(meas_.base_pose[2]);
     st.base_desired_angle_rad = d(ctl_.trajectory().base_angle);
     for (int i = 0; i < 8; ++i) {
@@ -387,6 +401,8 @@ class ControlCycle {
     tt.e2e_counter_skipped_total = static_cast<std::int64_t>(rx_.total(E2EResult::kSkipped));
     tt.e2e_length_errors_total = static_cast<std::int64_t>(rx_.total(E2EResult::kWrongLength));
     tt.unknown_id_total = static_cast<std::int64_t>(rx_.total(E2EResult::kUnknownId));
+    tt.bus_malformed_total = static_cast<std::int64_t>(bus_.stats().rx_malformed);
+    tt.bus_unsupported_total = static_cast<std::int64_t>(bus_.stats().rx_unsupported);
     tt.telemetry_overflows_total = static_cast<std::int64_t>(in.telemetry_overflows);
   }
 
@@ -403,6 +419,8 @@ class ControlCycle {
   Output<S> out_{};
   std::int8_t lcm_reason_ = mic_lcm::controller_status_t::REASON_STARTUP;
   bool recovering_ = false;
+  bool have_object_angle_ = false;
+  S object_angle_ = S(0);  ///< last unwrapped object angle (rad)
   std::uint32_t faults_ = 0;
   std::uint64_t last_overflows_ = 0;
   bool have_peer_ = false;

@@ -1,19 +1,37 @@
 // Mode mapping of the controller application: the core's Mode/Reason to the
 // bus NodeState (mic.dbc VAL_ table: SYNC Mode, HB_CONTROLLER State) and to
 // the telemetry constants (lcm_types/controller_status_t.lcm MODE_*, REASON_*).
-// The three tables differ (NodeState has FAULT = 4, STOPPED = 5; the LCM type
-// has STOPPED = 4), so every conversion goes through these functions.
+// NodeState's numbers come from the DBC (the generated *_CHOICE constants);
+// the LCM MODE_* constants are the same numbers (checked below at compile time).
 #pragma once
 
 #include <cstdint>
 
+#include "mic.h"  // generated: the DBC value tables as MIC_*_CHOICE
 #include "mic/controller.hpp"
 #include "mic_lcm/controller_status_t.hpp"
 
 namespace mic::app {
 
 /// mic.dbc VAL_TABLE_ NodeState.
-enum class NodeState : std::uint8_t { kInit = 0, kRun = 1, kHold = 2, kSafe = 3, kFault = 4, kStopped = 5 };
+enum class NodeState : std::uint8_t {
+  kInit = MIC_SYNC_MODE_INIT_CHOICE,
+  kRun = MIC_SYNC_MODE_RUN_CHOICE,
+  kHold = MIC_SYNC_MODE_HOLD_CHOICE,
+  kSafe = MIC_SYNC_MODE_SAFE_CHOICE,
+  kFault = MIC_SYNC_MODE_FAULT_CHOICE,
+  kStopped = MIC_SYNC_MODE_STOPPED_CHOICE,
+};
+
+// One numbering for the bus and the telemetry.
+using LcmStatus_ = mic_lcm::controller_status_t;
+static_assert(LcmStatus_::MODE_INIT == static_cast<int>(NodeState::kInit), "LCM MODE_INIT != DBC NodeState INIT");
+static_assert(LcmStatus_::MODE_RUN == static_cast<int>(NodeState::kRun), "LCM MODE_RUN != DBC NodeState RUN");
+static_assert(LcmStatus_::MODE_HOLD == static_cast<int>(NodeState::kHold), "LCM MODE_HOLD != DBC NodeState HOLD");
+static_assert(LcmStatus_::MODE_SAFE == static_cast<int>(NodeState::kSafe), "LCM MODE_SAFE != DBC NodeState SAFE");
+static_assert(LcmStatus_::MODE_FAULT == static_cast<int>(NodeState::kFault), "LCM MODE_FAULT != DBC NodeState FAULT");
+static_assert(LcmStatus_::MODE_STOPPED == static_cast<int>(NodeState::kStopped),
+              "LCM MODE_STOPPED != DBC NodeState STOPPED");
 
 inline const char* to_string(NodeState s) noexcept {
   switch (s) {

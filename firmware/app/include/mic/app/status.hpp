@@ -54,6 +54,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                "\"deadline_share_met\": %.6f, "
                "\"e2e\": {\"ok\": %llu, \"bad_crc\": %llu, \"repeated\": %llu, \"skipped\": %llu, \"wrong_length\": %llu, "
                "\"unknown_id\": %llu}, "
+               "\"garbage\": {\"bad_envelope\": %llu, \"unsupported\": %llu, \"wrong_length\": %llu, \"unknown_id\": %llu}, "
                "\"saturated_sensor_frames\": %llu, \"foreign_frames\": %llu, \"tx_errors\": %llu, \"rx_errors\": %llu, "
                "\"recoveries\": %llu, \"heartbeats_sent\": %llu, \"plant_heartbeats\": %llu, \"plant_lost\": %s, "
                "\"final_mode\": \"%s\", \"final_error_m\": [%.6g, %.6g], \"final_error_norm_m\": %.6g, "
@@ -67,6 +68,8 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                x.mlocked ? "true" : "false", u(n.overruns), u(n.skipped_releases), u(n.sensor_timeouts),
                u(n.stale_frames), met, u(c.e2e().total(E2EResult::kOk)), u(c.e2e().total(E2EResult::kBadCrc)),
                u(c.e2e().total(E2EResult::kRepeated)), u(c.e2e().total(E2EResult::kSkipped)),
+               u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
+               u(c.bus_stats().rx_malformed), u(c.bus_stats().rx_unsupported),
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
                u(n.saturated_frames), u(n.foreign_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries),
                u(n.heartbeats_sent), u(n.plant_heartbeats), c.peer_lost(final_t_s) ? "true" : "false",

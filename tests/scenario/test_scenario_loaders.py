@@ -1,0 +1,65 @@
+"""Both scenario loaders reject the same bad files: the plant's validator
+(plant_sim/scenario.py) and the controller's loader (firmware/core/src/scenario.cpp,
+through ``mic_controller --scenario``), each naming the file and the key.
+
+One parametrised set, tests/scenario/bad/*.toml: each file's first line
+``# key: DOTTED.KEY`` names the key its defect is in (files starting with '_' are
+helpers, not cases). The controller must exit 2 at start-up (before any bus is
+opened) with one line naming the file and the key; Python must raise ScenarioError
+with both in its message. Also: every scenario of scenarios/ is accepted by both
+(the positive control: a loader rejecting everything would pass the bad set).
+"""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from plant_sim import scenario as sc
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+BAD = sorted(p for p in (HERE / "bad").glob("*.toml") if not p.name.startswith("_"))
+GOOD = sorted(p for p in (REPO / "scenarios").glob("*.toml"))
+
+
+def expected_key(path: Path) -> str:
+    first = path.read_text().splitlines()[0]
+    assert first.startswith("# key: "), f"{path}: first line must be '# key: DOTTED.KEY'"
+    return first[len("# key: "):].strip()
+
+
+def run_controller(exe: Path, path: Path) -> subprocess.CompletedProcess:
+    # --duration keeps a wrongly accepted file from running long; the bus spec is one that
+    # cannot open outside a namespace, so an accepted file fails later with another message.
+    return subprocess.run([str(exe), "--scenario", str(path), "--duration", "0.01", "--bus", "socketcan:mic_none0"],
+                          capture_output=True, text=True, timeout=60)
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_python_validator_rejects(path):
+    key = expected_key(path)
+    with pytest.raises(sc.ScenarioError) as e:
+        sc.load(path)
+    msg = str(e.value)
+    assert path.name in msg, msg
+    assert key in msg, msg
+
+
+@pytest.mark.parametrize("path", BAD, ids=[p.stem for p in BAD])
+def test_controller_loader_rejects(controller_exe, path):
+    key = expected_key(path)
+    r = run_controller(controller_exe, path)
+    assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
+    assert path.name in r.stderr, r.stderr
+    assert f"'{key}" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("path", GOOD, ids=[p.stem for p in GOOD])
+def test_both_accept_the_shipped_scenarios(controller_exe, path):
+    sc.load(path)
+    r = run_controller(controller_exe, path)
+    # accepted by the loader: the failure, if any, is the (deliberately missing) bus
+    assert "scenario" not in r.stderr and path.name not in r.stderr, r.stderr
+    assert "bus" in r.stderr, r.stderr
