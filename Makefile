@@ -9,7 +9,8 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build test test-cpp test-py run describe clean spy bench test-vcan paper spy-shot fuzz test-asan test-tsan
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan test-vcan-qemu \
+        paper spy-shot scenarios monitor view mjcf fuzz test-asan test-tsan
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
@@ -23,6 +24,10 @@ build: setup  ## configure and build the firmware (CMake, Ninja)
 	      -DPython3_EXECUTABLE=$(abspath $(PY)) >/dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
+# the same build, silent unless it fails (make run, make paper)
+build-quiet: setup
+	@out=$$($(MAKE) --no-print-directory build 2>&1) || { echo "$$out"; exit 1; }
+
 test: build  ## every test: GoogleTest (ctest) and pytest
 	$(MAKE) --no-print-directory test-cpp test-py
 
@@ -32,21 +37,40 @@ test-cpp: build
 test-py: build
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q tests
 
-test-vcan: build  ## real SocketCAN: vcan0 in a QEMU guest of Debian's kernel (virtme-ng), smoke + closed loop; skips, saying why, without QEMU
-	bash tools/vcan/setup.sh || echo "test-vcan: Debian packages missing; the guest tests will skip"
+test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 1 s lockstep closed loop; skips, saying why, without UML
+	bash tools/vcan/setup.sh uml || echo "test-vcan: Debian packages missing; the UML tests will skip"
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
+
+test-vcan-qemu: build  ## the same tests in a QEMU guest of Debian's stock kernel (virtme-ng, ~450 MB of packages, slow)
+	bash tools/vcan/setup.sh qemu || echo "test-vcan-qemu: Debian packages missing; the guest tests will skip"
+	VCAN_HARNESS=qemu MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -rs tests/vcan
 
 describe: setup  ## print the resolved scenario and initial state (SCENARIO=...)
 	$(PY) -m plant_sim describe --scenario $(SCENARIO)
 
-run: build  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $(SCENARIO) \
+scenarios:  ## list the scenarios (SCENARIO=NAME for make run)
+	@for f in scenarios/*.toml; do n=$$(basename $$f .toml); \
+	  d=$$(sed -nE 's/^description *= *"(.*)"/\1/p' $$f | head -1); printf '%-22s %s\n' "$$n" "$$d"; done
+
+mjcf: build-quiet  ## write the plant's compiled MJCF of SCENARIO to stdout
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m plant_sim mjcf --scenario $(SCENARIO) -o -
+
+monitor: setup  ## terminal monitor of the running stack (joins its network namespace)
+	tools/join-stack $(PY) tools/monitor.py
+
+view: setup  ## replay a run's ground truth in MuJoCo's viewer (RUN_DIR=runs/..., needs a display)
+	@test -n "$(RUN_DIR)" || { echo "make view: RUN_DIR=runs/<run folder> is required" >&2; exit 2; }
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/view_run.py $(RUN_DIR)
+
+run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan0,$(BUS)),bash tools/vcan/with-vcan.sh) \
+	  $(PY) tools/run_stack.py --scenario $(SCENARIO) \
 	  --mode $(or $(MODE),lockstep) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 
 # The paper's five cases (Fig. 4 and Fig. 5), each a lockstep run over the bus, then the report.
 PAPER_CASES := fig4_mdes_1 fig4_mdes_0p5 fig4_mdes_0p2 fig5_mdes_0p15 fig5_mdes_1p0
-paper: build  ## the five cases of Fig. 4/5 in lockstep over the bus -> runs/paper/report.md, fig4.png, fig5.png
+paper: build-quiet  ## the five cases of Fig. 4/5 in lockstep over the bus -> runs/paper/report.md, fig4.png, fig5.png
 	@for c in $(PAPER_CASES); do \
 	  echo "== paper: $$c"; \
 	  MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/run_stack.py --scenario $$c --mode lockstep \
@@ -64,9 +88,10 @@ spy-shot: build  ## screenshot of lcm-spy on a running system (Xvfb) -> docs/lcm
 # minutes); BENCH_SECONDS=60 for the issue's 60 s real-time loop + cyclictest runs.
 BENCH_SECONDS ?= 10
 BENCH_PHYSICS_SECONDS ?= 20
-bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=)
+bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH_PHYSICS_SECONDS=, BENCH_VCAN_RT=PRIO: UML FIFO on the host)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.bench.run --seconds $(BENCH_SECONDS) \
-	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO)
+	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO) \
+	    $(if $(BENCH_VCAN_RT),--vcan-host-rt $(BENCH_VCAN_RT))
 
 # Fuzzing (libFuzzer + ASan + UBSan, clang-14; atheris for the LCM log reader): each target to
 # FUZZ_RUNS executions, at most FUZZ_SECONDS each -> runs/fuzz/report.md. Outside `make test`

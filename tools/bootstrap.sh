@@ -13,8 +13,9 @@ bash tools/apt-install.sh tools/apt-packages.txt
 # fuzz smoke of `make test` (without them, not root, that smoke skips and says why).
 bash tools/apt-install.sh tools/fuzz/apt-packages.txt ||
   echo "bootstrap: clang-14 / libclang-rt-14-dev missing: the fuzz smoke will skip" >&2
-# The real-vcan harness's packages (QEMU, Debian's kernel), so `make test` boots the guest; they
-# are optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
+# The real-vcan tier's packages (user-mode Linux with its CAN modules), so `make test` runs
+# tests/vcan; optional: without them (not root, or VCAN_SKIP=1) tests/vcan skips and says why.
+# (The QEMU guest's larger set is tools/vcan/qemu-apt-packages.txt: `make test-vcan-qemu`.)
 if [ "${VCAN_SKIP:-}" != 1 ]; then
   bash tools/apt-install.sh tools/vcan/apt-packages.txt ||
     echo "bootstrap: real-vcan harness packages missing: tests/vcan will skip" >&2

@@ -1,4 +1,4 @@
-"""The plant node (`python -m plant_sim run`) in lockstep against a Python stand-in controller,
+"""The native plant node (build/firmware/plant/mic_plant) in lockstep against a Python stand-in controller,
 inside a private network namespace (docs/cycle-contract.md). One 300-cycle run (pattern commands
 for k < 200, none after; bad frames injected at k = 50..52) is judged by several tests; a second
 identical run checks determinism."""
@@ -129,14 +129,17 @@ def test_late_controller_does_not_change_a_lockstep_run(runs, node_netns):
     assert a["sent_cmd"] == c["sent_cmd"]
 
 
-def test_truth_period_publishes_on_every_nth_sync(runs, node_netns):
-    """--truth-period-s 0.004 at T = 1 ms (real time's default, here in lockstep so that it is
-    deterministic): MIC_PLANT_TRUTH on every 4th SYNC exactly, cycles 0, 4, 8, ..., each with its
-    SYNC's plant time; the sensor frames are those of a run publishing every cycle."""
-    r = node_netns("loop", "--cycles", "300", "--truth-period-s", "0.004")
-    assert r["node"]["truth_period_s"] == 0.004
-    cycles = [m["cycle"] for m in r["truth"]]
-    assert cycles == list(range(0, 300, 4)), cycles[:12]
-    assert [m["utime"] for m in r["truth"]] == [k * T_US for k in cycles]
-    _assert_same_payloads(r, runs[0], ("SENSOR_NAV", "SENSOR_ARMS"))
-
+def test_replayed_frames_change_nothing(runs, node_netns):
+    """Freshness by Cycle (docs/cycle-contract.md): a rogue node replays valid frames captured
+    earlier (the SYNC and CMD_ACTUATORS of cycles k-10 and k-9, and cycle k's own SYNC again) at
+    k = 90, 150 and 180 (away from the injected bad frames of k = 50..52). The plant rejects and counts every one as stale before its E2E check
+    (so their alive counters do not disturb the real sender's), and the run's payloads are those
+    of the run without the rogue node."""
+    a = runs[0]
+    c = node_netns("loop", "--cycles", "300", "--replay-at", "90,150,180")
+    kinds = c["node"]["rejected_by_kind"]
+    stale = kinds.get("SYNC:STALE_CYCLE", 0) + kinds.get("CMD_ACTUATORS:STALE_CYCLE", 0)
+    assert c["replayed"] > 0 and stale == c["replayed"], (c["replayed"], kinds)
+    assert c["node"]["commands_applied"] == a["node"]["commands_applied"]
+    _assert_same_payloads(a, c, ("SENSOR_NAV", "SENSOR_ARMS"))
+    assert a["sent_cmd"] == c["sent_cmd"]
