@@ -153,7 +153,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     mic_cmd_actuators_t c{};
     require(mic_cmd_actuators_unpack(&c, bus.last_cmd.data.data(), bus.last_cmd.len) == 0);
     require(c.cycle == static_cast<std::uint32_t>(k));
-    const double q = 1.01e-4;  // the command signals' scale (DBC), with rounding
+    // one DBC quantum of the command signals (their scale, from the generated codec), with rounding
+    const double q = 1.01 * (mic_cmd_actuators_base_fx_n_decode(1) - mic_cmd_actuators_base_fx_n_decode(0));
     require(std::fabs(mic_cmd_actuators_base_fx_n_decode(c.base_fx_n) - o.base_force_body_N[0]) <= q);
     require(std::fabs(mic_cmd_actuators_base_fy_n_decode(c.base_fy_n) - o.base_force_body_N[1]) <= q);
     require(std::fabs(mic_cmd_actuators_base_tau_nm_decode(c.base_tau_nm) - o.base_torque_Nm) <= q);
