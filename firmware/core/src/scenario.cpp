@@ -46,12 +46,12 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     if (fs::weakly_canonical(c, ec).string() == canon) {
       std::string cyc;
       for (const std::string& x : chain) cyc += x + " -> ";
-      err = path.string() + ": extends: cycle " + cyc + path.string();
+      err = path.string() + ": key 'extends': cycle " + cyc + path.string();
       return false;
     }
   }
   if (depth > 64) {
-    err = path.string() + ": extends: chain longer than 64 files";
+    err = path.string() + ": key 'extends': chain longer than 64 files";
     return false;
   }
   chain.push_back(path.string());
@@ -74,7 +74,7 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     if (base_name.size() < 5 || base_name.compare(base_name.size() - 5, 5, ".toml") != 0) base_name += ".toml";
     const fs::path base_path = fs::path(base_name).is_absolute() ? fs::path(base_name) : path.parent_path() / base_name;
     if (!fs::exists(base_path)) {
-      err = path.string() + ": extends: no such file " + base_path.string();
+      err = path.string() + ": key 'extends': no such file " + base_path.string();
       return false;
     }
     toml::table base;
