@@ -89,8 +89,13 @@ TEST(Modes, CoreModeToBusNodeStateAndTelemetryMode) {
   EXPECT_EQ(static_cast<int>(to_node_state(Mode::kRun)), 1);
   EXPECT_EQ(static_cast<int>(to_node_state(Mode::kHold)), 2);
   EXPECT_EQ(static_cast<int>(to_node_state(Mode::kSafe)), 3);
+  EXPECT_EQ(static_cast<int>(NodeState::kFault), 4);
   EXPECT_EQ(static_cast<int>(NodeState::kStopped), 5);
-  EXPECT_EQ(S::MODE_STOPPED, 4) << "the LCM table differs from NodeState after SAFE";
+  // one numbering: the LCM MODE_* are the DBC NodeState numbers (FAULT 4, STOPPED 5 too)
+  EXPECT_EQ(S::MODE_FAULT, static_cast<int>(NodeState::kFault));
+  EXPECT_EQ(S::MODE_STOPPED, static_cast<int>(NodeState::kStopped));
+  for (Mode m : {Mode::kInit, Mode::kRun, Mode::kHold, Mode::kSafe})
+    EXPECT_EQ(static_cast<int>(to_lcm_mode(m)), static_cast<int>(to_node_state(m)));
   EXPECT_EQ(to_lcm_mode(Mode::kRun), S::MODE_RUN);
   EXPECT_EQ(to_lcm_mode(Mode::kSafe), S::MODE_SAFE);
   EXPECT_EQ(to_lcm_reason(Reason::kSensorMissing, LossCause::kStale, false), S::REASON_SENSOR_STALE);
