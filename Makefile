@@ -10,13 +10,14 @@ SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
 .PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan test-vcan-qemu \
-        paper spy-shot scenarios monitor view mjcf fuzz test-asan test-tsan
+        paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
 
 setup: .venv/.requirements.sha256  ## install Debian packages (root) and the pinned .venv
-.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/fuzz/apt-packages.txt tools/vcan/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
+.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/fuzz/apt-packages.txt tools/vcan/apt-packages.txt \
+    firmware/arm/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
 	bash tools/bootstrap.sh
 
 build: setup  ## configure and build the firmware (CMake, Ninja)
@@ -88,6 +89,19 @@ bench: setup  ## timing benchmark -> runs/bench/report.md (BENCH_SECONDS=, BENCH
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.bench.run --seconds $(BENCH_SECONDS) \
 	    --physics-seconds $(BENCH_PHYSICS_SECONDS) --scenario $(SCENARIO) \
 	    $(if $(BENCH_VCAN_RT),--vcan-host-rt $(BENCH_VCAN_RT))
+
+# Cortex-M7 cross build of the core (firmware/arm), its QEMU replay against the host build,
+# sizes, stack and instruction counts -> runs/arm/report.md (SCENARIO=, ARM_SECONDS=).
+ARM_BUILD_DIR ?= build/arm
+ARM_SECONDS ?= 20
+firmware-arm: build  ## Cortex-M7 build + QEMU replay vs host -> runs/arm/report.md (SCENARIO=, ARM_SECONDS=)
+	cmake -S firmware/arm/target -B $(ARM_BUILD_DIR) -G Ninja \
+	  -DCMAKE_TOOLCHAIN_FILE=$(abspath firmware/arm/target/toolchain-cortex-m7.cmake) \
+	  -DMIC_CONFIG_HEADER_TOOL=$(abspath $(BUILD_DIR))/arm/mic_config_header \
+	  -DMIC_SCENARIO_FILE=$(abspath scenarios/$(SCENARIO).toml) >/dev/null
+	cmake --build $(ARM_BUILD_DIR) -j $(JOBS)
+	$(PY) -m firmware.arm.report --host-build $(abspath $(BUILD_DIR)) --arm-build $(abspath $(ARM_BUILD_DIR)) \
+	  --scenario $(SCENARIO) --seconds $(ARM_SECONDS) --out runs/arm
 
 # Fuzzing (libFuzzer + ASan + UBSan, clang-14; atheris for the LCM log reader): each target to
 # FUZZ_RUNS executions, at most FUZZ_SECONDS each -> runs/fuzz/report.md. Outside `make test`
