@@ -59,7 +59,7 @@ TEST(Scenario, ErrorsNameFileAndKey) {
     ASSERT_FALSE(r.ok);
     EXPECT_NE(r.error.find("wrong_type.toml"), std::string::npos) << r.error;
     EXPECT_NE(r.error.find("controller.desired_mass_kg"), std::string::npos) << r.error;
-    EXPECT_NE(r.error.find("expected a number"), std::string::npos) << r.error;
+    EXPECT_NE(r.error.find("wrong type: must be float, got str"), std::string::npos) << r.error;
   }
   {  // non-physical
     const auto p = write_tmp("neg_mass.toml", derived("[base]\nmass_kg = -5.0\n"));
@@ -79,8 +79,9 @@ TEST(Scenario, ErrorsNameFileAndKey) {
     const auto r = load_scenario(p);
     ASSERT_FALSE(r.ok);
     EXPECT_NE(r.error.find("missing.toml"), std::string::npos) << r.error;
-    EXPECT_NE(r.error.find("base.inertia_kgm2"), std::string::npos) << r.error;
-    EXPECT_NE(r.error.find("missing"), std::string::npos) << r.error;
+    // the first key the file lacks, in the schema's order ([scenario] comes first)
+    EXPECT_NE(r.error.find("scenario.description"), std::string::npos) << r.error;
+    EXPECT_NE(r.error.find("missing key"), std::string::npos) << r.error;
   }
   {  // wrong array length
     const auto p = write_tmp("len.toml", derived("[base]\nthrust_limit_N = [100.0]\n"));
