@@ -438,7 +438,7 @@ def test_loop_capture_obeys_e2e_cycle_and_canfd_rules(loop, request):
 def test_loop_bus_logger_agrees_with_candump(loop):
     """Two independent captures of one bus: the project's bus logger (mic_bus_logger -> bus.log)
     holds exactly candump's frames, same order, same bytes. Timestamps: candump's is the kernel's
-    (SO_TIMESTAMP); the logger stamps CLOCK_REALTIME when its receive returns, so each of its
+    (SO_TIMESTAMP); the logger stamps the wall time when its receive returns, so each of its
     stamps is at or after candump's, and within 1 s of it (one virtual CPU shared by both nodes,
     the loggers and candump: a scheduling stall of 100 ms was seen on a loaded host)."""
     logged = lc.parse_bus_log((loop["run"] / "bus.log").read_text())

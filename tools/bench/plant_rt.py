@@ -29,7 +29,7 @@ DEADLINE_FRAC = 0.6           # mic_controller's default sensor deadline, a frac
 
 def late_share(cyc: dict, budget_us: float) -> float | None:
     """cyclictest's share of wake-ups later than budget_us (its histogram, 1 us bins)."""
-    bins = cyc.get("bins") or {}
+    bins = cyc.get("histogram_us") or cyc.get("bins") or {}   # cyclictest.run(): histogram_us
     total = sum(int(v) for v in bins.values()) + int(cyc.get("overflows", 0) or 0)
     if not total:
         return None

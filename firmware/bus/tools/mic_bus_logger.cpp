@@ -3,7 +3,8 @@
 //   mic_bus_logger --bus udp|vcan0|IF -o bus.log [--channel NAME]
 //
 // One line per frame: `(SECONDS.USEC) CHANNEL ID#DATA` (classic) or `(..) CHANNEL ID##F DATA` (CAN
-// FD, F = flags nibble: 1 BRS, 2 ESI), CLOCK_REALTIME at reception: what `candump -l` writes and
+// FD, F = flags nibble: 1 BRS, 2 ESI), wall time at reception (CLOCK_REALTIME at start plus
+// CLOCK_MONOTONIC since, so a clock step cannot reorder the log): what `candump -l` writes and
 // `cantools decode`, `canplayer` and python-can's log reader read. CHANNEL: the bus's own name
 // (`udp` for the udp_multicast transport, the interface name for SocketCAN) unless --channel.
 // Writes through a 1 MB stdio buffer; SIGINT/SIGTERM stop it after the frames still queued in the
@@ -61,6 +62,10 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   std::fprintf(stderr, "mic_bus_logger: listening: %s -> %s\n", bus->name(), out.c_str());
+  timespec rt{};
+  clock_gettime(CLOCK_REALTIME, &rt);
+  const std::int64_t mono0_ns = mic::bus::monotonic_ns();
+  const std::int64_t real0_ns = static_cast<std::int64_t>(rt.tv_sec) * 1000000000LL + rt.tv_nsec;
   static const char* hex = "0123456789ABCDEF";
   std::uint64_t frames = 0;
   mic::bus::Frame fr;
@@ -74,10 +79,12 @@ int main(int argc, char** argv) {
       if (draining) break;
       continue;
     }
-    timespec ts{};
-    clock_gettime(CLOCK_REALTIME, &ts);
-    int n = std::snprintf(line, sizeof line, "(%lld.%06ld) %s %0*X#", static_cast<long long>(ts.tv_sec),
-                          ts.tv_nsec / 1000, channel.c_str(), fr.extended() ? 8 : 3, fr.id);
+    // wall time of reception on the monotonic clock's steps (a stepped CLOCK_REALTIME, seen on
+    // this VM, would put an answer before its SYNC): realtime at start + monotonic since start
+    const std::int64_t t_ns = real0_ns + (mic::bus::monotonic_ns() - mono0_ns);
+    int n = std::snprintf(line, sizeof line, "(%lld.%06lld) %s %0*X#", static_cast<long long>(t_ns / 1000000000LL),
+                          static_cast<long long>((t_ns % 1000000000LL) / 1000), channel.c_str(),
+                          fr.extended() ? 8 : 3, fr.id);
     if (fr.fd()) {
       line[n++] = '#';
       line[n++] = hex[(fr.brs() ? 1 : 0) | ((fr.flags & mic::bus::kFlagEsi) ? 2 : 0)];
