@@ -16,7 +16,7 @@ help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
 
 setup: .venv/.requirements.sha256  ## install Debian packages (root) and the pinned .venv
-.venv/.requirements.sha256: requirements.txt tools/apt-packages.txt tools/fuzz/apt-packages.txt tools/vcan/apt-packages.txt \
+.venv/.requirements.sha256: requirements.txt pyproject.toml tools/apt-packages.txt tools/fuzz/apt-packages.txt tools/vcan/apt-packages.txt \
     firmware/arm/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
 	bash tools/bootstrap.sh
 
@@ -57,15 +57,15 @@ mjcf: build-quiet  ## write the plant's compiled MJCF of SCENARIO to stdout
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m plant_sim mjcf --scenario $(SCENARIO) -o -
 
 monitor: setup  ## terminal monitor of the running stack (joins its network namespace)
-	tools/join-stack $(PY) tools/monitor.py
+	tools/join-stack $(PY) -m tools.monitor
 
 view: setup  ## replay a run's ground truth in MuJoCo's viewer (RUN_DIR=runs/..., needs a display)
 	@test -n "$(RUN_DIR)" || { echo "make view: RUN_DIR=runs/<run folder> is required" >&2; exit 2; }
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) tools/view_run.py $(RUN_DIR)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.view_run $(RUN_DIR)
 
 run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan0,$(BUS)),bash tools/vcan/with-vcan.sh) \
-	  $(PY) tools/run_stack.py --scenario $(SCENARIO) \
+	  $(PY) -m tools.run_stack --scenario $(SCENARIO) \
 	  --mode $(or $(MODE),realtime) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
 	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
 
@@ -122,14 +122,14 @@ test-asan: setup  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
 	cmake --build build/asan -j $(JOBS)
 	cd build/asan && $(SAN_ENV) ctest --output-on-failure -j $(JOBS)
-	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/asan) $(PY) tools/run_stack.py --scenario fig4_mdes_1 --mode lockstep \
+	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/asan) $(PY) -m tools.run_stack --scenario fig4_mdes_1 --mode lockstep \
 	  --bus udp --duration 5 --no-plots --run-dir runs/sanitizers/asan-loop
 test-tsan: setup  ## TSan build (build/tsan): ctest + a 5 s lockstep loop (task, telemetry queue, status threads)
 	$(SAN_CMAKE) -B build/tsan -DCMAKE_C_FLAGS="-fsanitize=thread" -DCMAKE_CXX_FLAGS="-fsanitize=thread" \
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" >/dev/null
 	cmake --build build/tsan -j $(JOBS)
 	cd build/tsan && $(SAN_ENV) ctest --output-on-failure -j $(JOBS)
-	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/tsan) $(PY) tools/run_stack.py --scenario fig4_mdes_1 --mode lockstep \
+	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/tsan) $(PY) -m tools.run_stack --scenario fig4_mdes_1 --mode lockstep \
 	  --bus udp --duration 5 --no-plots --run-dir runs/sanitizers/tsan-loop
 
 clean:  ## remove build outputs (keeps .venv and runs/)

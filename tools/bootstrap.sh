@@ -2,7 +2,8 @@
 # Installs everything `make` needs on a fresh Debian 12 machine:
 #  1. the Debian packages of tools/apt-packages.txt, firmware/arm/apt-packages.txt,
 #     tools/fuzz/apt-packages.txt and tools/vcan/apt-packages.txt (apt-get, root);
-#  2. a virtual environment .venv with the pinned packages of requirements.txt.
+#  2. a virtual environment .venv with the pinned packages of requirements.txt, and the project
+#     itself installed editable (pyproject.toml: plant_sim, tools), so no module edits sys.path.
 # Idempotent: does nothing that is already done. Called by `make setup`.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
@@ -25,11 +26,16 @@ fi
 
 py=${PYTHON:-python3}
 stamp=.venv/.requirements.sha256
-want=$(sha256sum requirements.txt | cut -d' ' -f1)
+# the stamp covers both files and this checkout's path (the editable install points at it)
+want=$( { cat requirements.txt pyproject.toml; pwd; } | sha256sum | cut -d' ' -f1)
 if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   echo "bootstrap: creating .venv from requirements.txt with $($py --version)"
   "$py" -m venv .venv
   .venv/bin/pip install -q --upgrade pip
   .venv/bin/pip install -q -r requirements.txt
+  # setuptools is pinned in requirements.txt, hence no build isolation (nothing unpinned fetched)
+  .venv/bin/pip install -q --no-build-isolation --no-deps -e . 2>&1 | grep -v -e BuildBackendWarning \
+    -e '^ *!!' -e '^ *\*\*\*' -e 'Please be careful' -e 'name as your package' -e '^ *$' || true
+  .venv/bin/python -c 'import plant_sim, tools' || { echo "bootstrap: editable install of the project failed" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi

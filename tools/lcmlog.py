@@ -3,7 +3,7 @@
 The only input of the plotting and report tools: they read ``telemetry.lcmlog``
 through this module and nothing else.
 
-    from lcmlog import read            # tools/ on sys.path
+    from tools.lcmlog import read      # the project is installed: make setup
     log = read("runs/x/telemetry.lcmlog")
     st = log["MIC_CONTROLLER_STATUS"]  # a Channel
     st.n, st["utime"], st["object_error_m"][:, 0], st.log_utime
@@ -15,7 +15,7 @@ lcm_types/channels.txt are decoded when their fingerprint is one of ours
 (``Log.unlisted``), else counted in ``Log.undecodable`` {channel: count};
 ``strict=True`` makes either an error naming the file, event and channel.
 
-Command line: ``python tools/lcmlog.py LOG [--npz OUT.npz]`` prints a summary
+Command line: ``python -m tools.lcmlog LOG [--npz OUT.npz]`` prints a summary
 per channel (count, mean rate, cycle gaps) and optionally saves the arrays.
 """
 from __future__ import annotations
@@ -27,10 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-try:
-    from . import telemetry_types as tt
-except ImportError:  # run as a script or with tools/ on sys.path
-    import telemetry_types as tt
+from tools import telemetry_types as tt
 
 
 @dataclass

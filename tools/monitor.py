@@ -7,7 +7,7 @@ plant ground truth, message rates, and channels that went silent. On a
 terminal the block redraws in place (ANSI home + clear); piped, blocks are
 appended. Ctrl-C ends it.
 
-    python tools/monitor.py [--url URL] [--period 0.5] [--duration S]
+    python -m tools.monitor [--url URL] [--period 0.5] [--duration S]
 
 Must run in the network namespace of the nodes (LCM multicast, ttl=0).
 """
@@ -20,10 +20,7 @@ import signal
 import sys
 import time
 
-try:
-    from . import telemetry_types as tt
-except ImportError:
-    import telemetry_types as tt
+from tools import telemetry_types as tt
 
 MODE = {num: name for name, num in tt.node_states().items()}  # the DBC NodeState table
 REASON = {0: "-", 1: "startup", 2: "sensor missing", 3: "sensor stale", 4: "E2E", 5: "peer lost",

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The paper's Sec. 4 reproduced: report.md, fig4.png and fig5.png from five runs.
 
-    python tools/paper_report.py RUNS_ROOT        (make paper: tools/paper_report.py runs/paper)
+    python -m tools.paper_report RUNS_ROOT        (make paper: tools/paper_report.py runs/paper)
 
 RUNS_ROOT holds one folder per case (fig4_mdes_1, fig4_mdes_0p5, fig4_mdes_0p2,
 fig5_mdes_0p15, fig5_mdes_1p0), each with ``telemetry.lcmlog``. A folder's
@@ -24,14 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from tools import lcmlog
+from tools import run_analysis as ra
+
 TOOLS = Path(__file__).resolve().parent
 REPO = TOOLS.parent
-sys.path.insert(0, str(TOOLS))
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
-
-import lcmlog  # noqa: E402
-import run_analysis as ra  # noqa: E402
 
 FIG4 = ("fig4_mdes_1", "fig4_mdes_0p5", "fig4_mdes_0p2")
 FIG5 = ("fig5_mdes_0p15", "fig5_mdes_1p0")

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Plots and key figures of one run, from its telemetry log alone.
 
-    python tools/plot_run.py RUN_DIR [--log NAME] [--contact-threshold N]
+    python -m tools.plot_run RUN_DIR [--log NAME] [--contact-threshold N]
 
 Reads only ``RUN_DIR/telemetry.lcmlog`` (through tools/lcmlog.py; no scenario
 file, no other file of the run) and writes into RUN_DIR:
@@ -31,10 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import lcmlog  # noqa: E402
-import run_analysis as ra  # noqa: E402
+from tools import lcmlog
+from tools import run_analysis as ra
 
 LOG_NAME = "telemetry.lcmlog"
 AXES = "xy"

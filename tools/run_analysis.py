@@ -34,10 +34,7 @@ import numpy as np
 TASK_NAMES = ("x0", "y0", "psi0", "xE1", "yE1", "xE2", "yE2", "phi3")
 #: subsystem -> indices into X~ (Eq. 22: one M_des, Kp, Kd block each)
 SUBSYSTEMS = {"base": (0, 1, 2), "ee1": (3, 4), "ee2": (5, 6), "antenna": (7,)}
-try:
-    from . import telemetry_types as _tt
-except ImportError:  # run as a script or with tools/ on sys.path
-    import telemetry_types as _tt
+from tools import telemetry_types as _tt
 
 #: controller_status_t mode RUN (the DBC NodeState numbers)
 MODE_RUN = _tt.node_states()["RUN"]

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """`make run`: the whole stack in ONE private network namespace (tools/netns-run).
 
-    python tools/run_stack.py [--scenario NAME] [--mode realtime|lockstep] [--duration S]
+    python -m tools.run_stack [--scenario NAME] [--mode realtime|lockstep] [--duration S]
                               [--bus auto|vcan0|udp] [--run-dir DIR] [--controller auto|standin|PATH]
 
 Children (each with its stdout/stderr in a log file of the run dir):
@@ -45,11 +45,10 @@ import threading
 import time
 from pathlib import Path
 
+from tools.telemetry_types import DEFAULT_URL as LCM_URL  # ttl=0, 4 MB receive buffer
+
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 PY = REPO / ".venv" / "bin" / "python"
-from telemetry_types import DEFAULT_URL as LCM_URL  # noqa: E402  (ttl=0, 4 MB receive buffer)
 STOP_TIMEOUT_S = 5.0
 
 
@@ -166,7 +165,7 @@ def outer(a) -> int:
         run_dir.mkdir(parents=True, exist_ok=True)
     else:
         run_dir, created = new_run_dir(REPO / "runs", Path(a.scenario).stem), True
-    argv = [str(PY if PY.exists() else sys.executable), str(Path(__file__).resolve()), "--inside",
+    argv = [str(PY if PY.exists() else sys.executable), "-m", "tools.run_stack", "--inside",
             "--scenario", a.scenario, "--mode", a.mode, "--bus", bus, "--run-dir", str(run_dir),
             "--controller", a.controller]
     if a.no_plots:
@@ -296,7 +295,7 @@ def inside(a) -> int:
 
     build = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
     if a.controller == "standin":
-        ctl = [str(PY), "tools/standin_controller.py"]
+        ctl = [str(PY), "-m", "tools.standin_controller"]
     else:
         exe = build / "app" / "mic_controller" if a.controller == "auto" else Path(a.controller)
         if not exe.exists():
@@ -433,18 +432,17 @@ def inside(a) -> int:
             "versions": versions(ctl)}
     (run_dir / "run.json").write_text(json.dumps(info, indent=2) + "\n")
     (run_dir / "netns.pid").unlink(missing_ok=True)
-    plot = REPO / "tools" / "plot_run.py"
     plot_rc = None
-    if plot.exists() and not a.no_plots and not interrupted and (run_dir / "telemetry.lcmlog").exists():
+    if not a.no_plots and not interrupted and (run_dir / "telemetry.lcmlog").exists():
         with open(run_dir / "plot.log", "w") as f:
-            plot_rc = subprocess.run([str(PY), str(plot), str(run_dir)], cwd=REPO, stdout=f,
+            plot_rc = subprocess.run([str(PY), "-m", "tools.plot_run", str(run_dir)], cwd=REPO, stdout=f,
                                      stderr=subprocess.STDOUT).returncode
         if plot_rc != 0:
             print(f"run_stack: tools/plot_run.py failed (exit {plot_rc}), see {run_dir / 'plot.log'}",
                   file=sys.stderr)
     if interrupted and not a.no_plots:
         print(f"run_stack: interrupted: plots and summary.json skipped; make them from the log with\n"
-              f"  .venv/bin/python tools/plot_run.py {run_dir}", file=sys.stderr)
+              f"  .venv/bin/python -m tools.plot_run {run_dir}", file=sys.stderr)
     print(f"run_stack: outputs in {run_dir}:")
     for p in sorted(run_dir.iterdir()):
         print(f"  {p.name:20s} {p.stat().st_size:>10d} B")

@@ -15,7 +15,7 @@ disp=":$(( 90 + RANDOM % 9 ))"
 Xvfb "$disp" -screen 0 1400x900x24 -nolisten tcp >/dev/null 2>&1 &
 xvfb=$!
 run_dir=runs/spy-shot
-"$py" tools/run_stack.py --scenario "${SCENARIO:-fig4_mdes_1}" --mode lockstep --duration 30 \
+"$py" -m tools.run_stack --scenario "${SCENARIO:-fig4_mdes_1}" --mode lockstep --duration 30 \
   --run-dir "$run_dir" --no-plots > /dev/null 2>&1 &
 stack=$!
 # wait (60 s at most) until the controller reports its first status line: the loop is running

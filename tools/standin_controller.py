@@ -3,7 +3,7 @@ per docs/cycle-contract.md, for the node's tests and for `make run` before the C
 exists. Not a controller of the paper: its command is a deterministic function of the cycle and
 of the sensor values it received (so lockstep runs test determinism end to end).
 
-    python tools/standin_controller.py --scenario NAME [--bus udp] [--mode lockstep|realtime]
+    python -m tools.standin_controller --scenario NAME [--bus udp] [--mode lockstep|realtime]
         [--duration S | --cycles N] [--start-cycle K] [--command zero|pattern] [--stop-commands-at K]
         [--record FILE.jsonl] [--status-period-s S]
 
@@ -21,8 +21,6 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
 CMD_SIGNALS = ("BaseFx_N", "BaseFy_N", "BaseTau_Nm", "TauTh11_Nm", "TauTh12_Nm", "TauTh21_Nm",
                "TauTh22_Nm", "TauTh31_Nm")

@@ -2,8 +2,9 @@
 
 The Python classes are generated at build time by lcm-gen (``make build``:
 target ``mic_lcm_types_py``) into ``<build>/lcm_types/python``; nothing
-generated is committed. This module finds that folder, puts it on
-``sys.path`` and reads ``lcm_types/channels.txt``, the one list of channels.
+generated is committed. This module finds that folder, imports the
+package from it by file location (``sys.path`` is left alone) and reads
+``lcm_types/channels.txt``, the one list of channels.
 
 Where the generated package is looked for, first match wins:
 ``$MIC_LCM_PYTHON_DIR``; ``$MIC_BUILD_DIR/lcm_types/python``;
@@ -15,7 +16,7 @@ API: ``DEFAULT_URL``, ``channels()`` -> {channel: class}, ``types()`` ->
 """
 from __future__ import annotations
 
-import importlib
+import importlib.util
 import os
 import sys
 from pathlib import Path
@@ -60,9 +61,20 @@ def module():
             raise TelemetryTypesError(
                 f"generated LCM types not found: {d}/mic_lcm (run `make build`, or set "
                 "MIC_BUILD_DIR / MIC_LCM_PYTHON_DIR)")
-        if str(d) not in sys.path:
-            sys.path.insert(0, str(d))
-        _module = importlib.import_module("mic_lcm")
+        if "mic_lcm" in sys.modules:
+            _module = sys.modules["mic_lcm"]
+        else:
+            pkg = d / "mic_lcm"
+            spec = importlib.util.spec_from_file_location(
+                "mic_lcm", pkg / "__init__.py", submodule_search_locations=[str(pkg)])
+            m = importlib.util.module_from_spec(spec)
+            sys.modules["mic_lcm"] = m   # before exec: its relative imports resolve through it
+            try:
+                spec.loader.exec_module(m)
+            except Exception:
+                del sys.modules["mic_lcm"]
+                raise
+            _module = m
     return _module
 
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """`make view RUN_DIR=...`: replay a run's ground truth in MuJoCo's viewer (needs a display).
 
-    python tools/view_run.py RUN_DIR [--speed 1.0]
+    python -m tools.view_run RUN_DIR [--speed 1.0]
 
 Loads the MJCF that ran (RUN_DIR/plant.xml, with its mic.forces plugin) and sets the model's
 state from every MIC_PLANT_TRUTH record of RUN_DIR/telemetry.lcmlog (q and the object's angle),
@@ -36,8 +36,7 @@ def main() -> int:
     import mujoco
     import mujoco.viewer
 
-    sys.path.insert(0, str(REPO / "tools"))
-    import lcmlog
+    from tools import lcmlog
     from plant_sim.native import load_plugin
     load_plugin()
     m = mujoco.MjModel.from_xml_path(str(model))

@@ -13,7 +13,7 @@ set(MIC_SCENARIO_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 add_custom_command(
   OUTPUT ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp
   COMMAND ${CMAKE_COMMAND} -E make_directory ${MIC_SCENARIO_GEN_DIR}
-  COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${MIC_REPO_ROOT} ${Python3_EXECUTABLE}
+  COMMAND ${Python3_EXECUTABLE}
           ${CMAKE_CURRENT_SOURCE_DIR}/gen_scenario_schema.py ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp
   DEPENDS ${MIC_REPO_ROOT}/plant_sim/scenario.py ${CMAKE_CURRENT_SOURCE_DIR}/gen_scenario_schema.py
   COMMENT "gen_scenario_schema.py plant_sim/scenario.py"

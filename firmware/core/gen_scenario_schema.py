@@ -3,7 +3,7 @@
 the controller's loader (firmware/core/src/scenario.cpp) rejects exactly the keys,
 types, lengths and values the Python validator rejects.
 
-    PYTHONPATH=<repo> python gen_scenario_schema.py OUT.hpp
+    .venv/bin/python gen_scenario_schema.py OUT.hpp   (the project's venv: plant_sim is installed)
 
 Run at build time (firmware/core/CMakeLists.txt); the output is not committed.
 """

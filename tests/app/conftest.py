@@ -12,9 +12,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-for p in (REPO, REPO / "tools"):
-    if str(p) not in sys.path:
-        sys.path.insert(0, str(p))
 
 NETNS_SETUP = "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; "
 
@@ -41,7 +38,6 @@ def netns():
         pytest.skip("cannot create a network namespace (unshare -n)")
 
     def run(script: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
-        env = dict(os.environ, PYTHONPATH=str(REPO))
         return subprocess.run(["unshare", "-n", "bash", "-c", NETNS_SETUP + script], capture_output=True,
-                              text=True, timeout=timeout, env=env, cwd=REPO)
+                              text=True, timeout=timeout, cwd=REPO)
     return run

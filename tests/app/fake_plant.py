@@ -23,8 +23,6 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
 from plant_sim.bus import Codec, E2EResult, FrameReceiver, open_bus  # noqa: E402
 

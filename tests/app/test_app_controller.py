@@ -18,7 +18,7 @@ import subprocess
 import pytest
 from pathlib import Path
 
-import telemetry_types  # tools/ is on sys.path (conftest)
+from tools import telemetry_types
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -52,8 +52,7 @@ def closed_loop(netns, build, tmp_path, ctl_args: str, plant_args: str = "", tim
 
 
 def test_lockstep_cycle_frames_heartbeats_and_telemetry_counts(netns, build, tmp_path):
-    from lcmlog import read
-
+    from tools.lcmlog import read
     log = tmp_path / "telemetry.lcmlog"
     rc, out, plant, err = closed_loop(
         netns, build, tmp_path, f"--mode lockstep --duration 2 --lcm-url 'file://{log}?mode=w'")

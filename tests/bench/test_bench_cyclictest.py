@@ -97,9 +97,8 @@ def test_real_refusal_without_cap_sys_nice(tmp_path):
     """Without CAP_SYS_NICE and with RLIMIT_RTPRIO 0 the kernel refuses SCHED_FIFO; the tool
     falls back to SCHED_OTHER and says so (result and stderr). rt-tests 2.40 refuses even
     -p 0 (its main thread asks for SCHED_FIFO 1), so the measurement is python-abs-sleep's."""
-    repo = ct.__file__.rsplit("/tools/", 1)[0]
-    code = ("import json,sys; sys.path.insert(0, %r); from tools.bench import cyclictest as ct; "
-            "print(json.dumps(ct.run(80, 1000, 0.1, 500)))") % repo
+    code = ("import json; from tools.bench import cyclictest as ct; "
+            "print(json.dumps(ct.run(80, 1000, 0.1, 500)))")
     p = subprocess.run(["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice",
                         "bash", "-c", 'ulimit -r 0; exec "$1" -c "$2"', "_", sys.executable, code],
                        capture_output=True, text=True, timeout=60, cwd=tmp_path)

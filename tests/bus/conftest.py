@@ -1,4 +1,4 @@
-"""Fixtures of the bus tests: repository on sys.path, the firmware build, and a
+"""Fixtures of the bus tests: the firmware build, and a
 runner for commands inside a private network namespace (multicast never leaves it)."""
 from __future__ import annotations
 
@@ -11,8 +11,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
 NETNS_SETUP = "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo"
 
@@ -42,7 +40,7 @@ def netns():
         pytest.skip("unshare / ip (util-linux, iproute2) not installed")
 
     def run(cmd: str, timeout: float = 60.0, env: dict | None = None) -> subprocess.CompletedProcess:
-        e = dict(os.environ, PYTHONPATH=str(REPO), **(env or {}))
+        e = dict(os.environ, **(env or {}))
         return subprocess.run(["unshare", "-n", "bash", "-c", f"set -e; {NETNS_SETUP}; {cmd}"],
                               capture_output=True, text=True, timeout=timeout, env=e, cwd=REPO)
     return run

@@ -13,9 +13,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-for p in (REPO, REPO / "tools"):
-    if str(p) not in sys.path:
-        sys.path.insert(0, str(p))
 PY = REPO / ".venv" / "bin" / "python"
 BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
 CONTROLLER = BUILD / "app" / "mic_controller"

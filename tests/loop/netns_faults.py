@@ -22,8 +22,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tools"))
-from run_stack import LCM_URL, lcm_logger_binary  # noqa: E402
+from tools.run_stack import LCM_URL, lcm_logger_binary
 
 PY = str(REPO / ".venv" / "bin" / "python")
 SCENARIO = "fig4_mdes_1"

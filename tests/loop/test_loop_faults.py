@@ -10,10 +10,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import CONTROLLER, PY, REPO, netns_unavailable
-from netns_faults import RATE_HZ
-
-import telemetry_types  # noqa: E402  (tools/ is on sys.path: conftest)
+from .conftest import CONTROLLER, PY, REPO, netns_unavailable
+from .netns_faults import RATE_HZ
+from tools import telemetry_types
 
 MODE_RUN, MODE_SAFE = (telemetry_types.node_states()[m] for m in ("RUN", "SAFE"))  # DBC NodeState
 LOSS_REASONS = {2, 3, 5}          # REASON_SENSOR_MISSING, _SENSOR_STALE, _PEER_LOST (controller_status_t)
@@ -33,7 +32,7 @@ def fault_run(tmp_path_factory):
                         str(out), str(CONTROLLER)], cwd=REPO, capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     info = json.loads(r.stdout.strip().splitlines()[-1])
-    import lcmlog
+    from tools import lcmlog
     log = lcmlog.read(out / "telemetry.lcmlog", strict=True)
     return info["events"], log, out
 

@@ -10,8 +10,8 @@ from collections import defaultdict
 import numpy as np
 import pytest
 
-from conftest import PY, REPO
-import telemetry_types  # tools/ is on sys.path (conftest)
+from .conftest import PY, REPO
+from tools import telemetry_types
 
 RUN = telemetry_types.node_states()["RUN"]  # DBC NodeState
 
@@ -43,7 +43,7 @@ def _frames(bus_log):
 
 
 def _status(run_dir):
-    import lcmlog
+    from tools import lcmlog
     return lcmlog.read(run_dir / "telemetry.lcmlog", strict=True)
 
 
@@ -135,14 +135,14 @@ def test_lockstep_runs_are_deterministic(runs):
 # The thresholds are those of tools/paper_report.py (TOL), so the test and the report agree.
 
 def _analysis(run_dir):
-    import run_analysis as ra
+    from tools import run_analysis as ra
     return ra, ra.extract(_status(run_dir))
 
 
 def test_paper_contact_near_7p5_s_in_x_only(runs):
     """Sec. 4: 'the contact occurs at t ~ 7.5 s along x-direction, so that no contact force does
     affect the object motion in the y-direction' (plant ground truth of the wall force)."""
-    from paper_report import TOL
+    from tools.paper_report import TOL
     ra, rd = _analysis(runs[0])
     ct = ra.contact_onset(rd.truth["t"], rd.truth["contact_force_N"])
     print(f"contact at {ct['time_s']:.3f} s, axis {ct['axis']}, other axis max {ct['other_axis_max_N']} N")
@@ -155,7 +155,7 @@ def test_paper_base_shows_designed_impedance(runs):
     """Eq. 27: the base error follows M_des e'' + Kd e' + Kp e = 0, i.e. omega_n = sqrt(Kp/M_des)
     and zeta = Kd / (2 sqrt(Kp M_des)), within 5 % (fit over the free-response window after the
     saturated start; tools/run_analysis.py fit_second_order)."""
-    from paper_report import TOL
+    from tools.paper_report import TOL
     from plant_sim.scenario import load
     ra, rd = _analysis(runs[0])
     c = load(SCENARIO).controller

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-import paper_report as pr
+from tools import paper_report as pr
 
 EXPECT_PASS = ("contact time and axis", "y error before contact near zero",
                "final x error = final desired x - CM x at rest on the wall (edge reading)",

@@ -21,7 +21,7 @@ def test_timing_telemetry_for_every_cycle(rt_run):
     """One MIC_TASK_TIMING record per executed cycle: cycle counter 0..n-1 without gaps, the same
     cycles as MIC_CONTROLLER_STATUS, and about 5 s worth of them (releases skipped after an
     overrun are counted, not executed)."""
-    import lcmlog
+    from tools import lcmlog
     log = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)
     tt, st = log["MIC_TASK_TIMING"], log["MIC_CONTROLLER_STATUS"]
     assert tt["cycle"][0] == 0 and np.all(np.diff(tt["cycle"]) == 1)
@@ -34,7 +34,7 @@ def test_lateness_is_against_the_absolute_release_grid(rt_run):
     """Each cycle's scheduled wake-up (utime) lies on the grid start + k * period, so lateness
     (woke - scheduled) cannot accumulate: a late cycle does not shift later releases, and after
     an overrun the task skips whole periods and stays on the grid."""
-    import lcmlog
+    from tools import lcmlog
     tt = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)["MIC_TASK_TIMING"]
     u = tt["utime"] - tt["utime"][0]
     assert np.all(u % PERIOD_US == 0), "scheduled wake-ups off the period grid"
@@ -49,7 +49,7 @@ def test_lateness_is_against_the_absolute_release_grid(rt_run):
 def test_lateness_histogram_is_produced(rt_run, tmp_path):
     """The lateness series of the log alone gives its statistics and a histogram PNG
     (tools/bench/jitter.py, the code `make bench` uses)."""
-    import lcmlog
+    from tools import lcmlog
     from tools.bench import jitter
     tt = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)["MIC_TASK_TIMING"]
     late_ns = tt["wake_lateness_ns"].astype(float)
@@ -62,7 +62,7 @@ def test_realtime_ground_truth_on_every_sync(rt_run):
     """In real time the plant node publishes MIC_PLANT_TRUTH on every SYNC it answers
     (docs/cycle-contract.md): every cycle the controller got its sensors for has its truth, in
     increasing plant time."""
-    import lcmlog
+    from tools import lcmlog
     log = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)
     truth = log["MIC_PLANT_TRUTH"]
     # the first message of each sync_cycle is the SYNC's; later ones with the same cycle are the

@@ -10,8 +10,8 @@ import subprocess
 
 import pytest
 
-import run_stack  # tools/ is on sys.path (conftest)
-from conftest import PY, REPO, netns_unavailable
+from tools import run_stack
+from .conftest import PY, REPO, netns_unavailable
 
 
 def test_run_folders_started_in_the_same_second_are_distinct(tmp_path):
@@ -23,7 +23,7 @@ def test_run_folders_started_in_the_same_second_are_distinct(tmp_path):
 
 def test_missing_real_interface_is_an_error_not_a_virtual_one(tmp_path):
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "tools/run_stack.py", "--scenario", "fig4_mdes_1", "--bus", "mic_nosuch0",
+    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--bus", "mic_nosuch0",
                         "--run-dir", str(run_dir), "--duration", "0.1"],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)
@@ -36,7 +36,7 @@ def test_failed_start_leaves_no_folder_and_no_stale_pid(tmp_path):
     if why:
         pytest.skip(why)
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "tools/run_stack.py", "--scenario", "fig4_mdes_1", "--bus", "udp",
+    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--bus", "udp",
                         "--run-dir", str(run_dir), "--duration", "0.1", "--controller", str(tmp_path / "none")],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)

@@ -1,12 +1,7 @@
 """make run's end-of-run verdict (tools/run_stack.py realtime_verdict): a real-time run whose
 sensor frames missed the deadline in more than 10 % of the cycles says so, with the measured
 figures and what to do; a run that kept the deadline, or a lockstep run, says nothing."""
-import sys
-
-from conftest import REPO
-
-sys.path.insert(0, str(REPO / "tools"))
-from run_stack import DEADLINE_SHARE_OK, realtime_verdict  # noqa: E402
+from tools.run_stack import DEADLINE_SHARE_OK, realtime_verdict
 
 CTL = {"deadline_share_met": 0.185, "final_mode": "safe", "overruns": 7119, "sensor_timeouts": 9993,
        "period_s": 0.001, "lateness_us": {"p50": 115, "p99": 1247},

@@ -1,4 +1,4 @@
-"""Fixtures of the plant-node tests: the repository on sys.path and a runner for the scenarios of
+"""Fixtures of the plant-node tests: a runner for the scenarios of
 netns_node.py inside a private network namespace (udp multicast and LCM never leave it)."""
 from __future__ import annotations
 
@@ -12,8 +12,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
 NETNS_SETUP = "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo"
 
@@ -30,17 +28,16 @@ def _can_unshare() -> str | None:
 
 @pytest.fixture(scope="session")
 def node_netns():
-    """run(scenario, *args) -> dict: `python tests/node/netns_node.py SCENARIO ARGS` in a netns."""
+    """run(scenario, *args) -> dict: `python -m tests.node.netns_node SCENARIO ARGS` in a netns."""
     why = _can_unshare()
     if why:
         pytest.skip(why)
     flags = ["-n"] if os.geteuid() == 0 else ["-r", "-n"]
 
     def run(scenario: str, *args: str, timeout: float = 240.0) -> dict:
-        env = dict(os.environ, PYTHONPATH=str(REPO))
-        cmd = f"{NETNS_SETUP}; exec {sys.executable} tests/node/netns_node.py {scenario} {' '.join(args)}"
+        cmd = f"{NETNS_SETUP}; exec {sys.executable} -m tests.node.netns_node {scenario} {' '.join(args)}"
         r = subprocess.run(["unshare", *flags, "bash", "-c", cmd], capture_output=True, text=True,
-                           timeout=timeout, env=env, cwd=REPO)
+                           timeout=timeout, cwd=REPO)
         lines = [ln for ln in r.stdout.splitlines() if ln.startswith("{")]
         if r.returncode != 0 or not lines:
             raise AssertionError(f"netns_node.py {scenario} failed (rc {r.returncode}):\n"

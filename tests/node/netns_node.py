@@ -2,8 +2,8 @@
 tests/node/test_node_*.py (never outside one: udp multicast and LCM). Each prints one JSON
 object with what it observed; the tests judge it.
 
-    python tests/node/netns_node.py loop [--cycles N]     # lockstep, stand-in in process
-    python tests/node/netns_node.py kill                  # kill -9 / restart of a stand-in process
+    python -m tests.node.netns_node loop [--cycles N]     # lockstep, stand-in in process
+    python -m tests.node.netns_node kill                  # kill -9 / restart of a stand-in process
 """
 from __future__ import annotations
 
@@ -17,14 +17,12 @@ import threading
 import time
 from pathlib import Path
 
+import can
+
+from plant_sim.bus import UDP_GROUP, UDP_PORT
+from tools.standin_controller import CMD_SIGNALS, StandIn, pattern_command
+
 REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "tools"))
-
-import can  # noqa: E402
-
-from plant_sim.bus import UDP_GROUP, UDP_PORT  # noqa: E402
-from standin_controller import CMD_SIGNALS, StandIn, pattern_command  # noqa: E402
 
 PY = sys.executable
 SCENARIO = "fig5_mdes_0p15"
@@ -57,7 +55,7 @@ class LcmCollector:
 
     def __init__(self):
         import lcm
-        import telemetry_types as tt
+        from tools import telemetry_types as tt
         self.lc = lcm.LCM(tt.DEFAULT_URL)
         ch = tt.channels()
         self.truth, self.health = [], []
@@ -184,7 +182,7 @@ def kill() -> dict:
     from plant_sim.bus import Codec, FrameReceiver
     codec = Codec()
     rx = FrameReceiver(obs, codec, node="CONTROLLER")      # observer: sees the plant's frames
-    sa = [PY, "tools/standin_controller.py", "--scenario", SCENARIO, "--bus", "udp", "--mode", "lockstep",
+    sa = [PY, "-m", "tools.standin_controller", "--scenario", SCENARIO, "--bus", "udp", "--mode", "lockstep",
           "--status-period-s", "100"]
     c1 = subprocess.Popen(sa + ["--cycles", "1000000"], cwd=REPO, stdout=subprocess.PIPE, text=True)
     nav = 0

@@ -33,7 +33,7 @@ def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_net
     from plant_sim.scenario import load
 
     run_dir = tmp_path / case
-    r = subprocess.run([sys.executable, "tools/run_stack.py", "--scenario", case, "--mode", "lockstep",
+    r = subprocess.run([sys.executable, "-m", "tools.run_stack", "--scenario", case, "--mode", "lockstep",
                         "--bus", "udp", "--duration", str(SECONDS), "--run-dir", str(run_dir), "--no-plots"],
                        cwd=REPO, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]

@@ -1,16 +1,12 @@
-"""Shared helpers of the plant tests. The repository root is put on sys.path so that
-``import plant_sim`` works from any working directory."""
-import sys
+"""Shared helpers of the plant tests (``plant_sim`` is installed: make setup)."""
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
-from plant_sim import scenario  # noqa: E402
-from plant_sim.plant import Plant  # noqa: E402
+from plant_sim import scenario
+from plant_sim.plant import Plant
 
 
 @pytest.fixture

@@ -17,7 +17,7 @@ for p in (REPO / "tools", Path(__file__).resolve().parent, REPO):
 
 
 def _ensure_types(tmp_root: Path) -> None:
-    import telemetry_types as tt
+    from tools import telemetry_types as tt
     try:
         tt.module()
         return
@@ -45,7 +45,7 @@ def synth_runs(tmp_path_factory, lcm_types):
     in RUNS_ROOT/<case>/ with run.json naming the scenario. Returns (root, answers)."""
     import json
 
-    import report_synth as rs
+    from . import report_synth as rs
     from plant_sim import scenario
 
     root = tmp_path_factory.mktemp("paper")

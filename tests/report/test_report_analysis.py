@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import lcmlog
-import report_synth as rs
-import run_analysis as ra
+from tools import lcmlog
+from . import report_synth as rs
+from tools import run_analysis as ra
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ import json
 import numpy as np
 import pytest
 
-import plot_run
-import report_synth as rs
-import run_analysis as ra
+from tools import plot_run
+from . import report_synth as rs
+from tools import run_analysis as ra
 
 
 def test_second_order_response_finite_for_extreme_zeta():

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-import report_synth as rs
+from . import report_synth as rs
 
 REPO = Path(__file__).resolve().parents[2]
 PY = sys.executable

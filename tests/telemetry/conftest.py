@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from telemetry_helpers import NETNS_SETUP, REPO  # noqa: E402  (also puts tools/ on sys.path)
+from .telemetry_helpers import NETNS_SETUP, REPO
 
 
 def build_dir() -> Path:
@@ -46,6 +46,6 @@ def netns():
 
     def run(script: str, timeout: float = 60.0, env=None) -> subprocess.CompletedProcess:
         e = dict(os.environ, **(env or {}))
-        return subprocess.run(["unshare", "-n", "bash", "-c", NETNS_SETUP + script],
+        return subprocess.run(["unshare", "-n", "bash", "-c", NETNS_SETUP + script], cwd=REPO,
                               capture_output=True, text=True, timeout=timeout, env=e)
     return run

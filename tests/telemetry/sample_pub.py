@@ -3,7 +3,7 @@ telemetry tests decode (the plant node itself, plant/, publishes from C++). It o
 the channel names (lcm_types/channels.txt) and the type check, so a wrong message on a channel fails
 at once with a clear error.
 
-    from sample_pub import TelemetryPublisher
+    from tests.telemetry.sample_pub import TelemetryPublisher
     pub = TelemetryPublisher()                        # DEFAULT_URL, ttl=0
     truth = pub.new_truth()                           # plant_truth_t, sentinels set
     truth.utime = int(round(t_s * 1e6)); truth.q = list(q); ...
@@ -15,7 +15,7 @@ failed send is counted in ``errors`` and the message is dropped; ``published``
 counts the rest. The health message's telemetry_* fields are filled with
 these counters.
 
-Command line: ``python tests/telemetry/sample_pub.py --sample``
+Command line: ``python -m tests.telemetry.sample_pub --sample`` (from the repository root)
 publishes one message on every channel of channels.txt, fields set by
 ``telemetry_types.sample_message``.
 """
@@ -25,7 +25,7 @@ import argparse
 import sys
 import time
 
-import telemetry_types as tt   # tools/ (on the path of the telemetry tests)
+from tools import telemetry_types as tt
 
 TRUTH_CHANNEL = "MIC_PLANT_TRUTH"
 HEALTH_CHANNEL = "MIC_HEALTH_PLANT"

@@ -1,14 +1,10 @@
-"""Constants of the telemetry tests (a uniquely named module: several test
-folders have a conftest.py)."""
+"""Constants of the telemetry tests."""
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-TOOLS = REPO / "tools"
-if str(TOOLS) not in sys.path:
-    sys.path.insert(0, str(TOOLS))
 PY = sys.executable
 URL = "udpm://239.255.76.67:7667?ttl=0"
 NETNS_SETUP = "set -e; ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo;"

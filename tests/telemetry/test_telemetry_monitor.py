@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import re
 
-from telemetry_helpers import PY, REPO, URL
+from .telemetry_helpers import PY, URL
 
 
 def test_monitor_shows_live_stream(build, netns):
     script = f"""
-      '{PY}' '{REPO}/tools/monitor.py' --url '{URL}' --period 0.5 --duration 2.6 > "$OUT" &
+      '{PY}' -m tools.monitor --url '{URL}' --period 0.5 --duration 2.6 > "$OUT" &
       mp=$!
       sleep 0.8
-      PYTHONPATH='{REPO}/tools' '{PY}' '{REPO}/tests/telemetry/sample_pub.py' --url '{URL}' --sample >/dev/null
+      '{PY}' -m tests.telemetry.sample_pub --url '{URL}' --sample >/dev/null
       '{build}/telemetry/mic_telemetry_bench' --url '{URL}' --cycles 1500 --rate-hz 1000 >/dev/null
       wait $mp
       cat "$OUT"

@@ -8,8 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import telemetry_helpers  # noqa: F401  (puts tools/ on sys.path)
-
 REPO = Path(__file__).resolve().parents[2]
 LCM_FILES = sorted((REPO / "lcm_types").glob("*.lcm"))
 FIELD = re.compile(r"^\s*(boolean|byte|int8_t|int16_t|int32_t|int64_t|float|double|string)\s+(\w+)((?:\[[^\]]*\])*)\s*;")
@@ -46,7 +44,7 @@ def test_lcm_conventions(path):
 
 
 def test_channels_cover_every_type(build):
-    import telemetry_types as tt
+    from tools import telemetry_types as tt
 
     chans = tt.channels()
     assert set(cls.__name__ for cls in chans.values()) == set(tt.types()), \
@@ -57,7 +55,7 @@ def test_channels_cover_every_type(build):
 def test_python_round_trip_every_field(build):
     """decode(encode(m)) == m field by field, with every field set to a
     distinct value; fingerprints are distinct (lcm-spy's lookup key)."""
-    import telemetry_types as tt
+    from tools import telemetry_types as tt
 
     fps = set()
     for name, cls in tt.types().items():
@@ -72,7 +70,7 @@ def test_python_round_trip_every_field(build):
 def test_lcm_modes_are_the_dbc_node_states():
     """controller_status_t MODE_* carry the numbers of the DBC's NodeState table (SYNC Mode,
     heartbeat State, node_health_t.state): one numbering, read from the DBC with cantools."""
-    import telemetry_types as tt
+    from tools import telemetry_types as tt
 
     cls = tt.types()["controller_status_t"]
     lcm_modes = {n[len("MODE_"):]: getattr(cls, n) for n in dir(cls) if n.startswith("MODE_")}

@@ -29,9 +29,8 @@ if HARNESS not in ("uml", "qemu"):
 RUN = TOP / "tools" / "vcan" / ("run-in-uml.sh" if HARNESS == "uml" else "run-in-guest.sh")
 SKIP_PREFIX = "vcan-uml: skip: " if HARNESS == "uml" else "vcan-guest: skip: "
 SLOW = "" if HARNESS == "uml" else "EMULATED "   # QEMU: software emulation (TCG)
-sys.path.insert(0, str(HERE))
-import timed_exchange as tx  # noqa: E402
-import loop_check as lc  # noqa: E402
+from . import timed_exchange as tx
+from . import loop_check as lc
 
 TIMED_COUNT = 300
 # UML: every system call (clock reads included: no vDSO) is a trip through the UML kernel, so a
@@ -381,9 +380,8 @@ def test_loop_both_processes_exit_0_and_controller_runs(loop, request):
     assert pl["bus"] == "vcan0" and pl["finished"] and pl["syncs"] == n, pl
     assert pl["rejected"] == 0 and pl["tx_errors"] == 0 and pl["command_cycle_mismatch"] == 0, pl
     assert pl["commands_applied"] == n, pl
-    sys.path.insert(0, str(TOP / "tools"))
     try:
-        import lcmlog
+        from tools import lcmlog
         st = lcmlog.read(loop["run"] / "telemetry.lcmlog", strict=True)["MIC_CONTROLLER_STATUS"]
     except ImportError as e:   # generated LCM types missing (no make build): the summary suffices
         st = None

@@ -54,7 +54,6 @@ class PinBaselineError(RuntimeError):
 
 
 def _scenario(name_or_path):
-    sys.path.insert(0, str(REPO)) if str(REPO) not in sys.path else None
     from plant_sim import scenario
     return scenario.load(name_or_path)
 

@@ -351,8 +351,6 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path)
     a = ap.parse_args(argv)
     out = a.out or a.dir / "report.md"
-    if str(REPO) not in sys.path:
-        sys.path.insert(0, str(REPO))
     text = build(a.dir, out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)

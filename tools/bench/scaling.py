@@ -114,7 +114,6 @@ def scenario_text(n_arms: int, out_dir: Path, antenna: bool = True, base: Path =
 
 def generate(out_dir: Path, arms=(1, 2, 4, 8), antenna: bool = True) -> list[dict]:
     out_dir.mkdir(parents=True, exist_ok=True)
-    sys.path.insert(0, str(REPO)) if str(REPO) not in sys.path else None
     try:
         from plant_sim import scenario as sc
     except ImportError as e:
@@ -171,7 +170,6 @@ def builtin_tree_scenario(n_arms: int, base: Path = BASE):
     no antenna, q = (0, 0, base angle, ...) (the timing does not depend on the base position)."""
     import dataclasses
     from types import SimpleNamespace
-    sys.path.insert(0, str(REPO)) if str(REPO) not in sys.path else None
     from plant_sim import scenario as sc
     if n_arms < 1:
         raise ValueError(f"arms must be >= 1, got {n_arms}")

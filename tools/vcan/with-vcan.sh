@@ -56,7 +56,7 @@ if ((plots)) && [ -n "$log" ]; then
   dir=$(sed -n 's/^run_stack: outputs in \(.*\):$/\1/p' "$log" | tail -n 1)
   if [ -n "$dir" ] && [ -f "$dir/telemetry.lcmlog" ] && ! grep -q '"interrupted": true' "$dir/run.json" 2>/dev/null; then
     top=$(cd "$here/../.." && pwd)
-    if "${py:-python3}" "$top/tools/plot_run.py" "$dir" > "$dir/plot.log" 2>&1; then
+    if "${py:-python3}" -m tools.plot_run "$dir" > "$dir/plot.log" 2>&1; then
       echo "with-vcan: plots made on the host: $(sed -n 's/^wrote //p' "$dir/plot.log" | xargs -n1 basename | tr '\n' ' ')"
     else
       echo "with-vcan: tools/plot_run.py failed, see $dir/plot.log" >&2

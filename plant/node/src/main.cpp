@@ -11,6 +11,7 @@
 // the loop allocates nothing and throws nothing: driver receive/send, MuJoCo steps on a
 // preallocated mjData, lock-free telemetry queues. Exit 0 at the end of the run, 130 on
 // SIGINT/SIGTERM; a `summary {json}` line on stdout at exit.
+#include <dlfcn.h>
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
@@ -297,10 +298,13 @@ int main(int argc, char** argv) {
                          std::to_string(mjVERSION_HEADER) + " this node was built with (rebuild: make build)");
   }
   if (o.plugin.empty()) o.plugin = exe_dir() + "/libmic_forces.so";
-  if (FILE* f = std::fopen(o.plugin.c_str(), "rb")) {
-    std::fclose(f);
+  // dlopen it here first: MuJoCo's loader reports a library that does not load through
+  // mju_error, whose default handler exits 1 with a multi-line message
+  if (void* h = ::dlopen(o.plugin.c_str(), RTLD_NOW | RTLD_LOCAL)) {
+    ::dlclose(h);
   } else {
-    return startup_error(o.plugin + ": plugin library: " + std::strerror(errno));
+    const char* why = ::dlerror();
+    return startup_error(o.plugin + ": plugin library does not load: " + (why ? why : "dlopen failed"));
   }
   const int before = mjp_pluginCount();
   mj_loadPluginLibrary(o.plugin.c_str());
