@@ -51,11 +51,24 @@ foreach(line ${_chan_lines})
   endif()
   string(APPEND _chan_body "// type mic_lcm::${CMAKE_MATCH_2}\ninline constexpr const char k${CMAKE_MATCH_1}[] = \"${CMAKE_MATCH_1}\";\n")
 endforeach()
+file(STRINGS ${_chan_txt} _url_lines REGEX "^url[ \t]")
+list(LENGTH _url_lines _n_url)
+if(NOT _n_url EQUAL 1)
+  message(FATAL_ERROR "lcm_types/channels.txt: want exactly one 'url URL' line, found ${_n_url}")
+endif()
+string(REGEX REPLACE "^url[ \t]+([^ \t#]+).*" "\\1" MIC_LCM_DEFAULT_URL "${_url_lines}")
+if(NOT MIC_LCM_DEFAULT_URL MATCHES "^udpm://.*[?&]ttl=0(&|$)")
+  message(FATAL_ERROR "lcm_types/channels.txt: the url must be udpm://...?ttl=0 (no packet may leave the host), got '${MIC_LCM_DEFAULT_URL}'")
+endif()
 file(CONFIGURE OUTPUT ${_gen}/cpp/mic_lcm_channels.h CONTENT
 "// Generated from lcm_types/channels.txt by lcm_types/CMakeLists.txt. Do not edit.
 #pragma once
-namespace mic_lcm::channels {
-${_chan_body}}  // namespace mic_lcm::channels
+namespace mic_lcm {
+/// the project's default LCM URL (channels.txt 'url')
+inline constexpr const char kDefaultUrl[] = \"${MIC_LCM_DEFAULT_URL}\";
+namespace channels {
+${_chan_body}}  // namespace channels
+}  // namespace mic_lcm
 ")
 
 # --- C++ -------------------------------------------------------------------

@@ -151,9 +151,8 @@ class Child:
 
 def outer(a) -> int:
     """Outside the namespace: decide bus and run dir, re-exec inside tools/netns-run."""
-    bus = a.bus
-    if bus == "auto":
-        bus = "vcan0" if os.path.exists("/sys/class/net/vcan0") else "udp"
+    from plant_sim.bus.transport import resolve_bus_spec
+    bus = resolve_bus_spec(a.bus)
     if not is_udp(bus) and not is_virtual(bus) and not _has_interface(bus):
         die(f"BUS={bus}: no such network interface on this host; a real SocketCAN interface is used "
             "as it is (moved into the run's namespace), never created (vcan* and udp are the virtual buses)")
@@ -248,15 +247,10 @@ def move_interface(bus: str, pid_file: Path, child: subprocess.Popen, timeout_s:
 
 
 def _has_interface(name: str) -> bool:
-    """Whether network interface `name` exists in THIS process's network namespace. Not
-    /sys/class/net: sysfs shows the namespace it was mounted in, so after `unshare -n` it still
-    lists the parent's vcan0 (seen in the vcan guest, tests/vcan)."""
-    import socket
-    try:
-        socket.if_nametoindex(name)
-        return True
-    except OSError:
-        return False
+    """plant_sim.bus.transport.has_interface: per network namespace (seen in the vcan guest,
+    tests/vcan), the C++ side's if_nametoindex rule."""
+    from plant_sim.bus.transport import has_interface
+    return has_interface(name)
 
 
 def inside(a) -> int:

@@ -23,8 +23,18 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 CHANNELS_TXT = REPO / "lcm_types" / "channels.txt"
-# LCM's default group and port, ttl=0: no packet leaves the host.
-DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"
+
+
+def _default_url() -> str:
+    urls = [ln.split()[1] for ln in CHANNELS_TXT.read_text().splitlines()
+            if ln.startswith("url") and len(ln.split()) >= 2]
+    if len(urls) != 1 or "ttl=0" not in urls[0]:
+        raise RuntimeError(f"{CHANNELS_TXT}: want exactly one 'url udpm://...?ttl=0' line, found {urls}")
+    return urls[0]
+
+
+#: the project's default LCM URL, channels.txt's 'url' line (LCM's group and port, ttl=0)
+DEFAULT_URL = _default_url()
 
 
 def node_states() -> dict[str, int]:
@@ -93,6 +103,8 @@ def channels() -> dict[str, type]:
         if not line:
             continue
         parts = line.split()
+        if parts[0] == "url":
+            continue
         if len(parts) < 2 or parts[1] not in ts:
             raise TelemetryTypesError(
                 f"{CHANNELS_TXT}:{lineno}: want 'CHANNEL type_t rate', type one of {sorted(ts)}: {line!r}")

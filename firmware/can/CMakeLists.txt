@@ -27,6 +27,6 @@ add_custom_command(
 # warning set (its shifts trip -Wconversion), project code stays strict.
 add_library(mic_can_codec STATIC ${MIC_CAN_GEN_DIR}/mic.c ${MIC_CAN_GEN_DIR}/mic.h
                                  ${MIC_CAN_GEN_DIR}/mic_can_db.hpp)
-target_include_directories(mic_can_codec PUBLIC ${MIC_CAN_GEN_DIR})
+target_include_directories(mic_can_codec PUBLIC ${MIC_CAN_GEN_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_compile_options(mic_can_codec PRIVATE -Wall -Wextra -Werror)
 set_target_properties(mic_can_codec PROPERTIES C_STANDARD 99 POSITION_INDEPENDENT_CODE ON)

@@ -4,7 +4,7 @@
 // publishes them with liblcm on the channels of lcm_types/channels.txt.
 //
 // Use (controller application):
-//   mic::telemetry::Publisher telemetry({/*lcm_url=*/"udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304"});
+//   mic::telemetry::Publisher telemetry({/*lcm_url=*/mic_lcm::kDefaultUrl});
 //   if (!telemetry.start()) { fprintf(stderr, "%s\n", telemetry.error()); return 1; }  // start-up
 //   ...every cycle, in the control task:
 //   mic::telemetry::CycleRecord& r = ...;       // fill status and timing
@@ -27,6 +27,7 @@
 #include <thread>
 
 #include "mic_lcm/controller_status_t.hpp"
+#include "mic_lcm_channels.h"  // generated from lcm_types/channels.txt: kDefaultUrl
 #include "mic_lcm/node_health_t.hpp"
 #include "mic_lcm/task_timing_t.hpp"
 #include "spsc_queue.h"
@@ -47,7 +48,7 @@ struct CycleRecord {
 struct PublisherConfig {
   // LCM URL: default group/port of LCM with ttl=0 (never leaves the host).
   // "file:///path/x.lcmlog?mode=w" writes a log directly (tests).
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
+  std::string lcm_url = mic_lcm::kDefaultUrl;   // lcm_types/channels.txt
   // Sleep of the publishing thread when both queues are empty.
   std::chrono::microseconds poll_period{500};
   // Channel for node_health_t records (the plant uses MIC_HEALTH_PLANT).

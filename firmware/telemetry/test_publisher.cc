@@ -172,7 +172,7 @@ TEST(PublisherUdpm, SubscriberReceivesEveryCycle) {
   if (std::getenv("MIC_NETNS") == nullptr) {
     GTEST_SKIP() << "needs a private network namespace: ctest runs it as telemetry_lcm_udpm";
   }
-  const std::string url = "udpm://239.255.76.67:7667?ttl=0";
+  const std::string url = mic_lcm::kDefaultUrl;
   lcm::LCM sub(url);
   ASSERT_TRUE(sub.good());
   std::int64_t next = 0, bad = 0;

@@ -12,7 +12,7 @@ instead of an exception.
 """
 from __future__ import annotations
 
-import os
+import socket
 import time
 
 import can
@@ -24,9 +24,22 @@ UDP_GROUP = "239.74.163.2"   # python-can UdpMulticastBus.DEFAULT_GROUP_IPv4
 UDP_PORT = 43113             # python-can's default port
 
 
+def has_interface(name: str) -> bool:
+    """Whether network interface `name` exists in THIS process's network namespace
+    (if_nametoindex, the rule of the C++ side, firmware/bus/src/factory.cpp). Not
+    /sys/class/net: sysfs shows the namespace it was mounted in, so after `unshare -n` it still
+    lists the parent's vcan0."""
+    try:
+        socket.if_nametoindex(name)
+        return True
+    except OSError:
+        return False
+
+
 def resolve_bus_spec(spec: str | None) -> str:
+    """'auto' (or nothing): vcan0 when this namespace has it, else udp; anything else as is."""
     if not spec or spec == "auto":
-        return "vcan0" if os.path.exists("/sys/class/net/vcan0") else "udp"
+        return "vcan0" if has_interface("vcan0") else "udp"
     return spec
 
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from tools.telemetry_types import DEFAULT_URL
+
 REPO = Path(__file__).resolve().parents[2]
 PY = sys.executable
-URL = "udpm://239.255.76.67:7667?ttl=0"
+URL = DEFAULT_URL  # lcm_types/channels.txt (ttl=0)
 NETNS_SETUP = "set -e; ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo;"

@@ -203,7 +203,9 @@ TEST(Options, DefaultsOfTheContractAndErrorsNamingTheFlag) {
   EXPECT_EQ(parse_options(3, ok, o), "");
   EXPECT_EQ(o.bus, "auto");
   EXPECT_FALSE(o.lockstep);
-  EXPECT_EQ(o.lcm_url, "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304");
+  // the one default of lcm_types/channels.txt, and it keeps every packet on the host
+  EXPECT_EQ(o.lcm_url, mic_lcm::kDefaultUrl);
+  EXPECT_NE(o.lcm_url.find("ttl=0"), std::string::npos);
   EXPECT_DOUBLE_EQ(o.sensor_deadline_frac, 0.6);
   EXPECT_DOUBLE_EQ(o.lockstep_timeout_s, 2.0);
   EXPECT_DOUBLE_EQ(o.status_period_s, 0.2);

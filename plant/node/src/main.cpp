@@ -50,7 +50,7 @@ constexpr const char* kUsage =
     "  --plugin       the mic.forces plugin library (default: libmic_forces.so beside this binary)\n"
     "  --mode         realtime (default: plant time follows the wall clock) or lockstep\n"
     "  --duration     plant seconds (default: the model's mic_duration_s)\n"
-    "  --lcm-url      default udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304\n"
+    "  --lcm-url      default: lcm_types/channels.txt's url (LCM's group, ttl=0)\n"
     "  --rt-priority  real time: SCHED_FIFO priority, below the controller's 80 (default 70; 0 = none)\n"
     "  --cpu          real time: pin to CPU N\n";
 
@@ -60,7 +60,7 @@ int startup_error(const std::string& what) {
 }
 
 struct Options {
-  std::string model, plugin, bus = "auto", lcm_url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";
+  std::string model, plugin, bus = "auto", lcm_url = mic_lcm::kDefaultUrl;
   bool lockstep = false, telemetry = true;
   double duration_s = 0.0;
   int rt_priority = 70, cpu = -1;

@@ -7,21 +7,14 @@
 
 #include <cstdint>
 
-#include "mic.h"  // generated: the DBC value tables as MIC_*_CHOICE
+#include "mic/can/node_state.hpp"  // NodeState: the DBC value table (generated MIC_*_CHOICE)
 #include "mic/controller.hpp"
 #include "mic_lcm/controller_status_t.hpp"
 
 namespace mic::app {
 
-/// mic.dbc VAL_TABLE_ NodeState.
-enum class NodeState : std::uint8_t {
-  kInit = MIC_SYNC_MODE_INIT_CHOICE,
-  kRun = MIC_SYNC_MODE_RUN_CHOICE,
-  kHold = MIC_SYNC_MODE_HOLD_CHOICE,
-  kSafe = MIC_SYNC_MODE_SAFE_CHOICE,
-  kFault = MIC_SYNC_MODE_FAULT_CHOICE,
-  kStopped = MIC_SYNC_MODE_STOPPED_CHOICE,
-};
+using mic::can::NodeState;
+using mic::can::to_string;
 
 // One numbering for the bus and the telemetry.
 using LcmStatus_ = mic_lcm::controller_status_t;
@@ -32,18 +25,6 @@ static_assert(LcmStatus_::MODE_SAFE == static_cast<int>(NodeState::kSafe), "LCM 
 static_assert(LcmStatus_::MODE_FAULT == static_cast<int>(NodeState::kFault), "LCM MODE_FAULT != DBC NodeState FAULT");
 static_assert(LcmStatus_::MODE_STOPPED == static_cast<int>(NodeState::kStopped),
               "LCM MODE_STOPPED != DBC NodeState STOPPED");
-
-inline const char* to_string(NodeState s) noexcept {
-  switch (s) {
-    case NodeState::kInit: return "init";
-    case NodeState::kRun: return "run";
-    case NodeState::kHold: return "hold";
-    case NodeState::kSafe: return "safe";
-    case NodeState::kFault: return "fault";
-    case NodeState::kStopped: return "stopped";
-  }
-  return "?";
-}
 
 constexpr NodeState to_node_state(Mode m) noexcept {
   switch (m) {

@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "mic_lcm_channels.h"  // generated from lcm_types/channels.txt: kDefaultUrl
+
 namespace mic::app {
 
 struct Options {
@@ -12,7 +14,7 @@ struct Options {
   bool lockstep = false;                ///< --mode realtime|lockstep
   double duration_s = -1.0;             ///< --duration; < 0: scenario.duration_s
   double rate_hz = -1.0;                ///< --rate-hz; < 0: controller.rate_Hz
-  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0&recv_buf_size=4194304";  ///< --lcm-url
+  std::string lcm_url = mic_lcm::kDefaultUrl;  ///< --lcm-url (lcm_types/channels.txt)
   double sensor_deadline_frac = 0.6;    ///< --sensor-deadline-frac, in (0, 1)
   double lockstep_timeout_s = 2.0;      ///< --lockstep-timeout-s
   bool rt = true;                       ///< --no-rt clears: no SCHED_FIFO, no mlockall

@@ -30,6 +30,7 @@
 
 #include "mic/bus/codec.hpp"
 #include "mic/bus/driver.hpp"
+#include "mic/can/node_state.hpp"
 #include "mic_lcm/node_health_t.hpp"
 #include "mic_lcm/plant_truth_t.hpp"
 #include "mic_sampler.h"
@@ -38,15 +39,7 @@ namespace mic::plant {
 
 namespace db = mic::can::db;
 
-/// NodeState of the DBC (VAL_TABLE_ NodeState), from the generated choices.
-enum class NodeState : std::uint8_t {
-  kInit = MIC_HB_PLANT_STATE_INIT_CHOICE,
-  kRun = MIC_HB_PLANT_STATE_RUN_CHOICE,
-  kHold = MIC_HB_PLANT_STATE_HOLD_CHOICE,
-  kSafe = MIC_HB_PLANT_STATE_SAFE_CHOICE,
-  kFault = MIC_HB_PLANT_STATE_FAULT_CHOICE,
-  kStopped = MIC_HB_PLANT_STATE_STOPPED_CHOICE,
-};
+using mic::can::NodeState;   // the DBC's value table, shared with the controller
 
 constexpr bool streq(const char* a, const char* b) {
   int i = 0;
