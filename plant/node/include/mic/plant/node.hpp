@@ -465,26 +465,21 @@ class PlantNode {
     msg.field = mic_##msg##_##field##_encode(                                                    \
         mic::bus::saturate(values_[static_cast<std::size_t>(i++)], db::msg::k##Name, sat));      \
   }
-    {
-      mic_sensor_nav_t sensor_nav{};
-      bool sat = false;
-      MIC_CAN_SIGNALS_SENSOR_NAV(MIC_PLANT_FILL)
-      sensor_nav.cycle = cyc;
-      sensor_nav.sample_time_s = mic_sensor_nav_sample_time_s_encode(std::fmod(t, 4294.967296));
-      sensor_nav.saturated = sat ? 1u : 0u;
-      sat_any = sat_any || sat;
-      send(db::sensor_nav::kId, sensor_nav, mic_sensor_nav_pack);
-    }
-    {
-      mic_sensor_arms_t sensor_arms{};
-      bool sat = false;
-      MIC_CAN_SIGNALS_SENSOR_ARMS(MIC_PLANT_FILL)
-      sensor_arms.cycle = cyc;
-      sensor_arms.sample_time_s = mic_sensor_arms_sample_time_s_encode(std::fmod(t, 4294.967296));
-      sensor_arms.saturated = sat ? 1u : 0u;
-      sat_any = sat_any || sat;
-      send(db::sensor_arms::kId, sensor_arms, mic_sensor_arms_pack);
-    }
+    // one frame: its sampler-filled signals (saturated to the DBC range), cycle, sample time
+#define MIC_PLANT_SENSOR_FRAME(msg, SIGNALS)                                                      \
+  {                                                                                              \
+    mic_##msg##_t msg{};                                                                         \
+    bool sat = false;                                                                            \
+    SIGNALS(MIC_PLANT_FILL)                                                                      \
+    msg.cycle = cyc;                                                                             \
+    msg.sample_time_s = mic_##msg##_sample_time_s_encode(std::fmod(t, 4294.967296));             \
+    msg.saturated = sat ? 1u : 0u;                                                               \
+    sat_any = sat_any || sat;                                                                    \
+    send(db::msg::kId, msg, mic_##msg##_pack);                                                   \
+  }
+    MIC_PLANT_SENSOR_FRAME(sensor_nav, MIC_CAN_SIGNALS_SENSOR_NAV)
+    MIC_PLANT_SENSOR_FRAME(sensor_arms, MIC_CAN_SIGNALS_SENSOR_ARMS)
+#undef MIC_PLANT_SENSOR_FRAME
 #undef MIC_PLANT_FILL
     if (sat_any) {
       ++c_.sensor_saturated_frames;
