@@ -235,7 +235,7 @@ def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeou
     import subprocess
     import time
     py = REPO / ".venv" / "bin" / "python"
-    cmd = [str(py if py.exists() else sys.executable), str(REPO / "tools" / "run_stack.py"), "--scenario", scenario,
+    cmd = [str(py if py.exists() else sys.executable), "-m", "tools.run_stack", "--scenario", scenario,
            "--mode", mode, "--duration", f"{duration_s:g}", "--bus", "udp", "--run-dir", str(run_dir), "--no-plots"]
     if rate_hz is not None:
         cmd += ["--rate-hz", f"{rate_hz:g}"]
@@ -254,7 +254,7 @@ def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeou
     info = json.loads(rj.read_text())
     info["_rc"] = p.returncode
     info["_wall_s"] = wall
-    info["_command"] = " ".join(cmd[1:])
+    info["_command"] = " ".join(cmd[2:])
     return info
 
 

@@ -1,4 +1,4 @@
-"""Section 8 of `make bench`: does real time hold with the native plant node? Figures a-f, each beside
+"""Section 8 of `make bench`: does real time hold with the native plant node? Figures a-h, each beside
 its baseline measured in the same `make bench` run (and the Python plant's figure from before the
 native node, quoted: it no longer exists to be measured).
 
@@ -11,10 +11,12 @@ native node, quoted: it no longer exists to be measured).
 | e. lockstep closed-loop speed | lockstep.json | physics alone (physics.json) | >= 0.7x |
 | f. highest of 1, 2, 4 kHz where (b) holds | real-time loops at 2 and 4 kHz | cyclictest at each period | reported |
 | g. (b) with `stress-ng --cpu 1` loading the other core | the 1 kHz loop | cyclictest under the same load | reported, no gate |
+| h. fig4_mdes_1, 20 s in real time | object position at contact and at the end; hold/safe cycles | the lockstep run of the same scenario, same seed | <= 5 mm at both, no hold or safe |
 """
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import time
@@ -70,6 +72,61 @@ def rt_point(scenario: str, seconds: float, rate_hz: float, out: Path, priority:
                 load="stress-ng --cpu 1" if load else None)
 
 
+AGREE_MM = 5.0                # figure h: real time within 5 mm of lockstep, at contact and at the end
+
+
+def compare_runs(ls: dict, rt: dict, modes: dict[str, int]) -> dict:
+    """Figure h from two runs' plant truth and controller modes. Each run: ``cycle`` (SYNC cycle of
+    each truth record), ``pos`` (n, 2) object position [m], ``contact`` (n,) in_contact, ``mode``
+    (the controller's mode per status record). Contact: the lockstep run's first cycle in contact;
+    end: the last cycle both runs have. Positions are compared at the same cycle (= plant time)."""
+    def by_cycle(r):
+        return {int(c): i for i, c in enumerate(r["cycle"])}
+    il, ir = by_cycle(ls), by_cycle(rt)
+    common = sorted(set(il) & set(ir))
+    out = dict(common_cycles=len(common), contact_cycle=None, contact_mm=None, end_cycle=None, end_mm=None)
+    if not common:
+        return dict(out, ok=False, why="no cycle in both runs")
+
+    def dist_mm(c):
+        a, b = ls["pos"][il[c]], rt["pos"][ir[c]]
+        return 1e3 * math.hypot(float(a[0]) - float(b[0]), float(a[1]) - float(b[1]))
+    in_contact = [int(c) for c, k in zip(ls["cycle"], ls["contact"]) if k]
+    if in_contact and in_contact[0] in ir:
+        out.update(contact_cycle=in_contact[0], contact_mm=dist_mm(in_contact[0]))
+    out.update(end_cycle=common[-1], end_mm=dist_mm(common[-1]))
+    bad = {modes[n] for n in ("HOLD", "SAFE", "FAULT")}
+    out["rt_hold_safe_records"] = int(sum(1 for m in rt["mode"] if int(m) in bad))
+    out["ls_hold_safe_records"] = int(sum(1 for m in ls["mode"] if int(m) in bad))
+    out["ok"] = (out["contact_mm"] is not None and out["contact_mm"] <= AGREE_MM and out["end_mm"] <= AGREE_MM
+                 and out["rt_hold_safe_records"] == 0)
+    if out["contact_mm"] is None:
+        out["why"] = "the lockstep run never reached contact, or the real-time run lacks that cycle"
+    return out
+
+
+def fig4_agreement(out: Path, seconds: float = 20.0, scenario: str = "fig4_mdes_1") -> dict:
+    """Figure h: the scenario in lockstep and in real time (udp, same seed), compared."""
+    from tools import lcmlog
+    from tools import telemetry_types as tt
+    runs = {}
+    for mode in ("lockstep", "realtime"):
+        info = loop.run_stack(mode, scenario, seconds, out / f"fig4_{mode}")
+        log = lcmlog.read(Path(info["run_dir"]) / "telemetry.lcmlog")
+        t, st = log["MIC_PLANT_TRUTH"], log["MIC_CONTROLLER_STATUS"]
+        runs[mode] = dict(cycle=t["sync_cycle"], pos=t["object_position_m"], contact=t["in_contact"],
+                          mode=st["mode"], run_dir=info["run_dir"], summary=info.get("controller_summary") or {})
+    res = compare_runs(runs["lockstep"], runs["realtime"], tt.node_states())
+    cs = runs["realtime"]["summary"]
+    # what the holds were: one-cycle holds on a missed sensor deadline (the contract), beside the
+    # stalls of the host (the controller's own worst lateness and execution, both FIFO 80)
+    res["rt_controller"] = {k: cs.get(k) for k in ("sensor_timeouts", "overruns", "deadline_share_met",
+                                                    "lateness_us", "execution_us", "recoveries")}
+    return dict(res, scenario=scenario, seconds=seconds,
+                run_dirs={m: r["run_dir"] for m, r in runs.items()},
+                final_modes={m: r["summary"].get("final_mode") for m, r in runs.items()})
+
+
 def plant_bench(build: Path, run_dir: Path, cycles: int = 5000) -> dict:
     """mic_plant_bench on the run's MJCF: CPU per cycle without the bus; callgrind instructions per
     cycle (the difference of two runs, so start-up cancels) when valgrind exists."""
@@ -92,7 +149,7 @@ def plant_bench(build: Path, run_dir: Path, cycles: int = 5000) -> dict:
 
 
 def figures(d: Path) -> dict:
-    """The a-f table from the section files in d (runs/bench)."""
+    """The a-h table from the section files in d (runs/bench)."""
     def load(name):
         p = d / name
         if not p.exists():
@@ -138,6 +195,15 @@ def figures(d: Path) -> dict:
                  ", ".join(f"{k} Hz: miss {_pct(v.get('miss_share'))} vs {_pct(v.get('cyclictest_late_share'))}"
                            for k, v in sorted(rates.items(), key=lambda kv: float(kv[0])) if isinstance(v, dict)),
                  "report", "-"))
+    h = pr.get("fig4") or {}
+    if h.get("end_cycle") is not None:
+        rows.append((f"h. {h.get('scenario')} {h.get('seconds', 0):g} s real time vs lockstep (mm)",
+                     f"contact (cycle {h.get('contact_cycle')}): {_n(h.get('contact_mm'))}; end: {_n(h.get('end_mm'))}; "
+                     f"hold/safe records {h.get('rt_hold_safe_records')} (sensor timeouts "
+                     f"{(h.get('rt_controller') or {}).get('sensor_timeouts')}, controller lateness max "
+                     f"{((h.get('rt_controller') or {}).get('lateness_us') or {}).get('max')} us)",
+                     "the lockstep run, same seed", f"<= {AGREE_MM:g} mm, no hold/safe",
+                     "PASS" if h.get("ok") else "MISS"))
     st = pr.get("stress") or {}
     if st.get("rate_hz"):
         rows.append(("g. (b) under stress-ng --cpu 1, 1 kHz", _pct(st.get("miss_share")),
@@ -155,7 +221,7 @@ def _n(x) -> str:
 
 def markdown(d: Path) -> str:
     f = figures(d)
-    lines = ["## 8. Real time with the native plant node (figures a-g)", "",
+    lines = ["## 8. Real time with the native plant node (figures a-h)", "",
              "| figure | measured | baseline (same run) | target | verdict |", "|---|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {t} | {v} |" for a, b, c, t, v in f["rows"]]
     return "\n".join(lines) + "\n"

@@ -338,7 +338,7 @@ def build(d: Path, out: Path) -> str:
 
 
 def section8(d: Path, _rel) -> list[str]:
-    """Real time with the native plant node: figures a-g (tools/bench/plant_rt.py)."""
+    """Real time with the native plant node: figures a-h (tools/bench/plant_rt.py)."""
     from tools.bench import plant_rt
     if not (d / "plant_rt.json").exists():
         return ["## 8. Real time with the native plant node", "", "not measured: plant_rt.json missing"]

@@ -192,7 +192,7 @@ def main(argv=None) -> int:
                  "--cycles", str(a.calls), "--json", str(out / "scaling.json")])
     failed["scaling"] = _step("6 scaling scenarios", scaling)
 
-    # 8. real time with the native plant: figures a-g (plant_rt.py)
+    # 8. real time with the native plant: figures a-h (plant_rt.py)
     def plant_rt():
         from tools.bench import plant_rt as pr
         res = {"rates": {}}
@@ -212,10 +212,11 @@ def main(argv=None) -> int:
         res["stress"] = pr.rt_point(a.scenario, a.seconds, 1000.0, out / "loop_rt_stress", a.priority, load=True)
         run1 = Path(res["rates"].get("1000", {}).get("run_dir") or res["rates"]["2000"]["run_dir"])
         res["plant_bench"] = pr.plant_bench(a.build_dir, run1)
+        res["fig4"] = pr.fig4_agreement(out / "fig4_agreement", 20.0)
         _write(out, "plant_rt.json", res)
         for row in pr.figures(out)["rows"]:
             print("bench: " + " | ".join(row))
-    failed["plant_rt"] = _step("8 real time with the native plant (figures a-g)", plant_rt)
+    failed["plant_rt"] = _step("8 real time with the native plant (figures a-h)", plant_rt)
 
     for k, why in failed.items():
         if why:
