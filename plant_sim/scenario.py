@@ -151,6 +151,16 @@ SCHEMA: dict[str, Any] = {
         safe_after_missed_cycles=Key("int", rule=">=1"),
         safe_joint_damping_Nms_per_rad=Key("float", rule=">=0"),
     ),
+    "supervisor": _t(
+        enabled=Key("bool", doc="loss of control -> safe (beyond the paper); false = the law alone"),
+        object_error_max_m=Key("float", rule=">=0", doc="|e_x|, |e_y| of the object; 0 = off"),
+        task_position_error_max_m=Key("float", rule=">=0", doc="|X~_i|, position components; 0 = off"),
+        task_angle_error_max_rad=Key("float", rule=">=0", doc="|X~_i|, psi0 and antenna angles; 0 = off"),
+        base_rate_max_rad_per_s=Key("float", rule=">=0", doc="|psi0 dot|; 0 = off"),
+        violation_cycles=Key("int", rule=">=1", doc="consecutive run cycles beyond a bound -> safe"),
+        hold_window_s=Key("float", rule=">=0", doc="window of the hold count; 0 = off"),
+        max_holds=Key("int", rule=">=0", doc="holds within hold_window_s -> safe, <= 256; 0 = off"),
+    ),
     "plant": _t(
         physics_rate_Hz=Key("float", rule=">0"),
         command_timeout_s=Key("float", rule=">0"),
@@ -515,6 +525,18 @@ class Controller:
 
 
 @dataclass(frozen=True)
+class Supervisor:
+    enabled: bool
+    object_error_max_m: float
+    task_position_error_max_m: float
+    task_angle_error_max_rad: float
+    base_rate_max_rad_per_s: float
+    violation_cycles: int
+    hold_window_s: float
+    max_holds: int
+
+
+@dataclass(frozen=True)
 class PlantCfg:
     physics_rate_Hz: float
     command_timeout_s: float
@@ -554,6 +576,7 @@ class Scenario:
     disturbance: Disturbances
     trajectory: Trajectory
     controller: Controller
+    supervisor: Supervisor
     plant: PlantCfg
     sensors: dict[str, SensorSpec]
     derived: Derived
@@ -623,6 +646,9 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
                 "must be >= hold_after_missed_cycles")
     if c["governor_torque_share"] > 1.0:
         ck.fail(("controller", "governor_torque_share"), f"must be in (0, 1], got {c['governor_torque_share']}")
+    if data["supervisor"]["max_holds"] > 256:
+        ck.fail(("supervisor", "max_holds"), f"must be <= 256 (the controller's fixed ring), got "
+                                            f"{data['supervisor']['max_holds']}")
 
 
 def _derive(scn_kw: dict) -> Derived:
@@ -696,6 +722,7 @@ def load(name_or_path: str | os.PathLike, overrides: dict | None = None) -> Scen
                                  arm=ArmDisturbance(**f("disturbance", "arm"))),
         trajectory=Trajectory(**f("trajectory")),
         controller=Controller(**f("controller")),
+        supervisor=Supervisor(**f("supervisor")),
         plant=PlantCfg(**f("plant")),
         sensors={k: SensorSpec(**f("sensors", k)) for k in S["sensors"]},
     )

@@ -14,6 +14,7 @@ Must run in the network namespace of the nodes (LCM multicast, ttl=0).
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import select
 import signal
@@ -23,8 +24,19 @@ import time
 from tools import telemetry_types as tt
 
 MODE = {num: name for name, num in tt.node_states().items()}  # the DBC NodeState table
-REASON = {0: "-", 1: "startup", 2: "sensor missing", 3: "sensor stale", 4: "E2E", 5: "peer lost",
-          6: "non-finite", 7: "recovered", 8: "end", 9: "operator"}
+
+
+@functools.lru_cache(maxsize=1)
+def reason_names() -> dict[int, str]:
+    """{number: name} of controller_status_t's REASON_* constants (the generated class, so a new
+    reason needs no edit here): REASON_LOSS_OF_CONTROL -> "loss of control", 0 -> "-"."""
+    cls = tt.types()["controller_status_t"]
+    out = {int(getattr(cls, k)): k[len("REASON_"):].lower().replace("_", " ")
+           for k in dir(cls) if k.startswith("REASON_")}
+    out[0] = "-"
+    return out
+
+
 TASK = ("x0", "y0", "psi0", "xE1", "yE1", "xE2", "yE2", "phi3")
 
 
@@ -69,7 +81,7 @@ class Monitor:
         s = self.latest.get("MIC_CONTROLLER_STATUS")
         if s is not None:
             out.append(f"controller  t={s.utime * 1e-6:10.3f} s  cycle {s.cycle}  mode {MODE.get(s.mode, s.mode)}"
-                       f" ({REASON.get(s.mode_reason, s.mode_reason)})  missed {s.missed_sensor_cycles}"
+                       f" ({reason_names().get(s.mode_reason, s.mode_reason)})  missed {s.missed_sensor_cycles}"
                        f"  sensor age {(s.utime - s.sensor_plant_utime) * 1e-3 if s.sensor_plant_utime >= 0 else float('nan'):.3f} ms")
             out.append(f"object      err {_v(s.object_error_m)} m   rate {_v(s.object_error_rate_m_per_s)} m/s"
                        f"   angle err {s.object_angle_error_rad:+.3e} rad")

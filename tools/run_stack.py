@@ -440,6 +440,7 @@ def inside(a) -> int:
     print(f"run_stack: outputs in {run_dir}:")
     for p in sorted(run_dir.iterdir()):
         print(f"  {p.name:20s} {p.stat().st_size:>10d} B")
+    print(f"run_stack: {run_verdict(status['summary'])}")
     for line in realtime_verdict(a.mode, status["summary"], plant_summary):
         print(f"run_stack: {line}", file=sys.stderr)
     if interrupted:
@@ -450,6 +451,20 @@ def inside(a) -> int:
 
 
 DEADLINE_SHARE_OK = 0.9   # below this a real-time run does not show the controller's behaviour
+
+
+def run_verdict(ctl: dict | None) -> str:
+    """The one line every run ends with: the controller's final mode and the reason it entered
+    it, the sensor-deadline share, the final object error and the clipped sensor frames."""
+    if not ctl:
+        return "verdict: no controller summary (the controller did not end cleanly: see controller.log)"
+    share = ctl.get("deadline_share_met")
+    err = ctl.get("final_error_m") or [float("nan")] * 2
+    reason = ctl.get("final_reason")
+    return (f"verdict: final mode {ctl.get('final_mode')}" + (f" ({reason})" if reason else "") +
+            (f", sensor deadline met in {share:.2%} of {ctl.get('cycles')} cycles" if share is not None else "") +
+            f", final object error ({err[0]:+.4f}, {err[1]:+.4f}) m, "
+            f"clipped sensor frames {ctl.get('saturated_sensor_frames', 0)}")
 
 
 def realtime_verdict(mode: str, ctl: dict | None, plant: dict | None) -> list[str]:

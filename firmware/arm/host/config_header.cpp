@@ -14,7 +14,7 @@ namespace {
 // the sizes of the structs as written out here (x86-64) stop the build until
 // the generator has been updated (and these numbers with it).
 static_assert(sizeof(mic::AppendageConfig) == 216, "AppendageConfig changed: update mic_config_header");
-static_assert(sizeof(mic::ControllerConfig) == 2432, "ControllerConfig changed: update mic_config_header");
+static_assert(sizeof(mic::ControllerConfig) == 2496, "ControllerConfig changed: update mic_config_header");
 
 void d(FILE* f, const char* name, double v) { std::fprintf(f, "  c.%s = %a;  // %.17g\n", name, v, v); }
 void i(FILE* f, const char* name, long v) { std::fprintf(f, "  c.%s = %ld;\n", name, v); }
@@ -101,6 +101,14 @@ int main(int argc, char** argv) {
   d(f, "safe_joint_damping_Nms_per_rad", c.safe_joint_damping_Nms_per_rad);
   std::fprintf(f, "  c.authority_governor = %s;\n", c.authority_governor ? "true" : "false");
   d(f, "governor_torque_share", c.governor_torque_share);
+  std::fprintf(f, "  c.supervisor_enabled = %s;\n", c.supervisor_enabled ? "true" : "false");
+  d(f, "supervisor_object_error_max_m", c.supervisor_object_error_max_m);
+  d(f, "supervisor_task_position_error_max_m", c.supervisor_task_position_error_max_m);
+  d(f, "supervisor_task_angle_error_max_rad", c.supervisor_task_angle_error_max_rad);
+  d(f, "supervisor_base_rate_max_rad_per_s", c.supervisor_base_rate_max_rad_per_s);
+  i(f, "supervisor_violation_cycles", c.supervisor_violation_cycles);
+  d(f, "supervisor_hold_window_s", c.supervisor_hold_window_s);
+  i(f, "supervisor_max_holds", c.supervisor_max_holds);
   std::fprintf(f, "  return c;\n}\n\n}  // namespace mic::generated\n");
   if (std::fclose(f) != 0 || std::rename(tmp.c_str(), argv[2]) != 0) {
     std::perror(argv[2]);

@@ -717,6 +717,24 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     c.safe_joint_damping_Nms_per_rad = rd.non_negative(*t, tn, "safe_joint_damping_Nms_per_rad");
   }
 
+  if (const toml::table* t = rd.table("supervisor")) {
+    const std::string tn = "supervisor";
+    c.supervisor_enabled = rd.boolean(*t, tn, "enabled");
+    c.supervisor_object_error_max_m = rd.non_negative(*t, tn, "object_error_max_m");
+    c.supervisor_task_position_error_max_m = rd.non_negative(*t, tn, "task_position_error_max_m");
+    c.supervisor_task_angle_error_max_rad = rd.non_negative(*t, tn, "task_angle_error_max_rad");
+    c.supervisor_base_rate_max_rad_per_s = rd.non_negative(*t, tn, "base_rate_max_rad_per_s");
+    const long cycles = rd.integer(*t, tn, "violation_cycles");
+    if (!rd.failed() && (cycles < 1 || cycles > 100000000))
+      rd.fail(t->get("violation_cycles"), tn, "violation_cycles", "must be >= 1");
+    c.supervisor_violation_cycles = static_cast<int>(cycles);
+    c.supervisor_hold_window_s = rd.non_negative(*t, tn, "hold_window_s");
+    const long holds = rd.integer(*t, tn, "max_holds");
+    if (!rd.failed() && (holds < 0 || holds > kMaxSupervisorHolds))
+      rd.fail(t->get("max_holds"), tn, "max_holds", "must be in [0, 256]");
+    c.supervisor_max_holds = static_cast<int>(holds);
+  }
+
   if (rd.failed()) {
     r.error = rd.error();
     return r;

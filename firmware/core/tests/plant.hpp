@@ -22,7 +22,16 @@ struct PlantState {
 
 struct PlantInput {
   VecN<double> Q;  // generalized actuator forces (inertial base force, base torque, joints)
-  std::array<Vec2<double>, kMaxManipulators> fe{};  // force EE i exerts ON the object
+  // force EE i exerts ON the object. Zeroed explicitly: `{}` value-initialises an Eigen vector
+  // through its default constructor, which leaves the coefficients uninitialised (a float run
+  // of FloatVsDouble read stack garbage here as a non-finite EE force once the stack moved).
+  std::array<Vec2<double>, kMaxManipulators> fe = zero_fe();
+
+  static std::array<Vec2<double>, kMaxManipulators> zero_fe() {
+    std::array<Vec2<double>, kMaxManipulators> z;
+    for (auto& v : z) v.setZero();
+    return z;
+  }
 };
 
 struct TestPlant {

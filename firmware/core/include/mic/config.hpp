@@ -90,6 +90,22 @@ struct ControllerConfig {
   int hold_after_missed_cycles = 1;
   int safe_after_missed_cycles = 10;
   double safe_joint_damping_Nms_per_rad = 0.0;
+
+  // [supervisor] loss of control (beyond the paper, firmware/core/README.md "Supervisor"): in
+  // run, any bound exceeded for violation_cycles consecutive cycles -> safe (kLossOfControl);
+  // max_holds entries into hold within hold_window_s -> safe (kHoldsTooFrequent). A bound of
+  // 0 is off; enabled = false switches the whole supervisor off (the paper's law alone).
+  bool supervisor_enabled = false;
+  double supervisor_object_error_max_m = 0.0;         // |e_x|, |e_y| of the object
+  double supervisor_task_position_error_max_m = 0.0;  // |X~_i|, the position components
+  double supervisor_task_angle_error_max_rad = 0.0;   // |X~_i|, psi0 and the antenna angles
+  double supervisor_base_rate_max_rad_per_s = 0.0;    // |psi0 dot|
+  int supervisor_violation_cycles = 1;
+  double supervisor_hold_window_s = 0.0;
+  int supervisor_max_holds = 0;                       // <= kMaxSupervisorHolds; 0 = off
 };
+
+/// Capacity of the supervisor's hold-time ring (no heap): the largest supervisor.max_holds.
+inline constexpr int kMaxSupervisorHolds = 256;
 
 }  // namespace mic

@@ -19,6 +19,10 @@
 //         period (kBadPeriod) or request_safe() (kExternalRequest): zero thrust
 //         and base torque, joint damping tau = -c thetadot (limited). Latched
 //         until reset() (-> init, kReset).
+//   supervisor (config [supervisor], off unless enabled): in run, an object error, task error
+//         or base rate beyond its bound for supervisor.violation_cycles consecutive cycles
+//         -> safe (kLossOfControl); supervisor.max_holds entries into hold within
+//         supervisor.hold_window_s -> safe (kHoldsTooFrequent). Loss of control is a fault.
 #pragma once
 
 #include "mic/config.hpp"
@@ -44,6 +48,8 @@ enum class Reason : std::uint8_t {
   kBadPeriod = 8,        // -> safe: period_s not finite or not > 0
   kExternalRequest = 9,  // -> safe: request_safe()
   kReset = 10,           // safe/any -> init: reset()
+  kLossOfControl = 11,   // -> safe: supervisor, a bound exceeded for violation_cycles cycles
+  kHoldsTooFrequent = 12,  // -> safe: supervisor, max_holds holds within hold_window_s
 };
 
 inline const char* to_string(Mode m) {
@@ -69,6 +75,8 @@ inline const char* to_string(Reason r) {
     case Reason::kBadPeriod: return "bad_period";
     case Reason::kExternalRequest: return "external_request";
     case Reason::kReset: return "reset";
+    case Reason::kLossOfControl: return "loss_of_control";
+    case Reason::kHoldsTooFrequent: return "holds_too_frequent";
   }
   return "?";
 }
@@ -168,6 +176,7 @@ class Controller {
     safe_damping_ = static_cast<S>(cfg.safe_joint_damping_Nms_per_rad);
     thrust_limit_ = Vec2<S>(static_cast<S>(cfg.thrust_limit_N[0]), static_cast<S>(cfg.thrust_limit_N[1]));
     torque_limit_ = static_cast<S>(cfg.base_torque_limit_Nm);
+    if (const char* err = configure_supervisor(cfg)) return err;
 
     tr_ = Trajectory<S>{};
     tr_.object_start = Vec2<S>(static_cast<S>(cfg.object_start_m[0]), static_cast<S>(cfg.object_start_m[1]));
@@ -258,7 +267,16 @@ class Controller {
           finish(out);
           return;
         }
-        if (missed_ >= hold_after_ && mode_ == Mode::kRun) out.reason = enter(Mode::kHold, Reason::kSensorMissing);
+        if (missed_ >= hold_after_ && mode_ == Mode::kRun) {
+          out.reason = enter(Mode::kHold, Reason::kSensorMissing);
+          if (holds_too_frequent(t_s)) {
+            out.reason = enter(Mode::kSafe, Reason::kHoldsTooFrequent);
+            safe_command(false, out);
+            history_ = 0;
+            finish(out);
+            return;
+          }
+        }
         hold_command(out);
       } else {
         zero_command(out);
@@ -287,6 +305,14 @@ class Controller {
       held_ = out;
     }
     fill_law(out);
+    if (mode_ == Mode::kRun && sup_.enabled && beyond_bounds(out)) {
+      if (++violations_ >= sup_.violation_cycles) {
+        out.reason = enter(Mode::kSafe, Reason::kLossOfControl);
+        safe_command(true, out);
+      }
+    } else {
+      violations_ = 0;
+    }
     finish(out);
   }
 
@@ -313,6 +339,61 @@ class Controller {
   const Vec3<S>& contact_estimate_raw() const { return fc_raw_; }
 
  private:
+  struct SupervisorParams {
+    bool enabled = false;
+    S object_error_max = S(0), task_position_max = S(0), task_angle_max = S(0), base_rate_max = S(0);
+    std::uint32_t violation_cycles = 1;
+    double hold_window_s = 0.0;
+    int max_holds = 0;
+  };
+
+  const char* configure_supervisor(const ControllerConfig& cfg) {
+    const double b[] = {cfg.supervisor_object_error_max_m, cfg.supervisor_task_position_error_max_m,
+                        cfg.supervisor_task_angle_error_max_rad, cfg.supervisor_base_rate_max_rad_per_s,
+                        cfg.supervisor_hold_window_s};
+    for (double v : b)
+      if (!(v >= 0.0) || !std::isfinite(v)) return "supervisor: every bound and hold_window_s must be finite and >= 0";
+    if (cfg.supervisor_violation_cycles < 1) return "supervisor.violation_cycles must be >= 1";
+    if (cfg.supervisor_max_holds < 0 || cfg.supervisor_max_holds > kMaxSupervisorHolds)
+      return "supervisor.max_holds must be in [0, 256]";
+    sup_ = SupervisorParams{};
+    sup_.enabled = cfg.supervisor_enabled;
+    sup_.object_error_max = static_cast<S>(cfg.supervisor_object_error_max_m);
+    sup_.task_position_max = static_cast<S>(cfg.supervisor_task_position_error_max_m);
+    sup_.task_angle_max = static_cast<S>(cfg.supervisor_task_angle_error_max_rad);
+    sup_.base_rate_max = static_cast<S>(cfg.supervisor_base_rate_max_rad_per_s);
+    sup_.violation_cycles = static_cast<std::uint32_t>(cfg.supervisor_violation_cycles);
+    sup_.hold_window_s = cfg.supervisor_hold_window_s;
+    sup_.max_holds = cfg.supervisor_max_holds;
+    return nullptr;
+  }
+
+  // |v| > bound, bound 0 = off; no products, so a fixed-point S cannot overflow here
+  static bool over(S v, S bound) { return bound > S(0) && (v > bound || -v > bound); }
+
+  /// The run cycle's errors beyond a supervisor bound: object error per axis; X~ (x0, y0,
+  /// psi0, x_E, y_E per manipulator, antenna angles): positions and angles apart; psi0 dot.
+  bool beyond_bounds(const Output<S>& out) const {
+    bool bad = over(out.object_error_m[0], sup_.object_error_max) || over(out.object_error_m[1], sup_.object_error_max);
+    const int first_antenna = 3 + 2 * model_.n_manip;
+    for (int i = 0; i < model_.nq; ++i) {
+      const bool angle = i == 2 || i >= first_antenna;
+      bad = bad || over(law_.et(i), angle ? sup_.task_angle_max : sup_.task_position_max);
+    }
+    return bad || over(qdot_(2), sup_.base_rate_max);
+  }
+
+  /// Records an entry into hold at t_s; true when max_holds entries fall within hold_window_s.
+  bool holds_too_frequent(double t_s) {
+    if (!sup_.enabled || sup_.max_holds <= 0 || !(sup_.hold_window_s > 0.0)) return false;
+    hold_times_[static_cast<std::size_t>(hold_next_)] = t_s;
+    hold_next_ = (hold_next_ + 1) % sup_.max_holds;
+    if (hold_count_ < sup_.max_holds) ++hold_count_;
+    if (hold_count_ < sup_.max_holds) return false;
+    const double oldest = hold_times_[static_cast<std::size_t>(hold_next_)];   // max_holds entries ago
+    return t_s - oldest <= sup_.hold_window_s;
+  }
+
   Reason enter(Mode m, Reason r) {
     mode_ = m;
     mode_reason_ = r;
@@ -325,6 +406,9 @@ class Controller {
     pending_reason_ = r;
     missed_ = 0;
     history_ = 0;
+    violations_ = 0;
+    hold_count_ = 0;
+    hold_next_ = 0;
     in_.fc_hat.setZero();
     fc_raw_.setZero();
     // Clean start: the filter's state is F_c = 0 (the estimate the law uses
@@ -570,6 +654,10 @@ class Controller {
   Vec3<S> prev_rate_ = Vec3<S>::Zero();
   Vec2<S> last_x_ddot_cmd_ = Vec2<S>::Zero();
   Output<S> held_{};
+  SupervisorParams sup_{};
+  std::uint32_t violations_ = 0;            // consecutive run cycles beyond a bound
+  std::array<double, kMaxSupervisorHolds> hold_times_{};   // ring of the last hold entries (t_s)
+  int hold_count_ = 0, hold_next_ = 0;
 };
 
 }  // namespace mic

@@ -76,6 +76,8 @@ inline std::int8_t to_lcm_reason(Reason r, LossCause cause, bool recovering) noe
     case Reason::kNonFinite:
     case Reason::kBadPeriod: return S::REASON_NON_FINITE;  // no closer constant; period is checked at start-up
     case Reason::kExternalRequest: return S::REASON_OPERATOR;
+    case Reason::kLossOfControl: return S::REASON_LOSS_OF_CONTROL;
+    case Reason::kHoldsTooFrequent: return S::REASON_HOLDS_TOO_FREQUENT;
   }
   return S::REASON_NONE;
 }
