@@ -169,6 +169,8 @@ def outer(a) -> int:
             "--controller", a.controller]
     if a.no_plots:
         argv += ["--no-plots"]
+    if a.faults:
+        argv += ["--faults", a.faults]
     if a.rate_hz is not None:
         argv += ["--rate-hz", str(a.rate_hz)]
     if a.duration is not None:
@@ -261,6 +263,8 @@ def inside(a) -> int:
     # nsenter): removed at the end of the run.
     (run_dir / "netns.pid").write_text(f"{os.getpid()}\n")
     bus = a.bus
+    # the nodes' bus: with --faults, their drivers inject faults on reception (the logger's does not)
+    node_bus = f"{bus}+faults={a.faults}" if a.faults else bus
     if is_virtual(bus):
         if not _has_interface(bus):
             r = subprocess.run(f"ip link add dev {bus} type vcan && ip link set {bus} mtu 72 up",
@@ -295,7 +299,7 @@ def inside(a) -> int:
         if not exe.exists():
             die(f"controller {exe} not found (make build; or CONTROLLER=standin for the Python stand-in)")
         ctl = [str(exe)]
-    ctl += ["--scenario", str(scen_path), "--bus", bus, "--mode", a.mode, "--duration", str(duration),
+    ctl += ["--scenario", str(scen_path), "--bus", node_bus, "--mode", a.mode, "--duration", str(duration),
             "--lcm-url", LCM_URL]
     if a.lockstep_timeout_s is not None:
         ctl += ["--lockstep-timeout-s", str(a.lockstep_timeout_s)]
@@ -315,7 +319,7 @@ def inside(a) -> int:
     from plant_sim.launch import READY, plant_command
     from plant_sim.native import NativeLibraryError
     try:
-        plant_cmd = plant_command(scn, run_dir, bus=bus, mode=a.mode, duration=duration, lcm_url=LCM_URL)
+        plant_cmd = plant_command(scn, run_dir, bus=node_bus, mode=a.mode, duration=duration, lcm_url=LCM_URL)
     except NativeLibraryError as e:
         die(str(e))
     if not Path(plant_cmd[0]).is_file():
@@ -415,7 +419,7 @@ def inside(a) -> int:
                 plant_summary = json.loads(line[8:])
             except ValueError:
                 pass
-    info = {"scenario": a.scenario, "mode": a.mode, "bus": bus, "duration_s": duration,
+    info = {"scenario": a.scenario, "mode": a.mode, "bus": bus, "faults": a.faults, "duration_s": duration,
             "run_dir": str(run_dir), "started": t_start,
             "ended": dt.datetime.now().isoformat(timespec="seconds"), "interrupted": interrupted,
             "failed_child": failed,
@@ -521,6 +525,10 @@ def main(argv=None) -> int:
                          "(its default 2 s; the emulated vcan guest needs more)")
     ap.add_argument("--rate-hz", type=float, default=None,
                     help="control rate passed to the controller (default: scenario controller.rate_Hz)")
+    ap.add_argument("--faults", default=None, metavar="RULES",
+                    help="bus fault injection in both nodes' receive path, e.g. 0x180:drop:0.01,seed=7 "
+                         "(firmware/bus/include/mic/bus/fault_driver.hpp; make faults); the bus logger "
+                         "records the wire untouched")
     ap.add_argument("--no-plots", action="store_true",
                     help="skip tools/plot_run.py at the end (tests; the log is still written)")
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)

@@ -5,7 +5,8 @@ find_package(nlohmann_json 3 REQUIRED)
 add_library(mic_bus STATIC
   src/socketcan_driver.cpp
   src/udp_multicast_driver.cpp
-  src/factory.cpp)
+  src/factory.cpp
+  src/fault_driver.cpp)
 target_include_directories(mic_bus PUBLIC include)
 target_link_libraries(mic_bus PUBLIC mic_can_codec PRIVATE mic_warnings)
 
@@ -26,6 +27,7 @@ add_executable(mic_bus_tests
   tests/test_msgpack_wire.cpp
   tests/test_golden.cpp
   tests/test_factory.cpp
+  tests/test_fault_driver.cpp
   tests/test_udp_loopback.cpp)
 target_link_libraries(mic_bus_tests PRIVATE mic_bus mic_warnings GTest::gtest_main
                       nlohmann_json::nlohmann_json)

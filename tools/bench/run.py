@@ -2,7 +2,7 @@
 (``{"measured": false, "reason": ...}`` for the parts that cannot), then the report.
 
     python -m tools.bench.run [--out runs/bench] [--seconds 10] [--physics-seconds 20]
-        [--lockstep-seconds 20] [--scenario fig5_mdes_0p15] [--priority 80] [--period-us 1000]
+        [--lockstep-seconds 20] [--scenario fig4_mdes_1] [--priority 80] [--period-us 1000]
         [--calls 20000] [--pingpong-count 20000] [--build-dir build/firmware]
 
 Order (one thing at a time, so no measurement shares the CPUs with another of this run):
@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     ap.add_argument("--lockstep-seconds", type=float, default=20.0, help="lockstep run (the paper's 20 s)")
     ap.add_argument("--pingpong-count", type=int, default=20000)
     ap.add_argument("--physics-seconds", type=float, default=20.0)
-    ap.add_argument("--scenario", default="fig5_mdes_0p15")
+    ap.add_argument("--scenario", default="fig4_mdes_1")
     ap.add_argument("--priority", type=int, default=80)
     ap.add_argument("--period-us", type=int, default=1000)
     ap.add_argument("--calls", type=int, default=20000)

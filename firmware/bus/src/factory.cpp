@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "mic/bus/fault_driver.hpp"
 #include "mic/bus/socketcan_driver.hpp"
 #include "mic/bus/udp_multicast_driver.hpp"
 
@@ -16,7 +17,28 @@ std::string resolve_bus_spec(std::string_view spec) {
   return std::string(spec);
 }
 
+namespace {
+std::unique_ptr<Driver> open_plain(std::string_view requested, std::string& error);
+}  // namespace
+
 std::unique_ptr<Driver> open_driver(std::string_view requested, std::string& error) {
+  const auto plus = requested.find("+faults=");
+  if (plus == std::string_view::npos) return open_plain(requested, error);
+  std::array<FaultRule, kMaxFaultRules> rules{};
+  int n = 0;
+  std::uint64_t seed = 1;
+  if (std::string e = parse_fault_spec(requested.substr(plus + 8), rules, n, seed); !e.empty()) {
+    error = "bus '" + std::string(requested) + "': " + e;
+    return nullptr;
+  }
+  auto inner = open_plain(requested.substr(0, plus), error);
+  if (!inner) return nullptr;
+  return std::make_unique<FaultDriver>(std::move(inner), rules, n, seed);
+}
+
+namespace {
+
+std::unique_ptr<Driver> open_plain(std::string_view requested, std::string& error) {
   const std::string spec = resolve_bus_spec(requested);
   char msg[256] = {0};
   if (spec == "udp" || spec.rfind("udp:", 0) == 0) {
@@ -52,5 +74,7 @@ std::unique_ptr<Driver> open_driver(std::string_view requested, std::string& err
   }
   return d;
 }
+
+}  // namespace
 
 }  // namespace mic::bus

@@ -3,6 +3,8 @@
 //   "udp"                              -> UdpMulticastDriver, 239.74.163.2:43113, TTL 0
 //   "udp:GROUP" / "udp:GROUP:PORT"     -> UdpMulticastDriver on that group/port
 //   "" or "auto"                       -> "vcan0" if that interface exists, else "udp"
+//   any of these + "+faults=RULES"     -> that driver inside a FaultDriver (fault_driver.hpp):
+//                                         per-ID loss, bursts, delay, duplicates, bit flips
 // Start-up only (allocates the driver). Returns nullptr and a message in
 // `error` (naming the spec and the OS error) when it cannot open.
 #pragma once
