@@ -10,7 +10,7 @@ SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
 .PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan test-vcan-qemu \
-        paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan
+        paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14
@@ -110,6 +110,13 @@ FUZZ_RUNS ?= 10000000
 FUZZ_SECONDS ?= 900
 fuzz: setup  ## libFuzzer/atheris campaign, 1e7 runs per target (FUZZ_RUNS=, FUZZ_SECONDS= cap each) -> runs/fuzz/report.md
 	$(PY) -m tools.fuzz.run --runs $(FUZZ_RUNS) --seconds $(FUZZ_SECONDS) --jobs $(JOBS)
+
+# Bus faults (tools/faults.py): fig4_mdes_1 in lockstep under each fault (loss, bursts, reorder,
+# duplicates, bit flips, injected by the nodes' FaultDriver) against the clean run -> runs/faults/report.md
+FAULT_SECONDS ?= 8
+faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.faults --seconds $(FAULT_SECONDS) \
+	  $(if $(FAULT_CASES),--only $(FAULT_CASES))
 
 # Sanitizer builds (clang-14) in their own build dirs: ctest, then a 5 s lockstep closed loop.
 SAN_CMAKE = cmake -S firmware -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \

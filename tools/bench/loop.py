@@ -230,7 +230,8 @@ def run_pingpong(exe: Path, count: int = 20000, priority: int | None = 80, timeo
 # ---------------------------------------------------------------- the stack (tools/run_stack.py)
 
 def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeout_s: float | None = None,
-              rate_hz: float | None = None) -> dict:
+              rate_hz: float | None = None, faults: str | None = None,
+              lockstep_timeout_s: float | None = None) -> dict:
     """One ``tools/run_stack.py`` run (no plots); returns run.json plus the wall time of the call."""
     import subprocess
     import time
@@ -239,6 +240,10 @@ def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeou
            "--mode", mode, "--duration", f"{duration_s:g}", "--bus", "udp", "--run-dir", str(run_dir), "--no-plots"]
     if rate_hz is not None:
         cmd += ["--rate-hz", f"{rate_hz:g}"]
+    if faults:
+        cmd += ["--faults", faults]
+    if lockstep_timeout_s is not None:
+        cmd += ["--lockstep-timeout-s", f"{lockstep_timeout_s:g}"]
     run_dir.mkdir(parents=True, exist_ok=True)
     for stale in ("run.json", "telemetry.lcmlog", "bus.log"):
         (run_dir / stale).unlink(missing_ok=True)

@@ -1,0 +1,201 @@
+"""`make faults`: fig4_mdes_1 in lockstep under each bus fault, against the clean run.
+
+    python -m tools.faults [--seconds 8] [--scenario fig4_mdes_1] [--out runs/faults] [--only NAME,...]
+
+Each case is one `tools/run_stack.py --mode lockstep --faults RULES` run (udp in the stack's
+network namespace; the faults are injected in both nodes' receive path by the FaultDriver,
+firmware/bus/include/mic/bus/fault_driver.hpp, seeded, so every case is reproducible). Rules name
+DBC messages (SENSOR_NAV, CMD_ACTUATORS, ...): their IDs come from firmware/can/mic.dbc.
+
+Per case, in runs/faults/report.md and report.json:
+- object error: RMS of |e| (the controller's object error) over the run, and its ratio to the
+  clean run's; the largest distance of the object (plant truth) from the clean run's, same cycle;
+- modes: entries into hold and safe, the final mode and its reason;
+- counters: the faults injected (both nodes' `mic_bus_faults` lines), the controller's sensor
+  timeouts, stale frames and E2E rejections, the plant's rejected frames by kind;
+- crashed: any node not ending with exit 0 (or 130 on the stop signal).
+Targets (issue 11): 1 % random sensor loss keeps the object within 2x the clean run's error with
+no safe entry; a 100 ms sensor burst gives hold, then safe (the scenario's
+safe_after_missed_cycles), and recovers as the cycle contract says: a controller that went safe
+on sensor loss is reset when a complete fresh set returns (counted in `recoveries`); a safe of
+the supervisor (loss_of_control, holds_too_frequent) stays latched.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import re
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tools import lcmlog
+from tools import telemetry_types as tt
+from tools.bench import loop
+
+REPO = Path(__file__).resolve().parents[1]
+
+#: (name, rules with DBC message names, what the contract says should happen)
+CASES: list[tuple[str, str, str]] = [
+    ("clean", "", "the reference run"),
+    ("sensor_loss_1pct", "SENSOR_NAV:drop:0.01,SENSOR_ARMS:drop:0.01",
+     "one-cycle holds; error <= 2x clean; no safe"),
+    ("sensor_loss_5pct", "SENSOR_NAV:drop:0.05,SENSOR_ARMS:drop:0.05",
+     "more holds; the supervisor's hold window may end it in safe (holds_too_frequent)"),
+    ("command_loss_1pct", "CMD_ACTUATORS:drop:0.01", "the plant holds the last command one cycle"),
+    ("sensor_burst_5ms", "SENSOR_NAV:burst:5@3000,SENSOR_ARMS:burst:5@3000", "hold 5 cycles, then run"),
+    ("sensor_burst_20ms", "SENSOR_NAV:burst:20@3000,SENSOR_ARMS:burst:20@3000",
+     "hold, safe after safe_after_missed_cycles, reset and run when the sensors return"),
+    ("sensor_burst_100ms", "SENSOR_NAV:burst:100@3000,SENSOR_ARMS:burst:100@3000",
+     "hold, safe after safe_after_missed_cycles, reset and run when the sensors return"),
+    ("command_burst_100ms", "CMD_ACTUATORS:burst:100@3000",
+     "the plant's command watchdog zeroes the actuators; the loop goes on"),
+    ("sensor_reorder_1pct", "SENSOR_NAV:delay:0.01:1,SENSOR_ARMS:delay:0.01:1",
+     "a late frame is stale or arrives behind the next one: holds, counted"),
+    ("sensor_duplicate_1pct", "SENSOR_NAV:dup:0.01,SENSOR_ARMS:dup:0.01", "E2E rejects the repeats (counter)"),
+    ("sensor_bitflip_1pct", "SENSOR_NAV:flip:0.01,SENSOR_ARMS:flip:0.01", "E2E rejects them (CRC): holds"),
+    ("sync_loss_1pct", "SYNC:drop:0.01", "the plant misses a cycle; the controller holds"),
+]
+SEED = 7
+LOCKSTEP_TIMEOUT_S = 0.05   # the controller's wait for sensor frames that will never come
+
+
+def dbc_ids() -> dict[str, int]:
+    import cantools
+    db = cantools.database.load_file(str(REPO / "firmware" / "can" / "mic.dbc"))
+    return {m.name: m.frame_id for m in db.messages}
+
+
+def rules_with_ids(rules: str, ids: dict[str, int]) -> str:
+    """'SENSOR_NAV:drop:0.01' -> '0x180:drop:0.01' (names from the DBC), plus the seed."""
+    out = []
+    for r in filter(None, rules.split(",")):
+        name, rest = r.split(":", 1)
+        if name not in ids:
+            raise SystemExit(f"faults: {r!r}: no message {name!r} in firmware/can/mic.dbc")
+        out.append(f"0x{ids[name]:x}:{rest}")
+    return ",".join(out + [f"seed={SEED}"]) if out else ""
+
+
+def fault_lines(run_dir: Path) -> dict[str, dict]:
+    """The `mic_bus_faults: {...}` line each node printed at exit."""
+    out = {}
+    for node, log in (("controller", "controller.log"), ("plant", "plant.log")):
+        p = run_dir / log
+        if p.exists():
+            for line in p.read_text(errors="replace").splitlines():
+                m = re.match(r"mic_bus_faults: (\{.*\})", line)
+                if m:
+                    out[node] = json.loads(m.group(1))
+    return out
+
+
+def series(run_dir: Path) -> dict:
+    log = lcmlog.read(run_dir / "telemetry.lcmlog")
+    st, tr = log["MIC_CONTROLLER_STATUS"], log["MIC_PLANT_TRUTH"]
+    return dict(mode=st["mode"], reason=st["mode_reason"], err=st["object_error_m"], cycle=st["cycle"],
+                truth_cycle=tr["sync_cycle"], truth_pos=tr["object_position_m"])
+
+
+def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str, int]) -> dict:
+    cs, ps = info.get("controller_summary") or {}, info.get("plant_summary") or {}
+    m = np.asarray(s["mode"], dtype=int)
+    entries = {k: int(np.sum((m[1:] == modes[k]) & (m[:-1] != modes[k]))) for k in ("HOLD", "SAFE")}
+    rms = float(np.sqrt(np.mean(np.sum(np.asarray(s["err"]) ** 2, axis=1)))) if len(m) else math.nan
+    res = dict(case=case, cycles=int(len(m)), rms_object_error_m=rms, hold_entries=entries["HOLD"],
+               safe_entries=entries["SAFE"], final_mode=cs.get("final_mode"), final_reason=cs.get("final_reason"),
+               recoveries=cs.get("recoveries"), sensor_timeouts=cs.get("sensor_timeouts"), stale_frames=cs.get("stale_frames"),
+               e2e={k: v for k, v in (cs.get("e2e") or {}).items() if k != "ok"},
+               plant_rejected=ps.get("rejected_by_kind"), plant_commands_applied=ps.get("commands_applied"),
+               plant_watchdog_tripped=ps.get("watchdog_tripped"),
+               injected=fault_lines(Path(info["run_dir"])),
+               exit_codes=info.get("exit_codes"),
+               crashed=any(rc not in (0, 130) for rc in (info.get("exit_codes") or {}).values()))
+    if clean is not None:
+        res["error_ratio"] = rms / clean["rms"] if clean["rms"] > 0 else math.nan
+        ic = {int(c): i for i, c in enumerate(clean["truth_cycle"])}
+        d = [1e3 * float(np.hypot(*(np.asarray(p) - np.asarray(clean["truth_pos"][ic[int(c)]]))))
+             for c, p in zip(s["truth_cycle"], s["truth_pos"]) if int(c) in ic]
+        res["max_distance_from_clean_mm"] = max(d) if d else None
+    return res
+
+
+def markdown(rows: list[dict], seconds: float, scenario: str) -> str:
+    L = [f"# Bus faults: {scenario}, {seconds:g} s lockstep per case (seed {SEED})", "",
+         "Faults are injected on reception in both nodes (FaultDriver); the bus log holds the wire. "
+         "error ratio = RMS |object error| / the clean run's. Targets: 1 % sensor loss -> ratio <= 2, "
+         "no safe; 100 ms sensor burst -> hold, then safe, then recovery (reset, run).", "",
+         "| case | injected | error ratio | max dist. from clean (mm) | holds | safe | recoveries | final mode (reason) "
+         "| sensor timeouts | stale | E2E rejected | plant rejected | crashed | expected |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        inj = "; ".join(f"{n}: " + ", ".join(f"{k} {v}" for k, v in d.items() if k != "seen" and v)
+                        for n, d in (r.get("injected") or {}).items() if any(v for k, v in d.items() if k != "seen"))
+        e2e = ", ".join(f"{k} {v}" for k, v in (r.get("e2e") or {}).items() if v) or "0"
+        pr = ", ".join(f"{k} {v}" for k, v in (r.get("plant_rejected") or {}).items() if v) or "0"
+        ratio = r.get("error_ratio")
+        dist = r.get("max_distance_from_clean_mm")
+        L.append(f"| {r['case']} | {inj or '-'} | {'-' if ratio is None else f'{ratio:.2f}'} | "
+                 f"{'-' if dist is None else f'{dist:.1f}'} | {r['hold_entries']} | {r['safe_entries']} | {r.get('recoveries')} | "
+                 f"{r['final_mode']} ({r['final_reason']}) | {r['sensor_timeouts']} | {r['stale_frames']} | {e2e} | "
+                 f"{pr} | {'YES' if r['crashed'] else 'no'} | {r.get('expected', '')} |")
+    tgt = {r["case"]: r for r in rows}
+    L += ["", "## Targets", ""]
+    if "sensor_loss_1pct" in tgt:
+        r = tgt["sensor_loss_1pct"]
+        ok = r.get("error_ratio") is not None and r["error_ratio"] <= 2.0 and r["safe_entries"] == 0
+        L.append(f"- 1 % random sensor loss: error ratio {r.get('error_ratio', float('nan')):.2f} (<= 2), "
+                 f"safe entries {r['safe_entries']} (0): **{'PASS' if ok else 'MISS'}**")
+    if "sensor_burst_100ms" in tgt:
+        r = tgt["sensor_burst_100ms"]
+        ok = r["hold_entries"] >= 1 and r["safe_entries"] >= 1 and r["final_mode"] == "run" and (r.get("recoveries") or 0) >= 1
+        L.append(f"- 100 ms sensor burst: hold entries {r['hold_entries']}, safe entries {r['safe_entries']}, "
+                 f"recoveries {r.get('recoveries')}, final mode {r['final_mode']} ({r['final_reason']}): "
+                 f"**{'PASS' if ok else 'MISS'}**")
+    L.append(f"- crashed: {', '.join(r['case'] for r in rows if r['crashed']) or 'none'}")
+    return "\n".join(L) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=8.0)
+    ap.add_argument("--scenario", default="fig4_mdes_1")
+    ap.add_argument("--out", type=Path, default=REPO / "runs" / "faults")
+    ap.add_argument("--only", default=None, help="comma-separated case names (clean is always run)")
+    a = ap.parse_args(argv)
+    ids, modes = dbc_ids(), tt.node_states()
+    cases = CASES if not a.only else [c for c in CASES if c[0] == "clean" or c[0] in a.only.split(",")]
+    rows, clean = [], None
+    for i, (name, rules, expected) in enumerate(cases, 1):
+        spec = rules_with_ids(rules, ids)
+        print(f"[{i}/{len(cases)}] {name} {spec or '(no faults)'} ...", flush=True)
+        run_dir = a.out / name
+        try:
+            info = loop.run_stack("lockstep", a.scenario, a.seconds, run_dir, faults=spec or None,
+                                  lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, timeout_s=300 + 20 * a.seconds)
+        except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
+            rows.append(dict(case=name, expected=expected, crashed=True, hold_entries=0, safe_entries=0,
+                             final_mode=None, final_reason=str(e)[:200], sensor_timeouts=None, stale_frames=None))
+            print(f"  FAILED: {e}", flush=True)
+            continue
+        s = series(Path(info["run_dir"]))
+        if name == "clean":
+            clean = dict(rms=None, truth_cycle=s["truth_cycle"], truth_pos=s["truth_pos"])
+        r = analyse(name, info, s, clean if name != "clean" else None, modes)
+        if name == "clean":
+            clean["rms"] = r["rms_object_error_m"]
+        r["expected"], r["rules"] = expected, spec
+        rows.append(r)
+        print(f"  holds {r['hold_entries']}, safe {r['safe_entries']}, final {r['final_mode']} "
+              f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}", flush=True)
+    a.out.mkdir(parents=True, exist_ok=True)
+    (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
+    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario))
+    print(f"faults: {a.out / 'report.md'}")
+    return 1 if any(r.get("crashed") for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
