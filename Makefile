@@ -63,11 +63,12 @@ view: setup  ## replay a run's ground truth in MuJoCo's viewer (RUN_DIR=runs/...
 	@test -n "$(RUN_DIR)" || { echo "make view: RUN_DIR=runs/<run folder> is required" >&2; exit 2; }
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.view_run $(RUN_DIR)
 
-run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER=)
+run: build-quiet  ## plant + controller + loggers in a netns (SCENARIO= MODE=lockstep|realtime DURATION= BUS=vcan0|udp RUN_DIR= CONTROLLER= FAULTS=rules)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan0,$(BUS)),bash tools/vcan/with-vcan.sh) \
 	  $(PY) -m tools.run_stack --scenario $(SCENARIO) \
 	  --mode $(or $(MODE),realtime) --bus $(or $(BUS),auto) --controller $(or $(CONTROLLER),auto) \
-	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR))
+	  $(if $(DURATION),--duration $(DURATION)) $(if $(RUN_DIR),--run-dir $(RUN_DIR)) \
+	  $(if $(FAULTS),--faults '$(FAULTS)')
 
 # The paper's cases (Fig. 4 and Fig. 5) in every reading (verbatim, unsaturated, governor, Fig. 5
 # torque sweep, trace experiments), each a lockstep run over the bus, then the report (tools/paper_run.py).
@@ -119,8 +120,12 @@ faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean r
 	  $(if $(FAULT_CASES),--only $(FAULT_CASES))
 
 # Sanitizer builds (clang-14) in their own build dirs: ctest, then a 5 s lockstep closed loop.
+# -O1 with line tables only: the usual sanitizer build, and about half the compile time of -O2 -g
+# on the Eigen-heavy sources (a -O2 -g ASan TU took over 3 min here)
 SAN_CMAKE = cmake -S firmware -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
-  -DCMAKE_CXX_COMPILER=clang++-14 -DPython3_EXECUTABLE=$(abspath $(PY))
+  -DCMAKE_CXX_COMPILER=clang++-14 -DPython3_EXECUTABLE=$(abspath $(PY)) \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG"
 SAN_ENV = UBSAN_OPTIONS=suppressions=$(abspath tools/sanitizers/ubsan.supp):print_stacktrace=1:halt_on_error=1 \
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
 test-asan: setup  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
