@@ -15,7 +15,7 @@ set_target_properties(mic_plant_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MIC_
 # tests of the node's parts on fig4_mdes_1's compiled MJCF (written here by plant_sim)
 set(_test_model ${CMAKE_CURRENT_BINARY_DIR}/fig4_mdes_1.xml)
 add_custom_command(OUTPUT ${_test_model}
-  COMMAND ${CMAKE_COMMAND} -E env MIC_BUILD_DIR=${CMAKE_BINARY_DIR} PYTHONPATH=${MIC_REPO_ROOT}
+  COMMAND ${CMAKE_COMMAND} -E env MIC_BUILD_DIR=${CMAKE_BINARY_DIR}
           ${Python3_EXECUTABLE} -m plant_sim mjcf --scenario fig4_mdes_1 -o ${_test_model}
   DEPENDS mic_forces ${MIC_REPO_ROOT}/plant_sim/model.py ${MIC_REPO_ROOT}/scenarios/base.toml
           ${MIC_REPO_ROOT}/scenarios/fig4_mdes_1.toml

@@ -11,9 +11,6 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-for p in (REPO / "tools", Path(__file__).resolve().parent, REPO):
-    if str(p) not in sys.path:
-        sys.path.insert(0, str(p))
 
 
 def _ensure_types(tmp_root: Path) -> None:

@@ -132,7 +132,7 @@ TEST(MsgpackWire, GarbageTruncationsAndBitFlipsNeverCrashOrPass) {
   std::uint32_t x = 99;
   int frames = 0;
   for (int k = 0; k < 20000; ++k) {
-    std::vector<std::uint8_t> g(1 + (k % 300));
+    std::vector<std::uint8_t> g(static_cast<std::size_t>(1 + (k % 300)));
     for (auto& b : g) { x = x * 1664525u + 1013904223u; b = static_cast<std::uint8_t>(x >> 24); }
     if (wire::decode_datagram(g.data(), g.size(), f) == wire::DecodeResult::kFrame) ++frames;
   }
