@@ -125,10 +125,12 @@ faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean r
 SAN_CMAKE = cmake -S firmware -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
   -DCMAKE_CXX_COMPILER=clang++-14 -DPython3_EXECUTABLE=$(abspath $(PY)) \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG"
-SAN_ENV = UBSAN_OPTIONS=suppressions=$(abspath tools/sanitizers/ubsan.supp):print_stacktrace=1:halt_on_error=1 \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
+  -DMIC_PY_NATIVE_DIR=$(abspath $(BUILD_DIR))
+# Python (the MJCF writer) loads the plain build's plugin: an instrumented one needs the sanitizer runtime
+SAN_ENV = MIC_PY_NATIVE_DIR=$(abspath $(BUILD_DIR)) UBSAN_OPTIONS=suppressions=$(abspath tools/sanitizers/ubsan.supp):print_stacktrace=1:halt_on_error=1 \
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
-test-asan: setup  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
+test-asan: build  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
 	$(SAN_CMAKE) -B build/asan -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer" \
 	  -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer" \
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
@@ -136,7 +138,7 @@ test-asan: setup  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
 	cd build/asan && $(SAN_ENV) ctest --output-on-failure -j $(JOBS)
 	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/asan) $(PY) -m tools.run_stack --scenario fig4_mdes_1 --mode lockstep \
 	  --bus udp --duration 5 --no-plots --run-dir runs/sanitizers/asan-loop
-test-tsan: setup  ## TSan build (build/tsan): ctest + a 5 s lockstep loop (task, telemetry queue, status threads)
+test-tsan: build  ## TSan build (build/tsan): ctest + a 5 s lockstep loop (task, telemetry queue, status threads)
 	$(SAN_CMAKE) -B build/tsan -DCMAKE_C_FLAGS="-fsanitize=thread" -DCMAKE_CXX_FLAGS="-fsanitize=thread" \
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" >/dev/null
 	cmake --build build/tsan -j $(JOBS)

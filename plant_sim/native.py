@@ -27,7 +27,11 @@ def build_dir() -> Path:
 
 
 def library_path(name: str) -> Path:
-    return build_dir() / "plant" / f"lib{name}.so"
+    """$MIC_PY_NATIVE_DIR/plant/lib{name}.so, else the build's: a sanitizer build's instrumented
+    libraries cannot load into an uninstrumented Python (undefined __asan_* symbols), so `make
+    test-asan` points the Python side at the plain build's (the same sources)."""
+    native = os.environ.get("MIC_PY_NATIVE_DIR")
+    return (Path(native) if native else build_dir()) / "plant" / f"lib{name}.so"
 
 
 _loaded: dict = {}

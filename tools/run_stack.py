@@ -467,7 +467,7 @@ def run_verdict(ctl: dict | None) -> str:
     reason = ctl.get("final_reason")
     return (f"verdict: final mode {ctl.get('final_mode')}" + (f" ({reason})" if reason else "") +
             (f", sensor deadline met in {share:.2%} of {ctl.get('cycles')} cycles" if share is not None else "") +
-            f", final object error ({err[0]:+.4f}, {err[1]:+.4f}) m, "
+            f", final object error ({err[0]:+.4g}, {err[1]:+.4g}) m, "
             f"clipped sensor frames {ctl.get('saturated_sensor_frames', 0)}")
 
 

@@ -12,10 +12,13 @@ target_link_libraries(mic_plant_bench PRIVATE mic_sampler_static mujoco::mujoco)
 target_compile_options(mic_plant_bench PRIVATE -Wall -Wextra -Werror)
 set_target_properties(mic_plant_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MIC_PLANT_OUT} BUILD_RPATH ${_mj_dir})
 
+# the build whose plugin the Python MJCF writer loads: this one, except in a sanitizer build,
+# whose instrumented plugin cannot load into an uninstrumented Python (Makefile test-asan/-tsan)
+set(MIC_PY_NATIVE_DIR ${CMAKE_BINARY_DIR} CACHE PATH "build folder of the native plant libraries Python loads")
 # tests of the node's parts on fig4_mdes_1's compiled MJCF (written here by plant_sim)
 set(_test_model ${CMAKE_CURRENT_BINARY_DIR}/fig4_mdes_1.xml)
 add_custom_command(OUTPUT ${_test_model}
-  COMMAND ${CMAKE_COMMAND} -E env MIC_BUILD_DIR=${CMAKE_BINARY_DIR}
+  COMMAND ${CMAKE_COMMAND} -E env MIC_BUILD_DIR=${CMAKE_BINARY_DIR} MIC_PY_NATIVE_DIR=${MIC_PY_NATIVE_DIR}
           ${Python3_EXECUTABLE} -m plant_sim mjcf --scenario fig4_mdes_1 -o ${_test_model}
   DEPENDS mic_forces ${MIC_REPO_ROOT}/plant_sim/model.py ${MIC_REPO_ROOT}/scenarios/base.toml
           ${MIC_REPO_ROOT}/scenarios/fig4_mdes_1.toml

@@ -24,7 +24,7 @@ def test_every_run_ends_with_a_verdict_naming_mode_reason_share_error_and_clippi
     line = run_verdict(dict(CTL, final_reason="loss_of_control", cycles=20000, final_error_m=[6.2, -0.05],
                             saturated_sensor_frames=12))
     assert line.startswith("verdict: final mode safe (loss_of_control)")
-    assert "18.50% of 20000 cycles" in line and "(+6.2000, -0.0500) m" in line and "clipped sensor frames 12" in line
+    assert "18.50% of 20000 cycles" in line and "(+6.2, -0.05) m" in line and "clipped sensor frames 12" in line
     assert "no controller summary" in run_verdict(None)
 
 

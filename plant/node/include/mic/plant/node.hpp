@@ -106,7 +106,7 @@ class PlantNode {
     transport_ = transport;
     n_sensor_ = 0;
     for (const char* n : kAllSensorSignals) {
-      if (!is_frame_signal(n)) names_[n_sensor_++] = n;
+      if (!is_frame_signal(n)) names_[static_cast<std::size_t>(n_sensor_++)] = n;
     }
     char err[256] = {0};
     if (mic_sampler_init(&sampler_, m_, names_.data(), n_sensor_, cfg.seed, err, sizeof err) != 0)
@@ -117,7 +117,7 @@ class PlantNode {
       if (std::strcmp(n, "Cycle") == 0) continue;
       const int a = mj_name2id(m_, mjOBJ_ACTUATOR, n);
       if (a < 0) return std::string("no actuator named after command signal ") + n;
-      act_[n_cmd_++] = a;
+      act_[static_cast<std::size_t>(n_cmd_++)] = a;
     }
     if (n_cmd_ != m_->nu) return "the model has actuators the command frame does not drive";
     for (int i = 0; i < m_->nu; ++i) limit_[static_cast<std::size_t>(i)] = m_->actuator_ctrlrange[2 * i + 1];
@@ -183,8 +183,8 @@ class PlantNode {
     // sequence starts after SyncMissing (a restarted controller) or at the first SYNC. Only
     // frames whose CRC is right are judged here; the others go to the E2E check as they are.
     if ((f.id == db::sync::kId || f.id == db::cmd_actuators::kId) && crc_ok(f)) {
-      const std::uint32_t cyc = static_cast<std::uint32_t>(f.data[4] | (f.data[5] << 8) | (f.data[6] << 16) |
-                                                           (static_cast<std::uint32_t>(f.data[7]) << 24));
+      const std::uint32_t cyc = static_cast<std::uint32_t>(f.data[4]) | (static_cast<std::uint32_t>(f.data[5]) << 8) |
+                                (static_cast<std::uint32_t>(f.data[6]) << 16) | (static_cast<std::uint32_t>(f.data[7]) << 24);
       if (f.id == db::sync::kId && !sync_fresh(cyc)) {
         ++c_.stale_syncs;
         e2e_flag_ = true;
@@ -416,7 +416,7 @@ class PlantNode {
     mic_cmd_actuators_unpack(&c, f.data.data(), f.len);
     int i = 0;
 #define MIC_PLANT_CMD(msg, field, Name) \
-  if (!streq(#Name, "Cycle")) requested_[static_cast<std::size_t>(act_[i++])] = mic_##msg##_##field##_decode(c.field);
+  if (!streq(#Name, "Cycle")) requested_[static_cast<std::size_t>(act_[static_cast<std::size_t>(i++)])] = mic_##msg##_##field##_decode(c.field);
     MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_CMD)
 #undef MIC_PLANT_CMD
     for (int a = 0; a < m_->nu; ++a) {
