@@ -29,7 +29,7 @@ add_executable(mic_bus_tests
   tests/test_factory.cpp
   tests/test_fault_driver.cpp
   tests/test_udp_loopback.cpp)
-target_link_libraries(mic_bus_tests PRIVATE mic_bus mic_warnings GTest::gtest_main
+target_link_libraries(mic_bus_tests PRIVATE mic_bus mic_alloc_counter mic_warnings GTest::gtest_main
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(mic_bus_tests PRIVATE
   MIC_GOLDEN_FRAMES="${MIC_REPO_ROOT}/tests/bus/golden_frames.json")

@@ -45,6 +45,7 @@ std::string temp_path(const char* name) {
 // cycle order, each decoding to the values pushed; one health message with
 // the Publisher's own counters.
 TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
+  MIC_REQUIRE_ALLOC_COUNTER();
   const std::string path = temp_path("mic_publisher_test");
   constexpr std::int64_t kN = 500;
   {

@@ -83,6 +83,7 @@ TEST(SpscQueue, OverflowCountWhenConsumerStopped) {
 
 // Property: push and pop never allocate (embedded rule: no heap after start-up).
 TEST(SpscQueue, PushPopDoNotAllocate) {
+  MIC_REQUIRE_ALLOC_COUNTER();
   auto q = std::make_unique<SpscQueue<Item, 128>>();  // start-up allocation, not counted
   Item out{};
   mic::testing::start_counting_allocs();

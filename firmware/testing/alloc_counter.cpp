@@ -32,6 +32,7 @@ long stop_counting_allocs() noexcept {
 }
 }  // namespace mic::testing
 
+#if MIC_ALLOC_COUNTER_AVAILABLE
 // The replaced global allocation functions: every new goes to malloc, every delete to free.
 void* operator new(std::size_t n) { return counted_alloc(n); }
 void* operator new[](std::size_t n) { return counted_alloc(n); }
@@ -39,3 +40,4 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+#endif  // MIC_ALLOC_COUNTER_AVAILABLE

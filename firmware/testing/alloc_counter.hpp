@@ -7,7 +7,25 @@
 // replaced operator new, before the thread's TLS block exists, was a null
 // store under ASan), the counting thread is a plain atomic pthread_t, and
 // new/delete both go to malloc/free (no mismatched pair).
+// Under ThreadSanitizer the counter does not exist: TSan's runtime defines the global operator
+// new itself (a second definition does not link), so the tests that count skip, saying why.
 #pragma once
+
+#if defined(__SANITIZE_THREAD__)
+#define MIC_ALLOC_COUNTER_AVAILABLE 0
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define MIC_ALLOC_COUNTER_AVAILABLE 0
+#endif
+#endif
+#ifndef MIC_ALLOC_COUNTER_AVAILABLE
+#define MIC_ALLOC_COUNTER_AVAILABLE 1
+#endif
+
+/// First line of a gtest that counts allocations.
+#define MIC_REQUIRE_ALLOC_COUNTER()                                                        \
+  if (!MIC_ALLOC_COUNTER_AVAILABLE)                                                         \
+  GTEST_SKIP() << "no allocation counter under ThreadSanitizer (its runtime owns operator new)"
 
 namespace mic::testing {
 

@@ -278,6 +278,7 @@ TEST(Cycle, GarbageCountsPerKindInTelemetry) {
 }
 
 TEST(Cycle, NoHeapAllocationInsideRun) {
+  MIC_REQUIRE_ALLOC_COUNTER();
   Rig r;
   r.plant->script = [](std::uint32_t k) {
     switch (k % 7) {

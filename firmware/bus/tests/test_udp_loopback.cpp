@@ -7,18 +7,9 @@
 #include <cstdlib>
 #include <new>
 
+#include "alloc_counter.hpp"   // firmware/testing: the shared allocation counter
 #include "mic/bus/codec.hpp"
 #include "mic/bus/udp_multicast_driver.hpp"
-
-// Allocation counter for the whole test binary: send/receive must not allocate.
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace mic::bus {
 namespace {
@@ -94,27 +85,27 @@ TEST(UdpLoopback, ReceiveHonoursTheDeadline) {
 
 TEST(UdpLoopback, SendReceiveAndE2EDoNotAllocate) {
   MIC_REQUIRE_NETNS();
+  MIC_REQUIRE_ALLOC_COUNTER();
   Pair p;  // start-up may allocate
   E2EProtector prot;
   E2EMonitor mon;
   Frame r;
   const std::uint8_t junk[] = {0xc1, 0x02};
   long ok = 0;
-  const long before = g_allocations.load();
+  mic::testing::start_counting_allocs();
   for (std::uint32_t k = 0; k < 200; ++k) {
     p.a.send(sync_frame(prot, k));
     p.a.send_raw(junk, sizeof junk);
     if (p.b.receive(r, monotonic_ns() + 200000000LL) == Status::kOk && mon.check(r) == E2EResult::kOk) ++ok;
     (void)p.a.receive(r, kPoll);  // own frames and garbage, dropped
   }
-  const long after = g_allocations.load();
-  EXPECT_EQ(after - before, 0) << "heap allocations inside send/receive/check";
+  EXPECT_EQ(mic::testing::stop_counting_allocs(), 0) << "heap allocations inside send/receive/check";
   EXPECT_EQ(ok, 200);
   EXPECT_GE(p.b.stats().rx_malformed, 1u);
-  const long pre = g_allocations.load();
+  mic::testing::start_counting_allocs();
   void* probe = ::operator new(16);  // the counter itself works (a call, not elidable)
   ::operator delete(probe);
-  EXPECT_EQ(g_allocations.load(), pre + 1);
+  EXPECT_EQ(mic::testing::stop_counting_allocs(), 1);
 }
 
 TEST(UdpLoopback, InvalidFramesAreNotSent) {
