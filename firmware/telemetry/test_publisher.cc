@@ -45,7 +45,6 @@ std::string temp_path(const char* name) {
 // cycle order, each decoding to the values pushed; one health message with
 // the Publisher's own counters.
 TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
-  MIC_REQUIRE_ALLOC_COUNTER();
   const std::string path = temp_path("mic_publisher_test");
   constexpr std::int64_t kN = 500;
   {
@@ -53,7 +52,9 @@ TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
     cfg.lcm_url = "file://" + path + "?mode=w";
     Publisher pub(cfg);
     ASSERT_TRUE(pub.start()) << pub.error();
-    mic::testing::start_counting_allocs();  // this thread plays the control task
+    // this thread plays the control task (no counter under TSan: the rest of the test, the
+    // publishing thread against the control thread, is what TSan is for)
+    if (MIC_ALLOC_COUNTER_AVAILABLE) mic::testing::start_counting_allocs();
     std::int64_t accepted = 0;
     for (std::int64_t c = 0; c < kN; ++c) {
       CycleRecord r = make_record(c);
@@ -69,7 +70,9 @@ TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
     h.utime = 1000 * kN;
     h.node = mic_lcm::node_health_t::NODE_CONTROLLER;
     bool health_ok = pub.try_push(h);
-    EXPECT_EQ(mic::testing::stop_counting_allocs(), 0) << "try_push allocated on the control thread";
+    if (MIC_ALLOC_COUNTER_AVAILABLE) {
+      EXPECT_EQ(mic::testing::stop_counting_allocs(), 0) << "try_push allocated on the control thread";
+    }
     ASSERT_EQ(accepted, kN) << "queue of " << Publisher::kCycleQueueCapacity << " overflowed";
     ASSERT_TRUE(health_ok);
     pub.stop();

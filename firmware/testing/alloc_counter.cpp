@@ -12,7 +12,7 @@ std::atomic<pthread_t> g_thread{};
 std::atomic<long> g_count{0};
 static_assert(std::atomic<pthread_t>::is_always_lock_free, "the counter must not lock inside operator new");
 
-void* counted_alloc(std::size_t n) {
+[[maybe_unused]] void* counted_alloc(std::size_t n) {
   if (g_on.load(std::memory_order_acquire) && pthread_equal(pthread_self(), g_thread.load(std::memory_order_relaxed)))
     g_count.fetch_add(1, std::memory_order_relaxed);
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;

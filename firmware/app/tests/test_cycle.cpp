@@ -211,11 +211,11 @@ TEST(Cycle, HeartbeatEvery100CyclesWithLatchedFaultBitsAndPeerLoss) {
       }
       EXPECT_EQ(hb.sensor_missing, 1);
       EXPECT_EQ(hb.state, static_cast<int>(NodeState::kRun));
-      EXPECT_EQ(r.health.fault_bits & kFaultSensorMissing, static_cast<int>(kFaultSensorMissing));
+      EXPECT_EQ(static_cast<unsigned>(r.health.fault_bits) & kFaultSensorMissing, kFaultSensorMissing);
       EXPECT_EQ(r.health.peer_state, 1) << "plant heartbeat seen, RUN";
     }
     if (k == 200) {
-      EXPECT_EQ(r.health.fault_bits & (kFaultSensorMissing | kFaultSensorStale | kFaultE2eError), 0)
+      EXPECT_EQ(static_cast<unsigned>(r.health.fault_bits) & (kFaultSensorMissing | kFaultSensorStale | kFaultE2eError), 0u)
           << "no sensor fault since cycle 100";
     }
   }
