@@ -1,5 +1,6 @@
-// The supervisor (controller.hpp, config [supervisor]): loss of control is a fault. In run, an
-// object error, task error or base rate beyond its bound for violation_cycles CONSECUTIVE cycles
+// The supervisor (controller.hpp, config [supervisor]): loss of control is a fault. In run, once
+// armed (every quantity within its bound once since the last reset), an object error, task
+// error or base rate beyond its bound for violation_cycles CONSECUTIVE cycles
 // sends the controller to safe (kLossOfControl, zero thrust, latched); max_holds entries into
 // hold within hold_window_s send it to safe (kHoldsTooFrequent). A 0 bound is off, and
 // enabled = false is the paper's law alone.
@@ -51,6 +52,19 @@ TEST_F(Supervisor, ObjectErrorBeyondItsBoundForNCyclesGoesSafeWithItsOwnReason) 
   EXPECT_EQ(step(m).mode, Mode::kSafe) << "latched: a good cycle does not leave safe";
   ctl.reset();
   EXPECT_EQ(step(m).mode, Mode::kRun);
+}
+
+TEST_F(Supervisor, AControllerStartedFarFromItsTrajectoryIsArmedOnlyOnceWithinTheBounds) {
+  // a controller (re)started mid-maneuver: the object 3 m from where its trajectory starts
+  ctl.reset();
+  Measurements<double> far = m;
+  far.object_pose[0] += cfg.supervisor_object_error_max_m + 1.0;
+  for (int k = 0; k < 4 * cfg.supervisor_violation_cycles; ++k) ASSERT_EQ(step(far).mode, Mode::kRun) << k;
+  ASSERT_EQ(step(m).mode, Mode::kRun);   // within every bound: armed from here on
+  Output<double> o;
+  for (int k = 0; k < cfg.supervisor_violation_cycles; ++k) o = step(far);
+  EXPECT_EQ(o.mode, Mode::kSafe);
+  EXPECT_EQ(o.mode_reason, Reason::kLossOfControl);
 }
 
 TEST_F(Supervisor, TheCountIsOfConsecutiveCycles) {

@@ -19,9 +19,9 @@
 //         period (kBadPeriod) or request_safe() (kExternalRequest): zero thrust
 //         and base torque, joint damping tau = -c thetadot (limited). Latched
 //         until reset() (-> init, kReset).
-//   supervisor (config [supervisor], off unless enabled): in run, an object error, task error
-//         or base rate beyond its bound for supervisor.violation_cycles consecutive cycles
-//         -> safe (kLossOfControl); supervisor.max_holds entries into hold within
+//   supervisor (config [supervisor], off unless enabled): in run, once every quantity has been
+//         within its bound (armed), an object error, task error or base rate beyond its bound
+//         for supervisor.violation_cycles consecutive cycles -> safe (kLossOfControl); supervisor.max_holds entries into hold within
 //         supervisor.hold_window_s -> safe (kHoldsTooFrequent). Loss of control is a fault.
 #pragma once
 
@@ -305,13 +305,17 @@ class Controller {
       held_ = out;
     }
     fill_law(out);
-    if (mode_ == Mode::kRun && sup_.enabled && beyond_bounds(out)) {
-      if (++violations_ >= sup_.violation_cycles) {
+    // loss of control: beyond a bound after having been within all of them since entering run
+    // (a controller started, or restarted, far from its trajectory is not losing control: it has
+    // not had it yet; it is armed the first cycle it is within every bound)
+    if (mode_ == Mode::kRun && sup_.enabled) {
+      if (!beyond_bounds(out)) {
+        sup_armed_ = true;
+        violations_ = 0;
+      } else if (sup_armed_ && ++violations_ >= sup_.violation_cycles) {
         out.reason = enter(Mode::kSafe, Reason::kLossOfControl);
         safe_command(true, out);
       }
-    } else {
-      violations_ = 0;
     }
     finish(out);
   }
@@ -407,6 +411,7 @@ class Controller {
     missed_ = 0;
     history_ = 0;
     violations_ = 0;
+    sup_armed_ = false;
     hold_count_ = 0;
     hold_next_ = 0;
     in_.fc_hat.setZero();
@@ -656,6 +661,7 @@ class Controller {
   Output<S> held_{};
   SupervisorParams sup_{};
   std::uint32_t violations_ = 0;            // consecutive run cycles beyond a bound
+  bool sup_armed_ = false;                  // within every bound once since the last reset
   std::array<double, kMaxSupervisorHolds> hold_times_{};   // ring of the last hold entries (t_s)
   int hold_count_ = 0, hold_next_ = 0;
 };
