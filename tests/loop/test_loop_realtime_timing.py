@@ -61,7 +61,8 @@ def test_lateness_histogram_is_produced(rt_run, tmp_path):
 def test_realtime_ground_truth_on_every_sync(rt_run):
     """In real time the plant node publishes MIC_PLANT_TRUTH on every SYNC it answers
     (docs/cycle-contract.md): every cycle the controller got its sensors for has its truth, in
-    increasing plant time."""
+    plant time that never goes back (two SYNCs within one physics step, after a stall of the
+    controller, are answered from the same state: equal times)."""
     from tools import lcmlog
     log = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)
     truth = log["MIC_PLANT_TRUTH"]
@@ -69,7 +70,8 @@ def test_realtime_ground_truth_on_every_sync(rt_run):
     # plant's every-10-ms truth while no SYNC comes (a stalled controller)
     _, first = np.unique(truth["sync_cycle"], return_index=True)
     on_sync = np.sort(first[truth["sync_cycle"][first] >= 0])
-    assert np.all(np.diff(truth["utime"][on_sync]) > 0)
+    assert np.all(np.diff(truth["utime"][on_sync]) >= 0)
+    assert truth["utime"][on_sync][-1] > truth["utime"][on_sync][0]
     published = truth["sync_cycle"][on_sync]
     st = log["MIC_CONTROLLER_STATUS"]
     answered = st["cycle"][st["sensor_plant_utime"] >= 0]
