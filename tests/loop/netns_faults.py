@@ -25,7 +25,7 @@ REPO = Path(__file__).resolve().parents[2]
 from tools.run_stack import LCM_URL, lcm_logger_binary
 
 PY = str(REPO / ".venv" / "bin" / "python")
-SCENARIO = "fig4_mdes_1"
+SCENARIO = Path(__file__).with_name("faults.toml")  # fig4_mdes_1, supervisor off (see the file)
 # 200 Hz: the fault protocol (hold, safe after N missed cycles, watchdog, recovery) does not depend
 # on the rate. At 250 Hz a CI machine with steal time held a quarter of the cycles before the kill;
 # at 100 Hz plant.command_timeout_s (20 ms) is only two periods, so one late command tripped the
@@ -42,10 +42,10 @@ def main(out: Path, controller: str) -> int:
         return subprocess.Popen(cmd, cwd=REPO, stdout=f, stderr=subprocess.STDOUT)
 
     from plant_sim.launch import READY, plant_command
-    plant_cmd = plant_command(SCENARIO, out, bus="udp", mode="realtime", duration=30, lcm_url=LCM_URL)
+    plant_cmd = plant_command(str(SCENARIO), out, bus="udp", mode="realtime", duration=30, lcm_url=LCM_URL)
     # RATE_HZ (above): at 5 ms per cycle the Python plant keeps up in real time even on a loaded
     # 2-core machine (at 1 kHz it often cannot: see plant_sim/README.md, performance)
-    ctl_cmd = [controller, "--scenario", str(REPO / "scenarios" / f"{SCENARIO}.toml"), "--bus", "udp",
+    ctl_cmd = [controller, "--scenario", str(SCENARIO), "--bus", "udp",
                "--mode", "realtime", "--duration", "30", "--rate-hz", str(RATE_HZ), "--lcm-url", LCM_URL]
     ev = {}
     lcm_log = start("lcm_logger", [str(lcm_logger_binary()), "-f", "-l", LCM_URL, str(out / "telemetry.lcmlog")])

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from .conftest import CONTROLLER, PY, REPO, netns_unavailable
-from .netns_faults import RATE_HZ
+from .netns_faults import RATE_HZ, SCENARIO
 from tools import telemetry_types
 
 MODE_RUN, MODE_SAFE = (telemetry_types.node_states()[m] for m in ("RUN", "SAFE"))  # DBC NodeState
@@ -91,7 +91,7 @@ def test_plant_zeroes_actuators_after_controller_loss(fault_run):
     plant lagging the wall clock under load does not blur it."""
     ev, log, _ = fault_run
     from plant_sim.scenario import load
-    timeout = load("fig4_mdes_1").plant.command_timeout_s
+    timeout = load(str(SCENARIO)).plant.command_timeout_s
     truth = log["MIC_PLANT_TRUTH"]
     tw = truth.log_utime * 1e-6
     tp = truth["utime"] * 1e-6                        # plant time
