@@ -60,6 +60,9 @@ class Row:
     ok: bool | None            # None: not applicable / not measurable
     why: str = ""              # the reason when it departs
     tol: str = ""              # the tolerance of the verdict
+    dev: float | None = None   # the deviation from the expectation, in the tolerance's units
+                               # (|t_c - 7.5| s, max |e_y| m, |e_x - expected| m, |residual| / |Kp e|,
+                               # max(|omega_n|, |zeta| relative error)); None where not a number
 
     @property
     def verdict(self) -> str:
@@ -170,7 +173,8 @@ def case_rows(c: Case) -> list[Row]:
                         f"t = {tc:.3f} s, axis {ct['axis']}, other axis max {ct['other_axis_max_N']:.3g} N",
                         "t ~ 7.5 s, x only", ok,
                         "" if ok else "contact time or axis differs from the paper's",
-                        tol=f"± {TOL['contact_time_s']} s; |F_y| < {ct['threshold_N']} N"))
+                        tol=f"± {TOL['contact_time_s']} s; |F_y| < {ct['threshold_N']} N",
+                        dev=abs(tc - TOL["paper_contact_time_s"])))
     # 2-3. y error before / after contact
     yb = ra.error_before_after(rd.t, rd.obj_err[:, 1], tc)
     disturbed = bool(np.any(rd.truth["disturbance_active"]))
@@ -180,7 +184,7 @@ def case_rows(c: Case) -> list[Row]:
     rows.append(Row(c.name, "y error before contact near zero", f"max |e_y| = {_f(yb['max_abs_before'])} m",
                     "very close to 0", ok,
                     "" if ok else (dist_why if disturbed else "y error before contact is not small"),
-                    tol=f"max <= {TOL['y_before_m']} m"))
+                    tol=f"max <= {TOL['y_before_m']} m", dev=yb["max_abs_before"]))
     ok = abs(yb["final"]) <= TOL["y_final_m"]
     sat_why = _saturation_why(c)
     why = "" if ok else (dist_why if disturbed else sat_why or (
@@ -210,7 +214,7 @@ def case_rows(c: Case) -> list[Row]:
                     f"e_x = {fx['final_error_m']:.4f} m (penetration {fx['penetration_m'] * 1e3:.3f} mm)",
                     f"x_des(end) - (x_w - {scn.object.grasp_offset_m[1]} + p) = {fx['edge_expected_m']:.4f} m", ok,
                     "" if ok else (sat_why or "the object does not come to rest against the wall at the end of the run"),
-                    tol=f"± {TOL['final_x_m']} m"))
+                    tol=f"± {TOL['final_x_m']} m", dev=abs(d)))
     # 6. steady contact force vs Kp e (Eq. 27 at rest)
     if tc is not None and rd.truth["in_contact"][-1]:
         sf = ra.steady_contact_force(rd.t, rd.obj_err[:, 0], rd.obj_err_rate[:, 0],
@@ -223,7 +227,8 @@ def case_rows(c: Case) -> list[Row]:
                         "Kp e + Kd e' + F_c = 0", ok, tol=f"{100 * TOL['eq27_rel']:.0f} % of Kp e", why=
                         "" if ok else ("with the disturbances on, the balance at rest is Eq. 39's, "
                                        "Kp e + F_c = -M_des H~^-1 Q~_dist, not Eq. 27's" if bool(rd.truth["disturbance_active"][-1])
-                                       else "the object does not show the designed stiffness against the wall")))
+                                       else "the object does not show the designed stiffness against the wall"),
+                        dev=rel))
     else:
         rows.append(Row(c.name, "steady contact force = Kp e (Eq. 27 at rest)", "not in contact at the end",
                         "in contact", False, "no steady contact to measure", tol="-"))
@@ -260,7 +265,7 @@ def case_rows(c: Case) -> list[Row]:
                         f"{n}: omega_n = {f['omega_n_rad_per_s']:.3f} ({100 * ew:+.2f} %), zeta = {f['zeta']:.3f} "
                         f"({100 * ez:+.2f} %), window {f['t0_s']:.3f}-{f['t1_s']:.3f} s, rel. s.e. "
                         f"{100 * max(f['rel_se_omega'], f['rel_se_zeta']):.2f} %" + (f"; others {others}" if others else ""),
-                        exp, ok, why, tol=itol))
+                        exp, ok, why, tol=itol, dev=max(abs(ew), abs(ez))))
     # 12. orientation error
     to, eo, src = ra.orientation_error(rd)
     os_ = ra.orientation_stats(to, eo, tc)

@@ -99,7 +99,7 @@ def versions(controller: list[str]) -> dict:
         except metadata.PackageNotFoundError:
             v[mod] = None
     exe = Path(controller[0])
-    if exe.name == "mic_controller" and exe.exists():
+    if exe.name.startswith("mic_controller") and exe.exists():
         st = exe.stat()
         v["mic_controller"] = {"path": str(exe), "mtime": dt.datetime.fromtimestamp(st.st_mtime).isoformat(),
                                "size": st.st_size}

@@ -16,6 +16,7 @@ REPO = Path(__file__).resolve().parents[2]
 PY = REPO / ".venv" / "bin" / "python"
 BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
 CONTROLLER = BUILD / "app" / "mic_controller"
+CONTROLLER_FIXED = BUILD / "app" / "mic_controller_fixed"   # Controller<mic::Fixed>, Q31.32
 
 
 def netns_unavailable() -> str | None:
@@ -37,13 +38,15 @@ def stack():
     assert CONTROLLER.exists(), f"{CONTROLLER} missing: the firmware build must precede these tests"
 
     def run(scenario: str, mode: str, duration: float, run_dir: Path, bus: str = "udp",
-            plots: bool = False, rate_hz: float | None = None) -> Path:
+            plots: bool = False, rate_hz: float | None = None, controller: Path | None = None) -> Path:
         cmd = [str(PY), str(REPO / "tools" / "run_stack.py"), "--scenario", scenario, "--mode", mode,
                "--duration", str(duration), "--bus", bus, "--run-dir", str(run_dir)]
         if not plots:
             cmd.append("--no-plots")
         if rate_hz is not None:
             cmd += ["--rate-hz", str(rate_hz)]
+        if controller is not None:
+            cmd += ["--controller", str(controller)]
         env = dict(os.environ, MIC_BUILD_DIR=str(BUILD))
         r = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
         info = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}

@@ -35,6 +35,22 @@
 #define MIC_SCENARIO_DIR "scenarios"
 #endif
 
+// The controller's scalar, one executable each (firmware/app/CMakeLists.txt): mic_controller
+// (double, the reference), mic_controller_float, mic_controller_fixed (mic::Fixed, Q31.32).
+// The bus, the cycle and the telemetry are the same; only Controller<S> and its conversions
+// at the seam change.
+#if defined(MIC_CONTROLLER_FIXED)
+#include "mic/fixed.hpp"
+using Scalar = mic::Fixed;
+constexpr const char* kScalarName = "fixed_q31_32";
+#elif defined(MIC_CONTROLLER_FLOAT)
+using Scalar = float;
+constexpr const char* kScalarName = "float";
+#else
+using Scalar = double;
+constexpr const char* kScalarName = "double";
+#endif
+
 namespace {
 
 using namespace mic::app;
@@ -109,7 +125,7 @@ int main(int argc, char** argv) {
   const double duration_s = opt.duration_s > 0 ? opt.duration_s : sc.duration_s;
   if (!(duration_s > 0))
     return startup_error(path + ": key 'scenario.duration_s': missing (or pass --duration S)");
-  auto ctl = std::make_unique<mic::Controller<double>>();
+  auto ctl = std::make_unique<mic::Controller<Scalar>>();
   mic::ControllerConfig cfg = sc.config;
   limit_to_bus(cfg);  // a bus-range clip is the controller's saturation, not a silent one
   if (const char* e = ctl->configure(cfg)) return startup_error(path + ": " + e);
@@ -140,7 +156,7 @@ int main(int argc, char** argv) {
                                                : mic_lcm::node_health_t::TRANSPORT_SOCKETCAN;
   cc.stop = &g_stop;
   auto snapshot = std::make_unique<Seqlock<StatusSnapshot>>();
-  auto cycle = std::make_unique<ControlCycle<double>>(*bus, *ctl, cc, &mic::bus::monotonic_ns, snapshot.get());
+  auto cycle = std::make_unique<ControlCycle<Scalar>>(*bus, *ctl, cc, &mic::bus::monotonic_ns, snapshot.get());
   auto rec = std::make_unique<mic::telemetry::CycleRecord>();
   mic_lcm::node_health_t health{};
 
@@ -244,6 +260,10 @@ int main(int argc, char** argv) {
   x.mlocked = rt.mlocked;
   x.telemetry_published = telemetry.published();
   x.telemetry_overflows = telemetry.overflows();
+  x.scalar = kScalarName;
+#if defined(MIC_CONTROLLER_FIXED)
+  x.fixed_saturations = mic::fixed_saturations();
+#endif
   print_summary(stdout, *cycle, x, t_reached);
   std::fflush(stdout);
   return signalled ? 130 : 0;

@@ -36,6 +36,8 @@ struct SummaryExtra {
   bool rt_active = false;          ///< SCHED_FIFO in force
   bool mlocked = false;
   std::uint64_t telemetry_published = 0, telemetry_overflows = 0;
+  const char* scalar = "double";    ///< the controller's scalar (double, float, fixed_q31_32)
+  std::uint64_t fixed_saturations = 0;  ///< mic::Fixed operations clamped to the range (fixed only)
 };
 
 template <class S>
@@ -61,7 +63,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                "\"lateness_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
                "\"execution_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
                "\"sync_to_last_sensor_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
-               "\"telemetry\": {\"published\": %llu, \"overflows\": %llu}}\n",
+               "\"telemetry\": {\"published\": %llu, \"overflows\": %llu}, \"scalar\": \"%s\", \"fixed_saturations\": %llu}\n",
                x.end_reason, x.mode, x.bus, x.period_s, u(n.cycles), x.controller_s, x.wall_s,
                x.wall_s > 0 ? static_cast<double>(n.cycles) / x.wall_s : 0.0,
                x.wall_s > 0 ? x.controller_s / x.wall_s : 0.0, x.rt_active ? "true" : "false",
@@ -78,7 +80,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                c.execution().quantile_us(0.5), c.execution().quantile_us(0.99), static_cast<double>(c.execution().max_ns()) / 1e3,
                c.sync_latency().quantile_us(0.5), c.sync_latency().quantile_us(0.99),
                c.sync_latency().count() ? static_cast<double>(c.sync_latency().max_ns()) / 1e3 : -1.0,
-               u(x.telemetry_published), u(x.telemetry_overflows));
+               u(x.telemetry_published), u(x.telemetry_overflows), x.scalar, u(x.fixed_saturations));
 }
 
 }  // namespace mic::app
