@@ -135,16 +135,12 @@ def plant_bench(build: Path, run_dir: Path, cycles: int = 5000) -> dict:
     r = json.loads(subprocess.run(base + ["--cycles", str(cycles)], capture_output=True, text=True,
                                   check=True, timeout=600).stdout)
     out = dict(command=" ".join(base + ["--cycles", str(cycles)]), cpu_us=r["cpu_us"])
-    if shutil.which("valgrind"):
-        counts = {}
-        for n in (100, 300):
-            p = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null"] + base +
-                               ["--cycles", str(n)], capture_output=True, text=True, timeout=900)
-            for line in p.stderr.splitlines():
-                if "Collected" in line:
-                    counts[n] = int(line.split(":")[-1].strip())
-        if len(counts) == 2:
-            out["instructions_per_cycle"] = (counts[300] - counts[100]) / 200
+    from tools.bench import instructions as ins
+    if ins.valgrind_missing() is None:
+        try:
+            out["instructions_per_cycle"] = ins.per_step(lambda n: base + ["--cycles", str(n)], 100, 300)["per_step"]
+        except (ins.InstructionCountError, subprocess.TimeoutExpired) as e:
+            out["instructions_unavailable"] = str(e)[-500:]
     return out
 
 

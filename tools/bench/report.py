@@ -13,6 +13,7 @@ Input files in ``--dir`` (default runs/bench); any may be missing, or hold
 | 4       | lockstep RTF of the paper's 20 s run (lockstep.json: {"real_time_factor": x}) | physics.json (plant_sim simulate summary) |
 | 5       | busload.json (busload.py)             | (analysis: bus load and WCRT vs deadline) |
 | 6       | scaling.json (scaling.py, core per N) | Pinocchio per N (scaling.json "pinocchio") |
+| 9       | instructions per step (instructions.json: callgrind, core double/float/fixed) | Pinocchio CRBA + NLE + Jacobians, same tree, same run |
 | 7       | vcan.json (vcan.py): ping-pong and python-can on vcan0, real-time loop per rate, lockstep speed | cyclictest in the same UML; section 4's host lockstep |
 
 Usage: ``python -m tools.bench.report [--dir runs/bench] [--out runs/bench/report.md]``
@@ -178,8 +179,10 @@ def section3(d: Path, out: Path) -> list[str]:
             return None
         return dict(unit="us", count=st.get("count"), **{k: (st[k] / 1e3 if st.get(k) is not None else None)
                                                           for k in ("median", "p99", "p999", "max")})
-    for scal in ("double", "float"):
+    for scal in ("double", "float", "fixed"):
         c = core and core.get(scal)
+        if scal == "fixed" and core and c is None:
+            continue                 # a core.json from before the fixed-point scalar
         why = r1 or (None if c and c.get("measured", True) else (c or {}).get("reason", f"no '{scal}' result"))
         rows.append(_row(f"core {scal}: per cycle", us(c and c.get("per_cycle_ns")), why))
         for part, st in ((c or {}).get("parts_ns") or {}).items():
@@ -328,7 +331,7 @@ def build(d: Path, out: Path) -> str:
             f"(units: us unless stated). Load average at report time: "
             f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} (a shared machine: tails include other jobs).", ""]
     body = []
-    for fn in (section1, section2, section3, section4, section5, section6, section7, section8):
+    for fn in (section1, section2, section3, section4, section5, section6, section7, section8, section9):
         try:
             body += fn(d, out.parent) + [""]
         except Exception as e:  # noqa: BLE001 - one broken input must not hide the others
@@ -343,6 +346,29 @@ def section8(d: Path, _rel) -> list[str]:
     if not (d / "plant_rt.json").exists():
         return ["## 8. Real time with the native plant node", "", "not measured: plant_rt.json missing"]
     return plant_rt.markdown(d).splitlines()
+
+def section9(d: Path, _rel) -> list[str]:
+    """Instructions per control step under callgrind (tools/bench/instructions.py)."""
+    r, why = _load(d, "instructions.json")
+    L = ["## 9. Instructions per step (callgrind) vs Pinocchio on the same tree", ""]
+    if r is None:
+        return L + [f"not measured: {why}"]
+    L += [f"Method: {r['method']}, steps {r['steps'][0]} and {r['steps'][1]}; scenario `{r['scenario']}`. "
+          "Instruction counts repeat exactly from run to run where this VM's wall times do not; they are "
+          "not cycles (no cache, pipeline or divide latency). Pinocchio computes the dynamics terms only "
+          "(CRBA, nonlinear effects, tip Jacobians); the controller's step does those and the whole MIC "
+          "law (task-space terms, estimator, actuator mapping).", "",
+          "| step | instructions | ratio to controller double |", "|---|---|---|"]
+    d0 = r["controller_double"]["per_step"]
+    for k in ("controller_double", "controller_float", "controller_fixed", "pinocchio_crba", "pinocchio_nle",
+              "pinocchio_jacobians", "pinocchio_all"):
+        if k in r:
+            L.append(f"| {k.replace('_', ' ', 1)} | {r[k]['per_step']:.0f} | {r[k]['per_step'] / d0:.3f} |")
+    if "pinocchio_unavailable" in r:
+        L.append(f"| Pinocchio | not measured: {r['pinocchio_unavailable'][:300]} | |")
+    L += ["", "Commands: " + "; ".join(f"`{r[k]['command']}`" for k in ("controller_fixed", "pinocchio_all") if k in r)]
+    return L
+
 
 
 def main(argv=None) -> int:
@@ -360,3 +386,4 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+

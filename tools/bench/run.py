@@ -16,6 +16,8 @@ Order (one thing at a time, so no measurement shares the CPUs with another of th
    ``runs/bench/loop_lockstep``; the plant's physics alone (``--physics-seconds``);
 5. bus load and WCRT from the DBC;
 6. mic_bench_core --arms 1/2/4/8 and Pinocchio on the same trees;
+9. instructions per step under callgrind (tools/bench/instructions.py, after section 3): the core
+   in double, float and fixed, Pinocchio's CRBA/NLE/Jacobians on the same tree (~3 min);
 7. real vcan0 in user-mode Linux (tools/bench/vcan.py): cyclictest, python-can, ping-pong, the
    real-time loop at 1/2/4 kHz while it holds, lockstep speed (one boot, 3-8 min here).
 About 2.5 min plus the two loop runs (``--seconds`` + 20 s, each with ~5 s start-up) here.
@@ -136,7 +138,8 @@ def main(argv=None) -> int:
         from tools.bench.scaling import bench_core
         exe = a.build_dir / "core" / "mic_bench_core"
         scn = REPO / "scenarios" / "base.toml"
-        r = {s: bench_core(exe, scn, a.calls, s) for s in ("double", "float")}
+        r = {s: bench_core(exe, scn, a.calls if s != "fixed" else max(1, a.calls // 10), s)
+             for s in ("double", "float", "fixed")}   # fixed: ~20x the time per step, a tenth of the calls
         if not any(v["measured"] for v in r.values()):
             _write(out, "core.json", _not(r["double"]["reason"]))
         else:
@@ -151,6 +154,18 @@ def main(argv=None) -> int:
         print(f"bench: Pinocchio {res['impl']}: " + ", ".join(
             f"{k} {h[k]['median']:.2f}/{h[k]['p99']:.2f} us" for k in ("crba", "nle", "jacobians", "all")))
     failed["pinocchio"] = _step("3 Pinocchio baseline", pinb)
+
+    # 9. instructions per step (callgrind): double, float, fixed and Pinocchio on the same tree
+    def instructions():
+        from tools.bench import instructions as ins
+        res = ins.run("base", a.build_dir)
+        _write(out, "instructions.json", res)
+        if res.get("measured") is False:
+            raise RuntimeError(res["reason"])
+        print("bench: instructions per step: " + ", ".join(
+            f"{k[len('controller_'):]} {res[k]['per_step']:.0f}" for k in res if k.startswith("controller_"))
+            + (f"; Pinocchio all {res['pinocchio_all']['per_step']:.0f}" if "pinocchio_all" in res else ""))
+    failed["instructions"] = _step("9 instructions per step (callgrind)", instructions)
 
     # 4. lockstep RTF of the paper's run vs the plant's physics alone
     def lockstep():
@@ -223,7 +238,8 @@ def main(argv=None) -> int:
             files = {"busload": ["busload.json"], "cyclictest": ["cyclictest.json"], "core": ["core.json"],
                      "pinocchio": ["pinocchio.json"], "physics": ["physics.json"], "scaling": ["scaling.json"],
                      "realtime": ["lateness.json", "bus_latency.json"], "pingpong": ["pingpong.json"],
-                     "lockstep": ["lockstep.json"], "plant_rt": ["plant_rt.json"], "vcan": ["vcan.json"]}[k]
+                     "lockstep": ["lockstep.json"], "plant_rt": ["plant_rt.json"], "vcan": ["vcan.json"],
+                     "instructions": ["instructions.json"]}[k]
             for f in files:   # a file this run already wrote before the failure stays
                 if not (out / f).exists() or (out / f).stat().st_mtime < t_start:
                     _write(out, f, _not(f"the bench step failed: {why}"))

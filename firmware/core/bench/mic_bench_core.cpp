@@ -4,7 +4,10 @@
 // and for trees of 1, 2, 4, 8 two-joint arms.
 //   mic_bench_core [scenario.toml] [cycles]            table: paper robot + 1/2/4/8 arms
 //   mic_bench_core [--scenario PATH] [--cycles N] [--scalar double|float]
-//                  [--arms N] --json                   one run, one JSON line
+//                  [--arms N] [--no-timing] --json     one run, one JSON line
+// --scalar fixed: Controller<mic::Fixed> (Q31.32). --no-timing: no clock read around the steps
+// (for instruction counts under callgrind: tools/bench/instructions.py takes the difference of
+// two cycle counts, so start-up cancels); per_cycle_ns is then absent.
 // --arms N: the built-in tree of N two-joint pivot arms (copies of the
 // scenario's first appendage, mounted at 2 pi i / N, no antenna); without it
 // the scenario's own tree. JSON: {"scenario", "tree", "arms", "dof", "scalar",
@@ -12,6 +15,7 @@
 // The timing uses the host's steady clock around each step (the core itself
 // reads no clock). Single thread; pin it (taskset -c 1) for stable figures.
 #include "mic/controller.hpp"
+#include "mic/fixed.hpp"
 #include "mic/initial.hpp"
 #include "mic/scenario.hpp"
 
@@ -21,7 +25,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace {
@@ -47,9 +53,17 @@ volatile double g_sink = 0.0;
 
 struct JsonOut {
   bool on = false;
+  bool timing = true;
   std::string scenario;
   int arms = 0;  // 0: the scenario's tree
 };
+
+template <class S>
+const char* scalar_name() {
+  if constexpr (std::is_same_v<S, mic::Fixed>) return "fixed";
+  else if constexpr (sizeof(S) == 8) return "double";
+  else return "float";
+}
 
 template <class S>
 bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, const JsonOut& json = JsonOut{}) {
@@ -59,17 +73,24 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
     return false;
   }
   const auto& model = ctl.model();
-  const auto init = mic::initial_state(model, ctl.object_model(), static_cast<S>(cfg.base_initial_angle_rad));
+  // the initial state in double, for every scalar (initial_state's Eigen expressions do not
+  // compile for mic::Fixed), then rounded to S as the bus decoder would
+  auto ref = std::make_unique<mic::Controller<double>>();
+  if (const char* e = ref->configure(cfg)) {
+    std::fprintf(stderr, "mic_bench_core: %s: %s\n", label, e);
+    return false;
+  }
+  const auto init = mic::initial_state(ref->model(), ref->object_model(), cfg.base_initial_angle_rad);
   mic::Measurements<S> m;
   const mic::SensorStatus ok{true, true};
   for (int i = 0; i < 3; ++i) {
-    m.base_pose[static_cast<std::size_t>(i)] = init.q(i);
-    m.object_pose[static_cast<std::size_t>(i)] = init.object(i);
+    m.base_pose[static_cast<std::size_t>(i)] = static_cast<S>(init.q(i));
+    m.object_pose[static_cast<std::size_t>(i)] = static_cast<S>(init.object(i));
   }
-  for (int j = 0; j < model.nq - 3; ++j) m.joint_angle[static_cast<std::size_t>(j)] = init.q(3 + j);
+  for (int j = 0; j < model.nq - 3; ++j) m.joint_angle[static_cast<std::size_t>(j)] = static_cast<S>(init.q(3 + j));
   m.base_pose_status = m.base_rate_status = m.joint_status = m.object_pose_status = m.object_rate_status = ok;
   for (auto& st : m.ee_force_status) st = ok;
-  std::vector<double> ns(static_cast<std::size_t>(cycles));
+  std::vector<double> ns(json.timing ? static_cast<std::size_t>(cycles) : 0);
   mic::Output<S> out;
   const double period = 1.0 / cfg.rate_Hz;
   for (int k = 0; k < cycles; ++k) {
@@ -78,15 +99,26 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
     for (int j = 0; j < model.nq - 3; ++j) m.joint_rate[static_cast<std::size_t>(j)] = w;
     m.object_rate[0] = w;
     m.ee_force[0][0] = static_cast<S>(10) * w;
-    const auto t0 = std::chrono::steady_clock::now();
-    ctl.step(m, period * k, period, out);
-    const auto t1 = std::chrono::steady_clock::now();
-    ns[static_cast<std::size_t>(k)] = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
+    if (!json.timing) {
+      ctl.step(m, period * k, period, out);
+    } else {
+      const auto t0 = std::chrono::steady_clock::now();
+      ctl.step(m, period * k, period, out);
+      const auto t1 = std::chrono::steady_clock::now();
+      ns[static_cast<std::size_t>(k)] = static_cast<double>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
+    }
     g_sink = g_sink + static_cast<double>(out.joint_torque_Nm[0]);
   }
   if (out.mode != mic::Mode::kRun) {
     std::fprintf(stderr, "mic_bench_core: %s: controller left run (%s)\n", label, mic::to_string(out.mode_reason));
     return false;
+  }
+  if (json.on && !json.timing) {
+    std::printf("{\"scenario\": \"%s\", \"tree\": \"%s\", \"arms\": %d, \"dof\": %d, \"scalar\": \"%s\", "
+                "\"cycles\": %d, \"fixed_saturations\": %u}\n",
+                json.scenario.c_str(), json.arms ? "builtin_arms" : "scenario", json.arms ? json.arms : cfg.n_appendages,
+                model.nq, scalar_name<S>(), cycles, static_cast<unsigned>(mic::fixed_saturations()));
+    return true;
   }
   std::sort(ns.begin(), ns.end());
   if (json.on) {
@@ -99,7 +131,7 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
                 "\"cycles\": %d, \"per_cycle_ns\": {\"median\": %.0f, \"p99\": %.0f, \"p999\": %.0f, "
                 "\"max\": %.0f, \"min\": %.0f, \"count\": %zu}}\n",
                 json.scenario.c_str(), json.arms ? "builtin_arms" : "scenario", json.arms ? json.arms : cfg.n_appendages,
-                model.nq, sizeof(S) == 8 ? "double" : "float", cycles, q(0.5), q(0.99), q(0.999), ns.back(),
+                model.nq, scalar_name<S>(), cycles, q(0.5), q(0.99), q(0.999), ns.back(),
                 ns.front(), ns.size());
     return true;
   }
@@ -107,7 +139,7 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
   const double p99 = ns[static_cast<std::size_t>(0.99 * static_cast<double>(ns.size()))] * 1e-3;
   const double mx = ns.back() * 1e-3;
   std::printf("%-16s %-6s N=%2d  median %7.2f us  p99 %7.2f us  max %8.2f us  (%d cycles)\n", label,
-              sizeof(S) == 8 ? "double" : "float", model.nq, med, p99, mx, cycles);
+              scalar_name<S>(), model.nq, med, p99, mx, cycles);
   return true;
 }
 
@@ -116,7 +148,8 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
 int usage() {
   std::fprintf(stderr,
                "usage: mic_bench_core [scenario.toml] [cycles]\n"
-               "       mic_bench_core [--scenario PATH] [--cycles N] [--scalar double|float] [--arms N] --json\n");
+               "       mic_bench_core [--scenario PATH] [--cycles N] [--scalar double|float|fixed] [--arms N]\n"
+               "                      [--no-timing] --json\n");
   return 2;
 }
 
@@ -131,6 +164,8 @@ int main(int argc, char** argv) {
     const bool has_value = i + 1 < argc;
     if (std::strcmp(a, "--json") == 0) {
       json.on = true;
+    } else if (std::strcmp(a, "--no-timing") == 0) {
+      json.timing = false;
     } else if (std::strcmp(a, "--scenario") == 0 && has_value) {
       path = argv[++i];
     } else if (std::strcmp(a, "--cycles") == 0 && has_value) {
@@ -154,8 +189,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mic_bench_core: --cycles must be >= 1\n");
     return usage();
   }
-  if (scalar != "double" && scalar != "float") {
-    std::fprintf(stderr, "mic_bench_core: --scalar must be double or float, got '%s'\n", scalar.c_str());
+  if (scalar != "double" && scalar != "float" && scalar != "fixed") {
+    std::fprintf(stderr, "mic_bench_core: --scalar must be double, float or fixed, got '%s'\n", scalar.c_str());
     return usage();
   }
   if (json.arms < 0 || json.arms > static_cast<int>(mic::kMaxManipulators)) {
@@ -173,7 +208,8 @@ int main(int argc, char** argv) {
     const mic::ControllerConfig c = json.arms > 0 ? arms_config(r.config, json.arms) : r.config;
     const std::string label = json.arms > 0 ? std::to_string(json.arms) + " arm(s)" : "scenario";
     const bool ok = scalar == "double" ? bench<double>(label.c_str(), c, cycles, json)
-                                       : bench<float>(label.c_str(), c, cycles, json);
+                    : scalar == "float" ? bench<float>(label.c_str(), c, cycles, json)
+                                        : bench<mic::Fixed>(label.c_str(), c, cycles, json);
     return ok ? 0 : 1;
   }
   bool ok = bench<double>("paper robot", r.config, cycles) && bench<float>("paper robot", r.config, cycles);

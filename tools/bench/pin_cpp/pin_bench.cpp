@@ -2,6 +2,9 @@
 // on the planar tree written by tools/bench/pin_baseline.py (model_text()), and prints
 // {"samples_ns": {"crba": [...], "nle": [...], "jacobians": [...], "all": [...]}, "crba": M}
 // as JSON. One sample per call, steady_clock, after a warm-up of 1000 calls.
+// pin_bench MODEL_FILE CALLS --count-only crba|nle|jacobians|all: CALLS calls of one part with no
+// clock read and no output but one line {"part", "calls"}, for instruction counts under callgrind
+// (tools/bench/instructions.py: the difference of two CALLS values, so start-up cancels).
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -20,8 +23,9 @@
 namespace pin = pinocchio;
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: pin_bench MODEL_FILE CALLS\n");
+  const bool count_only = argc == 5 && std::string(argv[3]) == "--count-only";
+  if (argc != 3 && !count_only) {
+    std::fprintf(stderr, "usage: pin_bench MODEL_FILE CALLS [--count-only crba|nle|jacobians|all]\n");
     return 2;
   }
   std::ifstream in(argv[1]);
@@ -103,6 +107,20 @@ int main(int argc, char** argv) {
     }
   };
   auto all = [&] { crba(); nle(); jac(); };
+  if (count_only) {
+    const std::string part = argv[4];
+    auto repeat = [&](auto&& fn) { for (long i = 0; i < calls; ++i) fn(); };
+    if (part == "crba") repeat(crba);
+    else if (part == "nle") repeat(nle);
+    else if (part == "jacobians") repeat(jac);
+    else if (part == "all") repeat(all);
+    else {
+      std::fprintf(stderr, "pin_bench: --count-only: unknown part '%s' (crba, nle, jacobians, all)\n", part.c_str());
+      return 2;
+    }
+    std::printf("{\"part\": \"%s\", \"calls\": %ld}\n", part.c_str(), calls);
+    return sink == 12345.678 ? 1 : 0;
+  }
 
   std::cout << "{\"samples_ns\": {";
   const char* names[] = {"crba", "nle", "jacobians", "all"};
