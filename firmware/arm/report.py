@@ -151,6 +151,108 @@ def stack_frames(arm_build: Path, scalar: str) -> tuple[int, str]:
     return best
 
 
+_CI_NODE = re.compile(r'^node: \{ title: "(?P<title>[^"]+)" label: "(?P<label>(?:[^"\\]|\\.)*)"')
+_CI_EDGE = re.compile(r'^edge: \{ sourcename: "(?P<src>[^"]+)" targetname: "(?P<dst>[^"]+)"')
+_CI_BYTES = re.compile(r"\\n(\d+) bytes \(([a-z,]+)\)$")
+
+
+def parse_callgraph(ci_files) -> tuple[dict, dict]:
+    """GCC -fcallgraph-info=su files -> (frames, calls): frames[title] = (bytes, qualifier, name),
+    calls[title] = callee titles. A node's title is 'file:mangled' for functions local to a
+    translation unit and the bare symbol otherwise; edges name titles the same way."""
+    frames: dict = {}
+    calls: dict = {}
+    # a function defined in one file is declared (a node without a size) in its callers' files:
+    # read the declarations after the definitions so a definition is never replaced
+    for f in ci_files:
+        for line in Path(f).read_text().splitlines():
+            m = _CI_NODE.match(line)
+            if m:
+                b = _CI_BYTES.search(m["label"])
+                name = m["label"].split("\\n", 1)[0]
+                if b:
+                    frames[m["title"]] = (int(b[1]), b[2], name)
+                else:                 # declared here, defined elsewhere (or library code): no frame
+                    frames.setdefault(m["title"], (None, "external", name))
+                continue
+            m = _CI_EDGE.match(line)
+            if m:
+                calls.setdefault(m["src"], []).append(m["dst"])
+    return frames, calls
+
+
+def worst_stack_path(frames: dict, calls: dict, entry: str) -> dict:
+    """The deepest stack from entry: the maximum over call paths of the sum of the frames on it
+    (GCC's static frame sizes). Callees with no node (library code: memset, sin, ...) count 0
+    and are listed; recursion makes the depth unbounded and is reported, not summed; a dynamic
+    frame (alloca, VLA) is reported as such."""
+    by_name: dict = {}
+    for t in frames:
+        by_name.setdefault(t.rsplit(":", 1)[-1], []).append(t)
+
+    def resolve(t):
+        if t in frames and frames[t][0] is not None:
+            return t
+        c = [x for x in by_name.get(t.rsplit(":", 1)[-1], []) if frames[x][0] is not None]
+        return c[0] if len(c) == 1 else None
+
+    memo: dict = {}
+    on_path: set = set()
+    recursion: list = []
+    external: set = set()
+    dynamic: set = set()
+
+    def depth(t):
+        if t in memo:
+            return memo[t]
+        if t in on_path:
+            recursion.append(frames[t][2])
+            return 0, [t]
+        on_path.add(t)
+        size, qual, _ = frames[t]
+        if qual != "static":
+            dynamic.add(frames[t][2])
+        best, best_path = 0, []
+        for c in calls.get(t, []):
+            r = resolve(c)
+            if r is None:
+                external.add(frames[c][2] if c in frames else c)
+                continue
+            d, pth = depth(r)
+            if d > best:
+                best, best_path = d, pth
+        on_path.discard(t)
+        memo[t] = ((size or 0) + best, [t] + best_path)
+        return memo[t]
+
+    root = resolve(entry)
+    if root is None:
+        raise ValueError(f"call graph: no function '{entry}' in the -fcallgraph-info files")
+    total, path = depth(root)
+    return dict(entry=entry, bytes=total, path=[(frames[t][2], frames[t][0]) for t in path],
+                external_callees=sorted(external), recursion=sorted(set(recursion)), dynamic_frames=sorted(dynamic))
+
+
+def _short(name: str) -> str:
+    """'void mic::Controller<S>::step(...) [with S = double]' -> 'mic::Controller::step'."""
+    out, depth = [], 0
+    for ch in name.split("(")[0] if not name.startswith("(") else name:
+        depth += ch == "<"
+        if depth == 0:
+            out.append(ch)
+        depth -= ch == ">" and depth > 0
+    return "".join(out).split()[-1] if "".join(out).split() else name
+
+
+def stack_callgraph(arm_build: Path, scalar: str) -> dict:
+    """worst_stack_path from the reset handler over the target's objects of one configuration."""
+    ci = sorted(arm_build.rglob(f"mic_replay_{scalar}.dir/*.ci"))
+    if not ci:
+        raise FileNotFoundError(f"{arm_build}: no mic_replay_{scalar}.dir/*.ci (-fcallgraph-info=su)")
+    frames, calls = parse_callgraph(ci)
+    return worst_stack_path(frames, calls, "mic_reset_handler")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--host-build", type=Path, required=True)
@@ -197,9 +299,10 @@ def main(argv: list[str] | None = None) -> int:
              "arm-none-eabi -O2 -fno-exceptions -fno-rtti, newlib-nano, no heap; QEMU mps2-an500.", "",
              "## Size, stack, instructions per step", "",
              "| configuration | flash (B) | static RAM (B) | stack reserved (B) | stack used, painted (B) "
-             "| largest frame, -fstack-usage (B) | instructions/step median | p99 | max "
+             "| worst path, call graph (B) | largest frame, -fstack-usage (B) | instructions/step median | p99 | max "
              "| time/step at 400 MHz (median, max) | headroom at 1 kHz (max) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    cg = {s: stack_callgraph(a.arm_build.resolve(), s) for s in ("double", "float")}
     timing = {}
     for s in ("double", "float"):
         ticks = target[s].info[:, 2].astype(float)[target[s].info[:, 0] == 1]
@@ -209,10 +312,16 @@ def main(argv: list[str] | None = None) -> int:
         fr, fn = stack_frames(a.arm_build.resolve(), s)
         z = sizes[s]
         lines.append(f"| {s} | {z['flash']} | {z['ram_static']} | {z['stack_reserved']} | "
-                     f"{qinfo[s].get('stack_used_bytes', -1)} | {fr} ({fn}) | {med:.0f} | {p99:.0f} | {mx:.0f} | "
+                     f"{qinfo[s].get('stack_used_bytes', -1)} | {cg[s]['bytes']} | {fr} ({fn}) | {med:.0f} | {p99:.0f} | {mx:.0f} | "
                      f"{med / CLOCK_HZ * 1e6:.1f} us, {mx / CLOCK_HZ * 1e6:.1f} us | "
                      f"{100 * (1 - mx / CLOCK_HZ * RATE_HZ):.1f} % |")
-    lines += ["",
+    lines += ["", "Worst path by call graph: the deepest sum of GCC's frame sizes (`-fcallgraph-info=su`) from "
+              "the reset handler; library callees have no frame in it ("
+              + ", ".join(cg["double"]["external_callees"]) + "), and recursion is not summed ("
+              + ("; ".join(x.split("(")[0][:90] for x in cg["double"]["recursion"]) or "none")
+              + "). The painted figure is the run's measured worst; it must not exceed the call-graph "
+              "figure by more than the library frames. Double's path: "
+              + " -> ".join(f"{_short(n)} {b}" for n, b in cg["double"]["path"]) + ".", "",
               "Instructions per step are an **estimate**: QEMU with `-icount shift=0` advances its virtual "
               "clock 1 ns per instruction and the step is timed with SysTick (25 MHz board clock, i.e. 40 "
               "instructions per tick, so +-40). Time assumes 1 instruction per cycle at 400 MHz; a real M7 "

@@ -29,6 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 HOST_BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")).resolve()
 ARM_BUILD = HOST_BUILD.parent / "arm"
 SCENARIO = REPO / "scenarios" / "fig4_mdes_1.toml"
+LIB_FRAMES_B = 1024   # allowance for library frames outside the call graph (newlib math, memcpy)
 
 
 def _tools_or_skip():
@@ -102,4 +103,11 @@ def test_qemu_replay_matches_host(arm_build, measurements, scalar):
         ref = report.read_commands(hd)
         assert report.compare(t, ref, lim)["max_rel"] <= 2 * report.compare(h, ref, lim)["max_rel"]
     assert 0 < info["stack_used_bytes"] < info["stack_size_bytes"]
+    # the stack by analysis: the deepest call path's frames (GCC -fcallgraph-info=su) fit the
+    # reservation, and the painted (measured) depth is within that bound plus the library frames
+    # it cannot see (newlib's sin/cos/exp, memcpy: LIB_FRAMES_B; measured: painted below the bound)
+    cg = report.stack_callgraph(arm_build, scalar)
+    assert cg["bytes"] < info["stack_size_bytes"], f"call-graph stack {cg['bytes']} B > reservation"
+    assert info["stack_used_bytes"] <= cg["bytes"] + LIB_FRAMES_B, (
+        f"painted {info['stack_used_bytes']} B beyond the call-graph bound {cg['bytes']} B + {LIB_FRAMES_B}")
     assert (t.info[1:, 2] > 0).all(), "SysTick did not count the steps"

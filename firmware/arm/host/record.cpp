@@ -102,6 +102,8 @@ int main(int argc, char** argv) {
   u.Q.setZero(n);
   double peak = 0;
   int safe = 0;
+  int first_safe = -1;
+  const char* safe_reason = "none";
   for (int k = 0; k < cycles; ++k) {
     const Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
     put(f, s.t);
@@ -116,6 +118,10 @@ int main(int argc, char** argv) {
       for (double v : m.ee_force[static_cast<std::size_t>(e)]) put(f, v);
     const Output<double> o = ctl.step(m, s.t, period);
     safe += o.mode == Mode::kSafe;
+    if (o.mode == Mode::kSafe && first_safe < 0) {
+      first_safe = k;
+      safe_reason = mic::to_string(o.mode_reason);
+    }
     u = input_from(o, s, n);
     for (int j = 0; j < 10; ++j) plant.rk4(s, period / 10, [&](const PlantState&) { return u; });
     peak = std::min(peak, plant.contact(s)(0));
@@ -125,7 +131,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("mic_replay_record: %d cycles of '%s' -> %s; wall x = %.3f m, k = %.3g N/m, peak contact %.1f N, "
-              "safe cycles %d, final object x %.4f m\n",
-              cycles, sc.name.c_str(), argv[2], xw, kw, peak, safe, s.y(0));
+              "safe cycles %d (from cycle %d, %s), final object x %.4f m\n",
+              cycles, sc.name.c_str(), argv[2], xw, kw, peak, safe, first_safe, safe_reason, s.y(0));
   return 0;
 }
