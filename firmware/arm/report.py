@@ -3,9 +3,13 @@
     python -m firmware.arm.report --host-build build/firmware --arm-build build/arm \
         --scenario fig4_mdes_1 --seconds 20 --out runs/arm
 
-1. ``mic_replay_record`` records the measurements of a closed loop of the
-   scenario's robot (Controller<double>, the core's test plant, the
-   scenario's wall) -> ``measurements.bin``.
+1. The measurements (``measurements.bin``): by default (``--source stack``) a
+   lockstep run of the whole stack (tools/run_stack.py: mic_controller and the
+   MuJoCo plant over the bus), every cycle's SENSOR_NAV + SENSOR_ARMS from its
+   bus log (firmware/arm/buslog.py); the host's double replay must reproduce
+   the run's CMD_ACTUATORS to half the bus quantum (5e-4). ``--source record``:
+   ``mic_replay_record``, a closed loop of Controller<double> with the core's
+   test plant.
 2. ``mic_replay_host_{double,float,fixed}`` replay them on the host.
 3. ``mic_replay_{double,float}.elf`` replay them on a Cortex-M7 under
    ``qemu-system-arm -M mps2-an500 -icount shift=0`` (semihosting).
@@ -18,10 +22,13 @@
    or if allocator symbols are linked.
 
 Float on the target against float on the host does not meet 1e-5 at every
-cycle (measured: median 8.5e-8, p99 2.2e-5, max 1.5e-4 over 1000 cycles): the
-two C libraries' sinf/cosf/expf differ in the last bit and the law's task-space
-terms cancel (float itself is 4.7e-4 from double there). Double on the target
-matches the host to 4e-13.
+cycle. Most of the difference was fused multiply-add: the M7 contracts a * b + c
+into VFMA, the x86-64 host does not; the target is now built with
+-ffp-contract=off (measured, 20 s of fig4_mdes_1 from the stack's bus log:
+within 1e-5 in 99.5 % of the cycles, max 1.1e-4; with contraction 61.6 %, max
+1.4e-3). The rest is newlib's vs glibc's sinf/cosf/expf in the last bit, which
+the law's task-space terms amplify where they cancel (float itself is 1.6e-3
+from double there). Double on the target matches the host to 1e-12.
 
 Tolerance ("relative 1e-5"): |target - host| <= 1e-5 * max(|host|, 1e-2 * limit)
 per command, limit = the channel's actuator limit from the scenario: near zero
@@ -253,6 +260,9 @@ def stack_callgraph(arm_build: Path, scalar: str) -> dict:
     return worst_stack_path(frames, calls, "mic_reset_handler")
 
 
+STACK_CMD_BOUND = 0.5e-3 + 1e-9   # half the CMD_ACTUATORS quantum (1e-3, rounded to nearest)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--host-build", type=Path, required=True)
@@ -260,6 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", default="fig4_mdes_1")
     ap.add_argument("--seconds", type=float, default=20.0)
     ap.add_argument("--out", type=Path, default=ROOT / "runs" / "arm")
+    ap.add_argument("--source", choices=("stack", "record"), default="stack",
+                    help="stack: a lockstep run of the stack over the bus (controller + MuJoCo plant), its "
+                         "sensor frames from the bus log; record: the core's test plant (mic_replay_record)")
     a = ap.parse_args(argv)
     scenario = ROOT / "scenarios" / f"{a.scenario}.toml"
     if not scenario.is_file():
@@ -268,7 +281,18 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     hb = a.host_build.resolve() / "arm"
     meas = out / "measurements.bin"
-    rec = run([hb / "mic_replay_record", scenario, meas, a.seconds]).stdout.strip()
+    stack_cmd = None
+    if a.source == "stack":
+        from firmware.arm import buslog
+        run_dir = out / "stack_run"
+        run([sys.executable, "-m", "tools.run_stack", "--scenario", a.scenario, "--mode", "lockstep", "--bus",
+             "auto", "--duration", a.seconds, "--run-dir", run_dir, "--no-plots"], cwd=ROOT)
+        bl = buslog.measurements_from_run(run_dir, meas)
+        stack_cmd = bl["commands"]
+        rec = (f"a lockstep run of the stack (tools/run_stack.py, {run_dir}): {bl['n_cycles']} cycles of "
+               f"SENSOR_NAV + SENSOR_ARMS from its bus log (firmware/arm/buslog.py)")
+    else:
+        rec = run([hb / "mic_replay_record", scenario, meas, a.seconds]).stdout.strip()
     print(rec)
     host = {}
     for s in ("double", "float", "fixed"):
@@ -290,6 +314,12 @@ def main(argv: list[str] | None = None) -> int:
     c_double = compare(target["double"], host["double"], lim)
     c_fixed = compare(host["fixed"], host["double"], lim)
     c_fvd = compare(host["float"], host["double"], lim)
+    # the host replay against what the running controller sent (CMD_ACTUATORS, 1e-3 quantum)
+    stack_diff = None
+    if stack_cmd is not None:
+        k = min(len(stack_cmd), host["double"].cmd.shape[0])
+        d = np.abs(host["double"].cmd[:k, :stack_cmd.shape[1]] - stack_cmd[:k])
+        stack_diff = dict(max=float(np.nanmax(d)), cycles=int((~np.isnan(d)).all(axis=1).sum()), n=k)
     n = host["double"].cmd.shape[0]
     run_cycles = int((host["double"].info[:, 0] == 1).sum())
 
@@ -357,10 +387,17 @@ def main(argv: list[str] | None = None) -> int:
         f"{100 * float((rel.max(axis=1) <= 1e-5).mean()):.1f} %. Float on the target vs double on the host: "
         f"{c_ftd['max_rel']:.3g} (host float vs host double: {c_fvd['max_rel']:.3g}).\n"))
     print((out / "report.md").read_text().splitlines()[-1])
-    ok = (c_double["max_rel"] <= 1e-6 and c_ftd["max_rel"] <= 2 * c_fvd["max_rel"] and not heaps["double"]
+    if stack_diff is not None:
+        (out / "report.md").write_text((out / "report.md").read_text() + (
+            f"\nHost double replay against the running controller's CMD_ACTUATORS in the bus log: max |diff| "
+            f"{stack_diff['max']:.3g} N / N m over {stack_diff['cycles']} of {stack_diff['n']} cycles (the "
+            f"bus carries 1e-3, rounded: bound {STACK_CMD_BOUND:g}).\n"))
+        print((out / "report.md").read_text().splitlines()[-1])
+    ok = (c_double["max_rel"] <= 1e-6 and (stack_diff is None or stack_diff["max"] <= STACK_CMD_BOUND) and c_ftd["max_rel"] <= 2 * c_fvd["max_rel"] and not heaps["double"]
           and not heaps["float"])
     if not ok:
-        print("FAIL: target double differs from host double beyond 1e-6, target float is further from double "
+        print("FAIL: the host replay does not reproduce the stack's commands to half a bus quantum, "
+              "target double differs from host double beyond 1e-6, target float is further from double "
               "than twice host float, or allocator symbols are linked", file=sys.stderr)
     return 0 if ok else 1
 

@@ -29,6 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 HOST_BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")).resolve()
 ARM_BUILD = HOST_BUILD.parent / "arm"
 SCENARIO = REPO / "scenarios" / "fig4_mdes_1.toml"
+FLOAT_WITHIN_SHARE = 0.95   # share of cycles with float on the target within 1e-5 of host float
 LIB_FRAMES_B = 1024   # allowance for library frames outside the call graph (newlib math, memcpy)
 
 
@@ -95,8 +96,11 @@ def test_qemu_replay_matches_host(arm_build, measurements, scalar):
     else:
         rel = np.abs(t.cmd - h.cmd) / np.maximum(np.abs(h.cmd), 1e-2 * lim[None, :])
         within = float((rel.max(axis=1) <= 1e-5).mean())
-        # measured 83.5 % (fig4_mdes_1, 1 s): the bound states the order, the next assertion the property
-        assert within >= 0.5, f"float: only {100 * within:.1f} % of cycles within 1e-5 (worst at {where})"
+        # the target is built with -ffp-contract=off (no fused multiply-add the host does not do):
+        # measured 99.5 % (20 s from the stack's bus log; 61.6 % with contraction); the cycles
+        # beyond come from newlib's vs glibc's sinf/cosf/expf in the last bit
+        print(f"float: {100 * within:.1f} % of cycles within 1e-5 of host float, max {c['max_rel']:.3g}")
+        assert within >= FLOAT_WITHIN_SHARE, f"float: only {100 * within:.1f} % of cycles within 1e-5 (worst at {where})"
         hd = d / "host_double_ref.bin"
         subprocess.run([HOST_BUILD / "arm" / "mic_replay_host_double", SCENARIO, measurements, hd],
                        check=True, capture_output=True)

@@ -54,7 +54,12 @@ foreach(scalar double float)
     ${CMAKE_CURRENT_SOURCE_DIR}/../harness ${gen_dir})
   target_include_directories(${t} SYSTEM PRIVATE ${EIGEN3_INCLUDE_DIR})
   target_compile_definitions(${t} PRIVATE MIC_SCALAR=${scalar} NDEBUG EIGEN_NO_DEBUG EIGEN_NO_IO)
-  target_compile_options(${t} PRIVATE -O2 -g -fno-exceptions -fno-rtti -fno-threadsafe-statics
+  # -ffp-contract=off: no fused multiply-add (the M7 has VFMA; the x86-64 host build has no FMA
+  # without -march), so the target rounds every product as the host does. Measured, fig4_mdes_1
+  # 20 s from the stack's bus log: float on target within 1e-5 of host float in 99.5 % of the
+  # cycles (61.6 % with contraction, max 1.4e-3 -> 1.1e-4); what remains is newlib's vs glibc's
+  # sinf/cosf/expf.
+  target_compile_options(${t} PRIVATE -O2 -g -ffp-contract=off -fno-exceptions -fno-rtti -fno-threadsafe-statics
     -fno-unwind-tables -fno-asynchronous-unwind-tables -ffunction-sections -fdata-sections
     -fstack-usage -fcallgraph-info=su
     -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow -Wpedantic)
