@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench test-vcan test-vcan-qemu \
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults
 
 help:  ## list the targets
@@ -118,6 +118,12 @@ FAULT_SECONDS ?= 8
 faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.faults --seconds $(FAULT_SECONDS) \
 	  $(if $(FAULT_CASES),--only $(FAULT_CASES))
+
+# Soak (tools/soak.py): SOAK_SECONDS of real time at 1 kHz with telemetry; pass = 0 messages lost
+# (logger against both publishers), no RSS growth, no fd leak (each process, /proc every 10 s)
+SOAK_SECONDS ?= 600
+soak: build-quiet  ## 10 min real time: messages lost, RSS and fd growth per process -> runs/soak/soak.md (SOAK_SECONDS=)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.soak --seconds $(SOAK_SECONDS) --scenario $(SCENARIO)
 
 # Sanitizer builds (clang-14) in their own build dirs: ctest, then a 5 s lockstep closed loop.
 # -O1 with line tables only: the usual sanitizer build, and about half the compile time of -O2 -g

@@ -106,6 +106,19 @@ def versions(controller: list[str]) -> dict:
     return v
 
 
+def proc_usage(pid: int) -> dict:
+    """Resident set (kB, VmRSS) and open file descriptors of a process, from /proc."""
+    rss = None
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                rss = int(line.split()[1])
+        fds = len(os.listdir(f"/proc/{pid}/fd"))
+    except (FileNotFoundError, ProcessLookupError, PermissionError):
+        return dict(rss_kB=None, fds=None)
+    return dict(rss_kB=rss, fds=fds)
+
+
 class Child:
     def __init__(self, name: str, cmd: list[str], log: Path, pipe_stdout: bool = False):
         self.name, self.cmd, self.log_path = name, cmd, log
@@ -171,6 +184,8 @@ def outer(a) -> int:
         argv += ["--no-plots"]
     if a.faults:
         argv += ["--faults", a.faults]
+    if a.proc_sample_s > 0:
+        argv += ["--proc-sample-s", str(a.proc_sample_s)]
     if a.rate_hz is not None:
         argv += ["--rate-hz", str(a.rate_hz)]
     if a.duration is not None:
@@ -314,6 +329,7 @@ def inside(a) -> int:
     signal.signal(signal.SIGTERM, on_signal)
 
     t_start = dt.datetime.now().isoformat(timespec="seconds")
+    t_mono0 = time.monotonic()
     children: dict[str, Child] = {}
     loggers = ("bus_logger", "lcm_logger")
     from plant_sim.launch import READY, plant_command
@@ -363,8 +379,16 @@ def inside(a) -> int:
     last_print = 0.0
     controller_done_at = plant_done_at = None
     print(f"run_stack: {a.scenario}, {a.mode}, bus {bus}, {duration:g} s -> {run_dir}", flush=True)
+    proc_samples: list[dict] = []
+    next_sample = time.monotonic()
     while failed is None and not stop["flag"]:
         time.sleep(0.05)
+        if a.proc_sample_s > 0 and time.monotonic() >= next_sample:
+            next_sample += a.proc_sample_s
+            t_rel = time.monotonic() - t_mono0
+            for n, c in children.items():
+                if c.poll() is None:
+                    proc_samples.append(dict(t_s=round(t_rel, 3), child=n, **proc_usage(c.proc.pid)))
         for n, c in children.items():
             rc = c.poll()
             if rc is None:
@@ -428,6 +452,9 @@ def inside(a) -> int:
             "commands": {n: c.cmd for n, c in children.items()},
             "controller_summary": status["summary"], "plant_summary": plant_summary,
             "versions": versions(ctl)}
+    if a.proc_sample_s > 0:
+        (run_dir / "proc.json").write_text(json.dumps(proc_samples) + "\n")
+        info["proc_samples"] = {"file": "proc.json", "period_s": a.proc_sample_s, "count": len(proc_samples)}
     (run_dir / "run.json").write_text(json.dumps(info, indent=2) + "\n")
     (run_dir / "netns.pid").unlink(missing_ok=True)
     plot_rc = None
@@ -529,6 +556,9 @@ def main(argv=None) -> int:
                     help="bus fault injection in both nodes' receive path, e.g. 0x180:drop:0.01,seed=7 "
                          "(firmware/bus/include/mic/bus/fault_driver.hpp; make faults); the bus logger "
                          "records the wire untouched")
+    ap.add_argument("--proc-sample-s", type=float, default=0.0, metavar="S",
+                    help="every S s record each child's RSS and open file descriptors (/proc) -> proc.json "
+                         "(make soak); 0: off")
     ap.add_argument("--no-plots", action="store_true",
                     help="skip tools/plot_run.py at the end (tests; the log is still written)")
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)

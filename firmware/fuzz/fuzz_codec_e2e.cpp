@@ -60,7 +60,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     i += 3;
     Frame f;
     const std::size_t m = sel % (db::kMessageCount + 1);
-    f.id = m < db::kMessageCount ? db::kMessages[m].id : static_cast<std::uint32_t>((sel << 3) & 0x7ffu);
+    f.id = m < db::kMessageCount ? db::kMessages[m].id : (static_cast<std::uint32_t>(sel) << 3) & 0x7ffu;
     f.flags = static_cast<std::uint8_t>(flags & 0x0fu);
     const bool protect = (flags & 0x80u) != 0 && m < db::kMessageCount;
     if (protect) {
