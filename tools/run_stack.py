@@ -184,6 +184,8 @@ def outer(a) -> int:
         argv += ["--no-plots"]
     if a.faults:
         argv += ["--faults", a.faults]
+    if a.no_secoc:
+        argv += ["--no-secoc"]
     if a.proc_sample_s > 0:
         argv += ["--proc-sample-s", str(a.proc_sample_s)]
     if a.rate_hz is not None:
@@ -280,6 +282,12 @@ def inside(a) -> int:
     bus = a.bus
     # the nodes' bus: with --faults, their drivers inject faults on reception (the logger's does not)
     node_bus = f"{bus}+faults={a.faults}" if a.faults else bus
+    # SecOC (firmware/bus/include/mic/bus/secoc.hpp): a fresh 128-bit key per run, mode 0600 in
+    # the run folder, given to both nodes; SYNC and CMD_ACTUATORS are then signed and verified,
+    # so a node on the bus without the key cannot steer the plant (--no-secoc: unauthenticated)
+    if not a.no_secoc:
+        from plant_sim.bus.secoc import write_key_file
+        node_bus += f"+secoc={write_key_file(run_dir / 'secoc.key')}"
     if is_virtual(bus):
         if not _has_interface(bus):
             r = subprocess.run(f"ip link add dev {bus} type vcan && ip link set {bus} mtu 72 up",
@@ -443,7 +451,8 @@ def inside(a) -> int:
                 plant_summary = json.loads(line[8:])
             except ValueError:
                 pass
-    info = {"scenario": a.scenario, "mode": a.mode, "bus": bus, "faults": a.faults, "duration_s": duration,
+    info = {"scenario": a.scenario, "mode": a.mode, "bus": bus, "faults": a.faults, "secoc": not a.no_secoc,
+            "duration_s": duration,
             "run_dir": str(run_dir), "started": t_start,
             "ended": dt.datetime.now().isoformat(timespec="seconds"), "interrupted": interrupted,
             "failed_child": failed,
@@ -556,6 +565,8 @@ def main(argv=None) -> int:
                     help="bus fault injection in both nodes' receive path, e.g. 0x180:drop:0.01,seed=7 "
                          "(firmware/bus/include/mic/bus/fault_driver.hpp; make faults); the bus logger "
                          "records the wire untouched")
+    ap.add_argument("--no-secoc", action="store_true",
+                    help="run unauthenticated (default: a per-run SecOC key signs SYNC and CMD_ACTUATORS)")
     ap.add_argument("--proc-sample-s", type=float, default=0.0, metavar="S",
                     help="every S s record each child's RSS and open file descriptors (/proc) -> proc.json "
                          "(make soak); 0: off")

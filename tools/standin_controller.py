@@ -39,7 +39,9 @@ class StandIn:
     def __init__(self, bus_spec="udp", rate_hz=1000.0, lockstep=True, command="zero",
                  lockstep_timeout_s=2.0, record=None, scenario=None):
         from plant_sim.bus import Codec, FrameReceiver, open_bus
-        self.codec = Codec()
+        from plant_sim.bus.secoc import load_key_file
+        bus_spec, _, key = bus_spec.partition("+secoc=")   # run_stack's per-run SecOC key
+        self.codec = Codec(secoc_key=load_key_file(key) if key else None)
         self.bus = open_bus(bus_spec)
         self.rx = FrameReceiver(self.bus, self.codec, node="CONTROLLER")
         self.T = 1.0 / rate_hz

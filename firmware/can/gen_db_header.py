@@ -44,6 +44,7 @@ def main(dbc_path: str, out_path: str) -> None:
         "  std::uint16_t cycle_time_ms;",
         "  Node sender;",
         "  const char* name;",
+        "  std::uint8_t mac_offset;   // byte offset of the SecOcMac field (8 bytes), 0: not secured",
         "};",
         "",
         "struct SignalRange { double min; double max; };",
@@ -72,6 +73,13 @@ def main(dbc_path: str, out_path: str) -> None:
         if m.cycle_time is None or m.cycle_time <= 0:
             fail(f"{where}: GenMsgCycleTime missing")
         sender = "kController" if m.senders[0] == "CONTROLLER" else "kPlant"
+        mac = sigs.get("SecOcMac")
+        mac_offset = 0
+        if mac is not None:
+            if mac.length != 64 or mac.start % 8 or mac.byte_order != "little_endian" or mac.is_signed \
+                    or mac.start // 8 + 8 > m.length:
+                fail(f"{where}: SecOcMac must be an unsigned, byte-aligned 64-bit little-endian signal inside the frame")
+            mac_offset = mac.start // 8
         ns = m.name.lower()
         if camel_to_snake_case(m.name) != ns:
             fail(f"{where}: message name must be upper snake case (cantools C name {camel_to_snake_case(m.name)})")
@@ -86,14 +94,15 @@ def main(dbc_path: str, out_path: str) -> None:
             lines.append(
                 f"inline constexpr SignalRange k{s.name}{{{cpp_double(s.minimum)}, {cpp_double(s.maximum)}}};")
         lines.append(f"}}  // namespace {ns}")
-        # X-macro of the data signals (E2E fields left out): X(message, c_field, DbcName)
+        # X-macro of the data signals (E2E and SecOC fields left out): X(message, c_field, DbcName)
         # c_field is the member of cantools' struct mic_<message>_t, with
         # mic_<message>_<c_field>_encode()/_decode() for the scaling.
         xs = " ".join(f"X({ns}, {camel_to_snake_case(s.name)}, {s.name})"
-                      for s in m.signals if s.name not in ("E2eCrc", "E2eCounter"))
+                      for s in m.signals if s.name not in ("E2eCrc", "E2eCounter", "SecOcMac"))
         lines.append(f"#define MIC_CAN_SIGNALS_{m.name}(X) {xs}")
         lines.append("")
-        table.append(f"    {{0x{m.frame_id:03X}u, {m.length}u, 0x{data_id:04X}u, {m.cycle_time}u, Node::{sender}, \"{m.name}\"}},")
+        table.append(f"    {{0x{m.frame_id:03X}u, {m.length}u, 0x{data_id:04X}u, {m.cycle_time}u, Node::{sender}, "
+                     f"\"{m.name}\", {mac_offset}u}},")
     lines.append(f"inline constexpr std::size_t kMessageCount = {len(table)};")
     lines.append("inline constexpr MessageInfo kMessages[kMessageCount] = {")
     lines += table

@@ -43,8 +43,13 @@ class Decoded:
 class Codec:
     """Frames of one DBC, one E2E protector (sender) and one monitor (receiver)."""
 
-    def __init__(self, database: Database | None = None):
+    def __init__(self, database: Database | None = None, secoc_key: bytes | None = None):
+        """secoc_key: 16 bytes to sign SYNC / CMD_ACTUATORS and verify them on reception
+        (plant_sim/bus/secoc.py); None: frames carry a zero MAC and none is checked."""
         self.database = database or load_database()
+        from .secoc import SecOc
+        self.secoc = SecOc(self.database, secoc_key) if secoc_key is not None else None
+        self.auth_failed = 0
         self.protector = E2EProtector(self.database)
         self.monitor = E2EMonitor(self.database)
         self._raw_ranges = {}
@@ -66,7 +71,7 @@ class Codec:
         raw = {}
         saturated = False
         for s in spec.message.signals:
-            if s.name in E2E_SIGNALS or (s.name == "Saturated" and s.name not in values):
+            if s.name in E2E_SIGNALS or s.name == "SecOcMac" or (s.name == "Saturated" and s.name not in values):
                 continue
             if s.name not in values:
                 raise KeyError(f"{self.database.path}: {name} (0x{spec.frame_id:03X}): no value for signal {s.name}")
@@ -86,11 +91,14 @@ class Codec:
             raw["Saturated"] = 1 if saturated else 0
         raw["E2eCrc"] = 0
         raw["E2eCounter"] = 0
+        if any(s.name == "SecOcMac" for s in spec.message.signals):
+            raw["SecOcMac"] = 0          # E2E protects the frame with the MAC field 0 (secoc.py)
         data = bytearray(self.database.db.encode_message(spec.frame_id, raw, scaling=False,
                                                          padding=False, strict=True))
         if counter is not None:
             self.protector.counters[spec.frame_id] = counter & 0xFF
-        return self.protector.protect(spec.frame_id, data)
+        data = self.protector.protect(spec.frame_id, data)
+        return self.secoc.sign(spec.frame_id, data) if self.secoc else data
 
     def encode(self, name: str, values: dict, counter: int | None = None) -> can.Message:
         """A python-can message (CAN FD, BRS, standard ID) ready for bus.send()."""
@@ -102,6 +110,13 @@ class Codec:
     def check(self, msg: can.Message) -> Decoded:
         """E2E-check a received message and decode it when it passes (counts every outcome)."""
         data = bytes(msg.data)
+        if self.secoc is not None and not msg.is_extended_id:
+            stripped = self.secoc.verify_and_strip(msg.arbitration_id, data)
+            if stripped is None:
+                self.auth_failed += 1
+                spec = self.database.by_id.get(msg.arbitration_id)
+                return Decoded(spec.name, msg.arbitration_id, E2EResult.AUTH_FAILED, None)
+            data = stripped
         result = self.monitor.check(msg.arbitration_id, data, msg.is_fd, msg.is_extended_id)
         spec = None if msg.is_extended_id else self.database.by_id.get(msg.arbitration_id)
         name = spec.name if spec else f"0x{msg.arbitration_id:X}"

@@ -25,6 +25,9 @@ class E2EResult(enum.IntEnum):
     # Python side only: a datagram python-can could not unpack (firmware counts
     # these in DriverStats::rx_malformed).
     MALFORMED = 6
+    # a secured frame (SYNC, CMD_ACTUATORS) whose SecOC MAC is wrong (secoc.py; firmware:
+    # DriverStats::rx_auth_failed)
+    AUTH_FAILED = 7
 
 
 def crc16_ccitt_false(data: bytes, crc: int = 0xFFFF) -> int:

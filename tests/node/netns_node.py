@@ -29,13 +29,13 @@ SCENARIO = "fig5_mdes_0p15"
 T = 1e-3
 
 
-def start_node(*args: str) -> subprocess.Popen:
+def start_node(*args: str, bus: str = "udp") -> subprocess.Popen:
     """The native plant node on SCENARIO's compiled MJCF (in a temporary run folder)."""
     import tempfile
 
     from plant_sim.launch import READY, plant_command
     out = Path(tempfile.mkdtemp(prefix="mic-node-"))
-    p = subprocess.Popen(plant_command(SCENARIO, out, bus="udp", extra=args),
+    p = subprocess.Popen(plant_command(SCENARIO, out, bus=bus, extra=args),
                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = p.stderr.readline()          # printed once model, LCM and bus are open
     if READY not in line:
@@ -77,14 +77,30 @@ def hb_bits(v: dict) -> dict:
 
 
 def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at: tuple = (),
-         node_args: tuple = (), replay_at: tuple = ()) -> dict:
+         node_args: tuple = (), replay_at: tuple = (), secoc: bool = False, forge_at: tuple = (),
+         forger_has_key: bool = False) -> dict:
     """Lockstep: pattern commands for k < cmd_until, none after; bad frames at inject_at; a wall
-    pause of PAUSE_S after the command of each cycle in pause_at (a late controller)."""
-    node = start_node("--mode", "lockstep", "--duration", f"{cycles * T:.6f}", *node_args)
+    pause of PAUSE_S after the command of each cycle in pause_at (a late controller).
+    secoc: the node and the stand-in share a fresh SecOC key (bus "udp+secoc=KEY"). forge_at: at
+    each of these cycles a rogue node sends, before the stand-in's command, a CMD_ACTUATORS of
+    the current cycle with full torques and the E2E alive counter the real one will carry (the
+    worst case: it predicts the counter), signed with the key only when forger_has_key."""
+    import tempfile
+    bus = "udp"
+    key = None
+    if secoc:
+        from plant_sim.bus.secoc import load_key_file, write_key_file
+        kf = write_key_file(Path(tempfile.mkdtemp(prefix="mic-secoc-")) / "secoc.key")
+        key = load_key_file(kf)
+        bus = f"udp+secoc={kf}"
+    node = start_node("--mode", "lockstep", "--duration", f"{cycles * T:.6f}", *node_args, bus=bus)
     lcmc = LcmCollector()
     time.sleep(0.2)
     rec: list = []
-    s = StandIn("udp", 1 / T, True, "pattern", lockstep_timeout_s=2.0, record=rec)
+    s = StandIn(bus, 1 / T, True, "pattern", lockstep_timeout_s=2.0, record=rec)
+    from plant_sim.bus import Codec
+    forger = Codec(secoc_key=key if forger_has_key else None)
+    forged = 0
     sent_by_cycle: dict[int, list] = {}       # every frame the stand-in sent, by cycle (replays)
     bus_send, cur = s.bus.send, [0]
 
@@ -123,6 +139,11 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
             g.sendto(b"\xde\xad\xbe\xef garbage", (UDP_GROUP, UDP_PORT))
             g.close()
             injected = ["SYNC:WRONG_LENGTH", "CMD_ACTUATORS:BAD_CRC", "?:UNKNOWN_ID", "?:MALFORMED"]
+        if k in forge_at and k < cmd_until:
+            cid = forger.database.spec("CMD_ACTUATORS").frame_id
+            forger.protector.counters[cid] = s.codec.protector.counters.get(cid, 0)
+            s.bus.send(forger.encode("CMD_ACTUATORS", {"Cycle": k, **{n: 60.0 for n in CMD_SIGNALS}}))
+            forged += 1
         if k < cmd_until:
             v = pattern_command(k, s.last_nav)
             msg = s.codec.encode("CMD_ACTUATORS", {"Cycle": k, **v})
@@ -166,6 +187,7 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
             "standin": {"missed": s.missed, "stale": s.stale, "e2e": s.e2e, "wall_s": wall,
                         "cycles_per_s": cycles / wall},
             "node_rc": rc, "node": summ, "node_stderr": err, "plant_frames": plant, "replayed": replayed,
+            "forged": forged,
             "sent_cmd": {str(k): [v[n] for n in CMD_SIGNALS] for k, v in sent_cmd.items()},
             "truth": truth, "health": health}
 
@@ -221,7 +243,10 @@ if __name__ == "__main__":
             if "--pause-at" in sys.argv else ()
         replays = tuple(int(x) for x in sys.argv[sys.argv.index("--replay-at") + 1].split(",")) \
             if "--replay-at" in sys.argv else ()
-        out = loop(n, pause_at=pauses, replay_at=replays)
+        forges = tuple(int(x) for x in sys.argv[sys.argv.index("--forge-at") + 1].split(",")) \
+            if "--forge-at" in sys.argv else ()
+        out = loop(n, pause_at=pauses, replay_at=replays, secoc="--secoc" in sys.argv, forge_at=forges,
+                   forger_has_key="--forger-has-key" in sys.argv)
     elif what == "kill":
         out = kill()
     else:

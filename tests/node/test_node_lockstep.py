@@ -153,3 +153,40 @@ def test_replayed_frames_change_nothing(runs, node_netns):
     assert c["node"]["commands_applied"] == a["node"]["commands_applied"]
     _assert_same_payloads(a, c, ("SENSOR_NAV", "SENSOR_ARMS"))
     assert a["sent_cmd"] == c["sent_cmd"]
+
+
+FORGE_AT = "60,90,150,180"
+
+
+def test_rogue_without_the_key_cannot_move_the_plant(runs, node_netns):
+    """SecOC (firmware/bus/include/mic/bus/secoc.hpp): with the node and the stand-in sharing a
+    key, a rogue node that knows the DBC and even the next E2E alive counter, but not the key,
+    sends full-torque CMD_ACTUATORS for the current cycle ahead of the real one at four cycles.
+    The plant drops and counts every one (AUTH_FAILED, before the E2E check, so the real
+    sender's counter is undisturbed), and the sensor payloads are those of the run without the
+    rogue node and without SecOC (the MAC changes no physics)."""
+    a = runs[0]
+    c = node_netns("loop", "--cycles", "300", "--secoc", "--forge-at", FORGE_AT)
+    kinds = c["node"]["rejected_by_kind"]
+    # + the two bad frames the loop injects at k = 50 on secured IDs (a truncated SYNC, a CMD with a
+    # flipped bit): with SecOC they fail their MAC before the E2E check sees them
+    assert kinds.get("SYNC:WRONG_LENGTH", 0) == 0 and kinds.get("CMD_ACTUATORS:BAD_CRC", 0) == 0, kinds
+    assert c["forged"] == 4 and kinds.get("?:AUTH_FAILED", 0) == c["forged"] + 2, (c["forged"], kinds)
+    assert c["node"]["commands_applied"] == a["node"]["commands_applied"]
+    _assert_same_payloads(a, c, ("SENSOR_NAV", "SENSOR_ARMS"))
+
+
+def test_rogue_with_the_key_does_move_the_plant(runs, node_netns):
+    """The control experiment: the same forgeries signed with the key are authentic frames, so
+    the plant applies the first command of the cycle (the rogue's) and rejects the real one as
+    a repeated counter; the trajectory then differs. What stops the rogue above is the MAC, not
+    the timing of the forgery."""
+    a = runs[0]
+    c = node_netns("loop", "--cycles", "300", "--secoc", "--forge-at", FORGE_AT, "--forger-has-key")
+    kinds = c["node"]["rejected_by_kind"]
+    assert kinds.get("?:AUTH_FAILED", 0) == 2, kinds   # only the two injected bad frames of k = 50
+    assert kinds.get("CMD_ACTUATORS:REPEATED", 0) == 1 + 4, kinds   # k = 50's repeat + the 4 real ones
+    nav_a = [f["hex"] for f in sensor_frames(a, "SENSOR_NAV")]
+    nav_c = [f["hex"] for f in sensor_frames(c, "SENSOR_NAV")]
+    assert nav_a[:61] == nav_c[:61], "identical up to the first forged command (cycle 60, seen at 61)"
+    assert nav_a[61:] != nav_c[61:], "the key holder's forged commands changed nothing"

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "mic/bus/fault_driver.hpp"
+#include "mic/bus/secoc.hpp"
 #include "mic/bus/socketcan_driver.hpp"
 #include "mic/bus/udp_multicast_driver.hpp"
 
@@ -22,18 +23,53 @@ std::unique_ptr<Driver> open_plain(std::string_view requested, std::string& erro
 }  // namespace
 
 std::unique_ptr<Driver> open_driver(std::string_view requested, std::string& error) {
-  const auto plus = requested.find("+faults=");
-  if (plus == std::string_view::npos) return open_plain(requested, error);
+  // BASE[+faults=RULES][+secoc=KEYFILE], in any order: faults act on what the wire delivers,
+  // SecOC then verifies it (a flipped bit of a secured frame is an authentication failure)
+  std::string_view base = requested, faults, key;
+  bool has_faults = false, has_key = false;
+  for (std::size_t p = requested.find('+'); p != std::string_view::npos;) {
+    const std::size_t next = requested.find('+', p + 1);
+    const std::string_view part = requested.substr(p + 1, next == std::string_view::npos ? next : next - p - 1);
+    if (base.size() == requested.size()) base = requested.substr(0, p);
+    if (part.rfind("faults=", 0) == 0) {
+      faults = part.substr(7);
+      has_faults = true;
+    } else if (part.rfind("secoc=", 0) == 0) {
+      key = part.substr(6);
+      has_key = true;
+    } else {
+      error = "bus '" + std::string(requested) + "': unknown option '+" + std::string(part) +
+              "' (expected +faults=RULES or +secoc=KEYFILE)";
+      return nullptr;
+    }
+    p = next;
+  }
+  std::unique_ptr<SecOc> secoc;
+  if (has_key) {
+    if (key.empty()) {
+      error = "bus '" + std::string(requested) + "': +secoc= needs a key file";
+      return nullptr;
+    }
+    secoc = std::make_unique<SecOc>();
+    if (std::string e = secoc->load_key_file(std::string(key)); !e.empty()) {
+      error = e;
+      return nullptr;
+    }
+  }
   std::array<FaultRule, kMaxFaultRules> rules{};
   int n = 0;
   std::uint64_t seed = 1;
-  if (std::string e = parse_fault_spec(requested.substr(plus + 8), rules, n, seed); !e.empty()) {
-    error = "bus '" + std::string(requested) + "': " + e;
-    return nullptr;
+  if (has_faults) {
+    if (std::string e = parse_fault_spec(faults, rules, n, seed); !e.empty()) {
+      error = "bus '" + std::string(requested) + "': " + e;
+      return nullptr;
+    }
   }
-  auto inner = open_plain(requested.substr(0, plus), error);
-  if (!inner) return nullptr;
-  return std::make_unique<FaultDriver>(std::move(inner), rules, n, seed);
+  auto drv = open_plain(base, error);
+  if (!drv) return nullptr;
+  if (has_faults) drv = std::make_unique<FaultDriver>(std::move(drv), rules, n, seed);
+  if (secoc) drv = std::make_unique<SecOcDriver>(std::move(drv), std::move(secoc));
+  return drv;
 }
 
 namespace {

@@ -17,7 +17,7 @@ Frame make_sync(E2EProtector& p, std::uint32_t cycle) {
   m.mode = 1;
   m.cycle = cycle;
   m.period_s = mic_sync_period_s_encode(0.001);
-  EXPECT_EQ(mic_sync_pack(f.data.data(), &m, f.data.size()), 12);
+  EXPECT_EQ(mic_sync_pack(f.data.data(), &m, f.data.size()), can::db::sync::kLength);
   EXPECT_TRUE(p.protect(f));
   return f;
 }

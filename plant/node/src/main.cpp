@@ -416,6 +416,8 @@ int main(int argc, char** argv) {
   if (c.stale_commands)
     kinds += std::string(kinds.empty() ? "" : ", ") + "\"CMD_ACTUATORS:STALE_CYCLE\": " + std::to_string(c.stale_commands);
   if (ds.rx_malformed) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:MALFORMED\": " + std::to_string(ds.rx_malformed);
+  if (ds.rx_auth_failed)
+    kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:AUTH_FAILED\": " + std::to_string(ds.rx_auth_failed);
   const double cpu_per_sync_ms =
       c.syncs && cpu_first_sync >= 0 ? static_cast<double>(thread_cpu_ns() - cpu_first_sync) * 1e-6 / static_cast<double>(c.syncs) : 0.0;
   rusage ru{};

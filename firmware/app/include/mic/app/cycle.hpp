@@ -402,6 +402,7 @@ class ControlCycle {
     tt.e2e_length_errors_total = static_cast<std::int64_t>(rx_.total(E2EResult::kWrongLength));
     tt.unknown_id_total = static_cast<std::int64_t>(rx_.total(E2EResult::kUnknownId));
     tt.bus_malformed_total = static_cast<std::int64_t>(bus_.stats().rx_malformed);
+    tt.bus_auth_failed_total = static_cast<std::int64_t>(bus_.stats().rx_auth_failed);
     tt.bus_unsupported_total = static_cast<std::int64_t>(bus_.stats().rx_unsupported);
     tt.telemetry_overflows_total = static_cast<std::int64_t>(in.telemetry_overflows);
   }

@@ -56,7 +56,8 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                "\"deadline_share_met\": %.6f, "
                "\"e2e\": {\"ok\": %llu, \"bad_crc\": %llu, \"repeated\": %llu, \"skipped\": %llu, \"wrong_length\": %llu, "
                "\"unknown_id\": %llu}, "
-               "\"garbage\": {\"bad_envelope\": %llu, \"unsupported\": %llu, \"wrong_length\": %llu, \"unknown_id\": %llu}, "
+               "\"garbage\": {\"bad_envelope\": %llu, \"unsupported\": %llu, \"wrong_length\": %llu, \"unknown_id\": %llu, "
+               "\"auth_failed\": %llu}, "
                "\"saturated_sensor_frames\": %llu, \"foreign_frames\": %llu, \"tx_errors\": %llu, \"rx_errors\": %llu, "
                "\"recoveries\": %llu, \"heartbeats_sent\": %llu, \"plant_heartbeats\": %llu, \"plant_lost\": %s, "
                "\"final_mode\": \"%s\", \"final_reason\": \"%s\", \"final_error_m\": [%.6g, %.6g], \"final_error_norm_m\": %.6g, "
@@ -73,7 +74,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
                u(c.bus_stats().rx_malformed), u(c.bus_stats().rx_unsupported),
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
-               u(n.saturated_frames), u(n.foreign_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries),
+               u(c.bus_stats().rx_auth_failed), u(n.saturated_frames), u(n.foreign_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries),
                u(n.heartbeats_sent), u(n.plant_heartbeats), c.peer_lost(final_t_s) ? "true" : "false",
                to_string(o.mode), to_string(o.mode_reason), ex, ey, std::hypot(ex, ey),
                c.lateness().quantile_us(0.5), c.lateness().quantile_us(0.99), static_cast<double>(c.lateness().max_ns()) / 1e3,

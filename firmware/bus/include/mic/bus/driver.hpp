@@ -47,6 +47,7 @@ struct DriverStats {
   std::uint64_t rx_own = 0;          ///< own transmissions seen on the wire and dropped
   std::uint64_t rx_unsupported = 0;  ///< remote / error frames, dropped
   std::uint64_t rx_errors = 0;       ///< failed OS receive calls
+  std::uint64_t rx_auth_failed = 0;  ///< secured frames with a wrong MAC or length (SecOcDriver), dropped
 };
 
 /// Absolute deadline meaning "do not wait".

@@ -5,6 +5,9 @@
 //   "" or "auto"                       -> "vcan0" if that interface exists, else "udp"
 //   any of these + "+faults=RULES"     -> that driver inside a FaultDriver (fault_driver.hpp):
 //                                         per-ID loss, bursts, delay, duplicates, bit flips
+//   any of these + "+secoc=KEYFILE"    -> inside a SecOcDriver (secoc.hpp): SYNC and CMD_ACTUATORS
+//                                         signed on send, verified on receive (AES-128-CMAC)
+//   both may be given, in any order; the faults act first on reception, SecOC verifies after
 // Start-up only (allocates the driver). Returns nullptr and a message in
 // `error` (naming the spec and the OS error) when it cannot open.
 #pragma once

@@ -222,8 +222,8 @@ class PlantNode {
   /// the next frame.
   std::int64_t tick(std::int64_t now) noexcept {
     const bool ending = final_wait_ns_ != 0;
-    if (bus_.stats().rx_malformed != malformed_seen_) {  // garbage on the wire: an E2E-level error
-      malformed_seen_ = bus_.stats().rx_malformed;
+    if (bus_.stats().rx_malformed + bus_.stats().rx_auth_failed != malformed_seen_) {  // garbage or forgery
+      malformed_seen_ = bus_.stats().rx_malformed + bus_.stats().rx_auth_failed;  // on the wire: an E2E-level error
       e2e_flag_ = true;
     }
     if (!ending && last_sync_ns_ != 0 && now - last_sync_ns_ >= kSyncMissingNs) {
@@ -293,7 +293,8 @@ class PlantNode {
 
   /// Everything rejected: E2E checks by kind, stale cycles, and what the driver could not decode.
   std::uint64_t rejected() const noexcept {
-    return monitor_.total_rejected() + bus_.stats().rx_malformed + c_.stale_syncs + c_.stale_commands;
+    return monitor_.total_rejected() + bus_.stats().rx_malformed + bus_.stats().rx_auth_failed + c_.stale_syncs +
+           c_.stale_commands;
   }
 
  private:
