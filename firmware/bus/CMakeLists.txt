@@ -20,6 +20,10 @@ target_link_libraries(mic_bus_probe PRIVATE mic_bus mic_warnings)
 add_executable(mic_bus_logger tools/mic_bus_logger.cpp)
 target_link_libraries(mic_bus_logger PRIVATE mic_bus mic_warnings)
 
+# mic_secoc_bench: SecOC sign / verify cost per frame (make bench section 5).
+add_executable(mic_secoc_bench tools/mic_secoc_bench.cpp)
+target_link_libraries(mic_secoc_bench PRIVATE mic_bus mic_warnings)
+
 # mic_bus_pingpong: round-trip latency of one frame between two processes.
 add_executable(mic_bus_pingpong tools/mic_bus_pingpong.cpp)
 target_link_libraries(mic_bus_pingpong PRIVATE mic_bus mic_warnings)

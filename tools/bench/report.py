@@ -241,7 +241,21 @@ def section5(d: Path, out: Path) -> list[str]:
                 "Method: worst-case stuffing (tools/bench/busload.py docstring: ISO 11898-1 frame layout, "
                 "conservative at the phase boundaries); WCRT by the revised analysis of Davis, Burns, Bril, "
                 "Lukkien 2007 (Tindell 1994 column for comparison); queuing jitter "
-                + (", ".join(f"{f['name']} {f['J_us']:g} us" for f in bl["frames"] if f["J_us"]) or "0 for every frame") + "."]
+                + (", ".join(f"{f['name']} {f['J_us']:g} us" for f in bl["frames"] if f["J_us"]) or "0 for every frame") + ".",
+                ""] + _secoc_lines(d)
+
+
+def _secoc_lines(d: Path) -> list[str]:
+    """SecOC's cost beside the bus figures: its 8-byte MACs are in the DBC lengths above."""
+    r, why = _load(d, "secoc.json")
+    if r is None:
+        return [f"SecOC cost per frame: not measured: {why}"]
+    ins = r.get("instructions_per_sign_and_verify")
+    return [f"SecOC (SYNC 12 -> 20 bytes, CMD_ACTUATORS 32 -> 48 with the MAC; the table above includes them): "
+            f"sign median {r['sign_ns']['median']:.0f} ns (p99 {r['sign_ns']['p99']:.0f}), verify median "
+            f"{r['verify_ns']['median']:.0f} ns (p99 {r['verify_ns']['p99']:.0f}) per frame over {r['frames']} frames"
+            + (f"; {ins:.0f} instructions per sign + verify (callgrind)" if ins else "")
+            + f" (`{r['command']}`). Per control cycle each node signs or verifies two frames."]
 
 
 def section6(d: Path, out: Path) -> list[str]:

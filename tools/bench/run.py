@@ -85,6 +85,19 @@ def main(argv=None) -> int:
         print(bl.markdown(res), end="")
     failed["busload"] = _step("5 bus load and WCRT (busload.py)", busload)
 
+    # 5b. SecOC per frame: wall time of sign / verify, and instructions (callgrind)
+    def secoc():
+        exe = a.build_dir / "bus" / "mic_secoc_bench"
+        p = subprocess.run([str(exe), "100000"], capture_output=True, text=True, timeout=300, check=True)
+        res = dict(command=f"{exe} 100000", **json.loads(p.stdout))
+        from tools.bench import instructions as ins
+        if ins.valgrind_missing() is None:
+            res["instructions_per_sign_and_verify"] = ins.per_step(
+                lambda n: [str(exe), str(n), "--no-timing"], 1000, 3000)["per_step"]
+        _write(out, "secoc.json", res)
+        print(f"bench: SecOC sign median {res['sign_ns']['median']} ns, verify {res['verify_ns']['median']} ns")
+    failed["secoc"] = _step("5 SecOC cost per frame (mic_secoc_bench)", secoc)
+
     from tools.bench import loop
     rt = {}
 
@@ -239,7 +252,7 @@ def main(argv=None) -> int:
                      "pinocchio": ["pinocchio.json"], "physics": ["physics.json"], "scaling": ["scaling.json"],
                      "realtime": ["lateness.json", "bus_latency.json"], "pingpong": ["pingpong.json"],
                      "lockstep": ["lockstep.json"], "plant_rt": ["plant_rt.json"], "vcan": ["vcan.json"],
-                     "instructions": ["instructions.json"]}[k]
+                     "instructions": ["instructions.json"], "secoc": ["secoc.json"]}[k]
             for f in files:   # a file this run already wrote before the failure stays
                 if not (out / f).exists() or (out / f).stat().st_mtime < t_start:
                     _write(out, f, _not(f"the bench step failed: {why}"))
