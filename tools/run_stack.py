@@ -235,6 +235,8 @@ def cleanup_failed_start(run_dir: Path, created: bool) -> None:
     """After a failed run: the namespace is gone, so its netns.pid is stale (removed); a folder
     this run created and left empty is removed too."""
     (run_dir / "netns.pid").unlink(missing_ok=True)
+    if created and run_dir.is_dir() and [p.name for p in run_dir.iterdir()] == ["secoc.key"]:
+        (run_dir / "secoc.key").unlink()       # the run's key, written before the start failed
     if created and run_dir.is_dir() and not any(run_dir.iterdir()):
         run_dir.rmdir()
 
@@ -282,12 +284,6 @@ def inside(a) -> int:
     bus = a.bus
     # the nodes' bus: with --faults, their drivers inject faults on reception (the logger's does not)
     node_bus = f"{bus}+faults={a.faults}" if a.faults else bus
-    # SecOC (firmware/bus/include/mic/bus/secoc.hpp): a fresh 128-bit key per run, mode 0600 in
-    # the run folder, given to both nodes; SYNC and CMD_ACTUATORS are then signed and verified,
-    # so a node on the bus without the key cannot steer the plant (--no-secoc: unauthenticated)
-    if not a.no_secoc:
-        from plant_sim.bus.secoc import write_key_file
-        node_bus += f"+secoc={write_key_file(run_dir / 'secoc.key')}"
     if is_virtual(bus):
         if not _has_interface(bus):
             r = subprocess.run(f"ip link add dev {bus} type vcan && ip link set {bus} mtu 72 up",
@@ -322,6 +318,12 @@ def inside(a) -> int:
         if not exe.exists():
             die(f"controller {exe} not found (make build; or CONTROLLER=standin for the Python stand-in)")
         ctl = [str(exe)]
+    # SecOC (firmware/bus/include/mic/bus/secoc.hpp): a fresh 128-bit key per run, mode 0600 in
+    # the run folder, given to both nodes; SYNC and CMD_ACTUATORS are then signed and verified,
+    # so a node on the bus without the key cannot steer the plant (--no-secoc: unauthenticated)
+    if not a.no_secoc:
+        from plant_sim.bus.secoc import write_key_file
+        node_bus += f"+secoc={write_key_file(run_dir / 'secoc.key')}"
     ctl += ["--scenario", str(scen_path), "--bus", node_bus, "--mode", a.mode, "--duration", str(duration),
             "--lcm-url", LCM_URL]
     if a.lockstep_timeout_s is not None:

@@ -126,12 +126,20 @@ def test_telemetry_one_status_per_cycle(runs):
 
 def test_lockstep_runs_are_deterministic(runs):
     """DESIGN section 2: lockstep is deterministic - two runs give identical payload sequences
-    for every CAN ID."""
+    for every CAN ID. Each run has its own SecOC key, so SYNC and CMD_ACTUATORS differ in their
+    MAC field: every MAC must be the right one under its run's key (RUN_DIR/secoc.key), and the
+    payloads are compared with it zeroed (secoc.verify_and_strip)."""
+    from plant_sim.bus import load_database
+    from plant_sim.bus.secoc import SecOc, load_key_file
+    db = load_database()
     per_id = []
     for r in runs:
+        sec = SecOc(db, load_key_file(r / "secoc.key"))
         d = defaultdict(list)
         for ident, data in _frames(r / "bus.log"):
-            d[ident].append(data)
+            stripped = sec.verify_and_strip(ident, bytes.fromhex(data) if isinstance(data, str) else bytes(data))
+            assert stripped is not None, f"{r.name}: ID 0x{ident:03X} frame {len(d[ident])}: wrong SecOC MAC"
+            d[ident].append(stripped)
         per_id.append(d)
     assert set(per_id[0]) == set(per_id[1])
     for ident in per_id[0]:

@@ -47,7 +47,9 @@ class LoopCheck:
     violations: list[str] = field(default_factory=list)
 
 
-def check_capture(frames: list[tuple], db) -> LoopCheck:
+def check_capture(frames: list[tuple], db, secoc=None) -> LoopCheck:
+    """secoc: the run's plant_sim.bus.secoc.SecOc (its key): SYNC and CMD_ACTUATORS must carry
+    the right MAC, and their E2E CRC is checked with the MAC field zeroed (as it was protected)."""
     r = LoopCheck(frames=len(frames))
     v = r.violations
     by_id = {m.frame_id: m for m in db.messages}
@@ -71,6 +73,12 @@ def check_capture(frames: list[tuple], db) -> LoopCheck:
         if len(data) != m.length:
             v.append(f"{where}: {len(data)} bytes, {m.name} has {m.length}")
             continue
+        if secoc is not None and ident in secoc.offsets:
+            stripped = secoc.verify_and_strip(ident, bytes(data))
+            if stripped is None:
+                v.append(f"{where}: {m.name}: wrong SecOC MAC")
+                continue
+            data = stripped
         data_id = m.dbc.attributes["E2EDataID"].value
         crc = int.from_bytes(data[0:2], "little")
         if crc != e2e_crc(data, data_id):

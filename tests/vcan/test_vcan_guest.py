@@ -372,7 +372,7 @@ def test_loop_both_processes_exit_0_and_controller_runs(loop, request):
     assert loop["info"]["bus"] == "vcan0" and loop["info"]["mode"] == "lockstep"
     n = round(LOOP_DURATION_S / 1e-3)
     c = _summary_json(loop["run"] / "controller.log")
-    assert c["bus"] == "socketcan:vcan0" and c["cycles"] == n, c
+    assert c["bus"] == "socketcan:vcan0+secoc" and c["cycles"] == n, c
     assert c["final_mode"] == "run" and c["sensor_timeouts"] == 0 and c["stale_frames"] == 0, c
     assert all(v == 0 for k, v in c["e2e"].items() if k != "ok"), c["e2e"]
     assert c["tx_errors"] == 0 and c["rx_errors"] == 0 and c["foreign_frames"] == 0, c
@@ -420,7 +420,11 @@ def test_loop_capture_obeys_e2e_cycle_and_canfd_rules(loop, request):
     """The captured traffic obeys the DBC's rules (tests/vcan/loop_check.py): CAN FD + BRS, DBC
     lengths, E2E CRC, per-ID alive counter +1, SYNC cycles +1 from 0, every sensor/command frame
     answers the latest SYNC, one complete set per cycle, lockstep sample times, monotonic stamps."""
-    r = lc.check_capture(loop["frames"], _db())
+    from plant_sim.bus import load_database
+    from plant_sim.bus.secoc import SecOc, load_key_file
+    key = loop["run"] / "secoc.key"          # run_stack's per-run SecOC key
+    assert key.exists(), "the run was not authenticated (run_stack gives every run a SecOC key)"
+    r = lc.check_capture(loop["frames"], _db(), SecOc(load_database(), load_key_file(key)))
     assert r.violations == [], "\n".join(r.violations)
     n = round(LOOP_DURATION_S / 1e-3)
     assert r.cycles == n and r.complete_cycles == n, (r.cycles, r.complete_cycles)

@@ -433,8 +433,9 @@ int main(int argc, char** argv) {
       "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
       "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, \"idle_steps\": %llu, "
       "\"realtime_setup\": \"%s\", \"telemetry_published\": %llu, \"telemetry_dropped\": %llu, "
-      "\"telemetry_errors\": %llu}\n",
-      esc(scenario).c_str(), esc(o.model).c_str(), o.lockstep ? "lockstep" : "realtime", esc(bus_spec).c_str(),
+      "\"telemetry_errors\": %llu, \"secoc\": %s, \"driver\": \"%s\"}\n",
+      esc(scenario).c_str(), esc(o.model).c_str(), o.lockstep ? "lockstep" : "realtime",
+      esc(bus_spec.substr(0, bus_spec.find('+'))).c_str(),  // the transport; its options below
       node->finished() ? "true" : "false", node->t_s(), wall_s, static_cast<unsigned long long>(c.syncs),
       c.syncs ? static_cast<long long>(node->last_cycle()) : -1LL, static_cast<unsigned long long>(c.commands_applied),
       static_cast<unsigned long long>(c.command_cycle_mismatch), static_cast<unsigned long long>(c.frames_rx),
@@ -448,7 +449,8 @@ int main(int argc, char** argv) {
       o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(), static_cast<unsigned long long>(c.idle_steps),
       esc(rt).c_str(), static_cast<unsigned long long>(telemetry->published()),
       static_cast<unsigned long long>(c.truth_dropped + c.health_dropped),
-      static_cast<unsigned long long>(telemetry->errors()));
+      static_cast<unsigned long long>(telemetry->errors()), bus_spec.find("+secoc=") != std::string::npos ? "true" : "false",
+      esc(bus->name()).c_str());
   std::fflush(stdout);
   mj_deleteData(d);
   mj_deleteModel(m);
