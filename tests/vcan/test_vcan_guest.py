@@ -441,13 +441,14 @@ def test_loop_bus_logger_agrees_with_candump(loop):
     """Two independent captures of one bus: the project's bus logger (mic_bus_logger -> bus.log)
     holds exactly candump's frames, same order, same bytes. Timestamps: candump's is the kernel's
     (SO_TIMESTAMP); the logger stamps the wall time when its receive returns, so each of its
-    stamps is at or after candump's, and within 1 s of it (one virtual CPU shared by both nodes,
-    the loggers and candump: a scheduling stall of 100 ms was seen on a loaded host)."""
+    stamps is at or after candump's, and within 5 s of it (one virtual CPU shared by both nodes,
+    the loggers and candump: scheduling stalls of 100 ms, and on 2026-12-16 of 1.2 s, were seen on
+    a loaded host; the bound only ties a stamp to its frame, latency is the bench's)."""
     logged = lc.parse_bus_log((loop["run"] / "bus.log").read_text())
     dumped = [(ts, ident, data) for ts, ident, _, _, _, data in loop["frames"]]
     assert len(logged) == len(dumped), f"bus.log {len(logged)} frames, candump {len(dumped)}"
     for i, (a, b) in enumerate(zip(logged, dumped)):
-        assert a[1:] == b[1:] and -2e-6 < a[0] - b[0] < 1.0, f"frame {i}: bus.log {a}, candump {b}"
+        assert a[1:] == b[1:] and -2e-6 < a[0] - b[0] < 5.0, f"frame {i}: bus.log {a}, candump {b}"
 
 
 def test_run_stack_sees_only_its_own_namespaces_interfaces(guest):
