@@ -73,8 +73,10 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     std::string base_name = *s;  // as plant_sim/scenario.py: ".toml" may be omitted
     if (base_name.size() < 5 || base_name.compare(base_name.size() - 5, 5, ".toml") != 0) base_name += ".toml";
     const fs::path base_path = fs::path(base_name).is_absolute() ? fs::path(base_name) : path.parent_path() / base_name;
-    if (!fs::exists(base_path)) {
-      err = path.string() + ": key 'extends': no such file " + base_path.string();
+    std::error_code fs_ec;  // the non-throwing overload: a name too long for the OS is an error, not a throw
+    if (!fs::exists(base_path, fs_ec)) {
+      err = path.string() + ": key 'extends': " + (fs_ec ? "cannot use " + base_path.string() + ": " + fs_ec.message()
+                                                         : "no such file " + base_path.string());
       return false;
     }
     toml::table base;
@@ -485,9 +487,10 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
 }  // namespace
 
 ScenarioResult load_scenario(const std::string& path) {
-  if (!fs::exists(path)) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
     ScenarioResult r;
-    r.error = path + ": scenario file not found";
+    r.error = path + (ec ? ": cannot use the scenario path: " + ec.message() : ": scenario file not found");
     return r;
   }
   return load_scenario_impl(path, nullptr);
