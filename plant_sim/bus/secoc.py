@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import hmac
 import os
 import stat
@@ -22,7 +23,9 @@ class SecOcError(ValueError):
     pass
 
 
+@functools.lru_cache(maxsize=1)
 def _libcrypto():
+    """libcrypto, loaded and typed once (cmac_aes128 runs for every secured frame)."""
     for name in ("libcrypto.so.3", ctypes.util.find_library("crypto")):
         if name:
             try:

@@ -131,7 +131,6 @@ Status SecOcDriver::send(const Frame& frame) noexcept {
   if (SecOc::mac_offset(frame.id) < 0) return inner_->send(frame);
   Frame f = frame;
   if (!secoc_->sign(f)) return inner_->send(frame);  // wrong length: the receivers' E2E rejects it
-  ++signed_;
   return inner_->send(f);
 }
 

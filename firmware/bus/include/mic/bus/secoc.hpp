@@ -73,7 +73,6 @@ class SecOcDriver final : public Driver {
   std::unique_ptr<SecOc> secoc_;
   std::string name_;
   std::uint64_t auth_failed_ = 0;
-  std::uint64_t signed_ = 0;
   mutable DriverStats stats_{};
 };
 
