@@ -21,6 +21,7 @@ per channel (count, mean rate, cycle gaps) and optionally saves the arrays.
 from __future__ import annotations
 
 import argparse
+import struct
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,7 +95,7 @@ def read(path, channels: list[str] | None = None, strict: bool = False) -> Log:
             if cls is None:
                 raise ValueError("no mic_lcm type has this fingerprint")
             msg = cls.decode(ev.data)
-        except ValueError as e:
+        except (ValueError, struct.error) as e:   # struct.error: a payload cut short of its type's size
             if strict:
                 raise ValueError(f"{path}: event {ev.eventnum} on channel {ch!r} does not decode: {e}") from None
             log.undecodable[ch] = log.undecodable.get(ch, 0) + 1

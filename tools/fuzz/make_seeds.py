@@ -45,6 +45,39 @@ def main() -> None:
     for name in ("base", "fig4_mdes_1"):
         write("fuzz_scenario", name, (ROOT / "scenarios" / f"{name}.toml").read_bytes())
     write("fuzz_scenario", "extends", b'extends = "base"\n[controller]\ndesired_mass_kg = 0.5\n')
+    lcmlog_seeds()
+
+
+def lcmlog_seeds() -> None:
+    """fuzz_lcmlog: LCM logs written by liblcm's own EventLog (the format lcm-logger writes),
+    with one sample message per telemetry channel of lcm_types/channels.txt (needs the
+    generated Python types: make build), an unlisted channel of a known type, an event of
+    unknown fingerprint, and a log cut mid-event."""
+    import tempfile
+
+    import lcm
+
+    from tools import telemetry_types as tt
+
+    chans = tt.channels()
+
+    def log_bytes(events) -> bytes:
+        with tempfile.TemporaryDirectory() as d:
+            path = Path(d) / "seed.lcmlog"
+            log = lcm.EventLog(str(path), "w", overwrite=True)
+            for utime, ch, data in events:
+                log.write_event(utime, ch, data)
+            log.close()
+            return path.read_bytes()
+
+    every = [(1000 + 1000 * i, ch, tt.sample_message(cls, i).encode()) for i, (ch, cls) in enumerate(chans.items())]
+    write("fuzz_lcmlog", "every_channel", log_bytes(every))
+    first_ch, first_cls = next(iter(chans.items()))
+    write("fuzz_lcmlog", "unlisted_and_unknown", log_bytes([
+        (1000, first_ch + "_COPY", first_cls().encode()),
+        (2000, "NOT_OURS", b"\x01\x02\x03\x04\x05\x06\x07\x08payload")]))
+    whole = log_bytes(every[:2])
+    write("fuzz_lcmlog", "truncated", whole[:len(whole) - 5])
 
 
 if __name__ == "__main__":
