@@ -115,9 +115,10 @@ fuzz: setup  ## libFuzzer/atheris campaign, 1e7 runs per target (FUZZ_RUNS=, FUZ
 # Bus faults (tools/faults.py): fig4_mdes_1 in lockstep under each fault (loss, bursts, reorder,
 # duplicates, bit flips, injected by the nodes' FaultDriver) against the clean run -> runs/faults/report.md
 FAULT_SECONDS ?= 8
-faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.faults --seconds $(FAULT_SECONDS) \
-	  $(if $(FAULT_CASES),--only $(FAULT_CASES))
+faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b, BUS=vcan0: in UML, FAULT_OUT=)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan%,$(BUS)),bash tools/vcan/with-vcan.sh) \
+	  $(PY) -m tools.faults --seconds $(FAULT_SECONDS) $(if $(BUS),--bus $(BUS)) \
+	  $(if $(FAULT_CASES),--only $(FAULT_CASES)) $(if $(FAULT_OUT),--out $(FAULT_OUT))
 
 # Soak (tools/soak.py): SOAK_SECONDS of real time at 1 kHz with telemetry; pass = 0 messages lost
 # (logger against both publishers), no RSS growth, no fd leak (each process, /proc every 10 s)

@@ -1,9 +1,11 @@
 """`make faults`: fig4_mdes_1 in lockstep under each bus fault, against the clean run.
 
     python -m tools.faults [--seconds 8] [--scenario fig4_mdes_1] [--out runs/faults] [--only NAME,...]
+                           [--bus udp|vcan0]
 
 Each case is one `tools/run_stack.py --mode lockstep --faults RULES` run (udp in the stack's
-network namespace; the faults are injected in both nodes' receive path by the FaultDriver,
+network namespace, or SocketCAN vcan0: `make faults BUS=vcan0` runs the whole campaign inside the
+user-mode-Linux guest of tools/vcan/with-vcan.sh where the host kernel has no vcan; the faults are injected in both nodes' receive path by the FaultDriver,
 firmware/bus/include/mic/bus/fault_driver.hpp, seeded, so every case is reproducible). Rules name
 DBC messages (SENSOR_NAV, CMD_ACTUATORS, ...): their IDs come from firmware/can/mic.dbc.
 
@@ -125,8 +127,9 @@ def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str,
     return res
 
 
-def markdown(rows: list[dict], seconds: float, scenario: str) -> str:
-    L = [f"# Bus faults: {scenario}, {seconds:g} s lockstep per case (seed {SEED})", "",
+def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp") -> str:
+    where = "udp multicast in the stack's network namespace" if bus == "udp" else f"SocketCAN {bus}"
+    L = [f"# Bus faults: {scenario}, {seconds:g} s lockstep per case (seed {SEED}), on {where}", "",
          "Faults are injected on reception in both nodes (FaultDriver); the bus log holds the wire. "
          "error ratio = RMS |object error| / the clean run's. Targets: 1 % sensor loss -> ratio <= 2, "
          "no safe; 100 ms sensor burst -> hold, then safe, then recovery (reset, run).", "",
@@ -167,6 +170,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="fig4_mdes_1")
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "faults")
     ap.add_argument("--only", default=None, help="comma-separated case names (clean is always run)")
+    ap.add_argument("--bus", default="udp", help="udp (default) or a SocketCAN vcan interface (vcan0)")
     a = ap.parse_args(argv)
     ids, modes = dbc_ids(), tt.node_states()
     cases = CASES if not a.only else [c for c in CASES if c[0] == "clean" or c[0] in a.only.split(",")]
@@ -177,7 +181,7 @@ def main(argv=None) -> int:
         run_dir = a.out / name
         try:
             info = loop.run_stack("lockstep", a.scenario, a.seconds, run_dir, faults=spec or None,
-                                  lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, timeout_s=300 + 20 * a.seconds)
+                                  lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, timeout_s=300 + 60 * a.seconds, bus=a.bus)
         except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
             rows.append(dict(case=name, expected=expected, crashed=True, hold_entries=0, safe_entries=0,
                              final_mode=None, final_reason=str(e)[:200], sensor_timeouts=None, stale_frames=None))
@@ -195,7 +199,7 @@ def main(argv=None) -> int:
               f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}", flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
-    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario))
+    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus))
     print(f"faults: {a.out / 'report.md'}")
     return 1 if any(r.get("crashed") for r in rows) else 0
 

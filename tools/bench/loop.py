@@ -231,13 +231,14 @@ def run_pingpong(exe: Path, count: int = 20000, priority: int | None = 80, timeo
 
 def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeout_s: float | None = None,
               rate_hz: float | None = None, faults: str | None = None,
-              lockstep_timeout_s: float | None = None) -> dict:
-    """One ``tools/run_stack.py`` run (no plots); returns run.json plus the wall time of the call."""
+              lockstep_timeout_s: float | None = None, bus: str = "udp") -> dict:
+    """One ``tools/run_stack.py`` run (no plots) on ``bus`` (udp, or vcan0 where the kernel has
+    vcan: the UML guest of tools/vcan/with-vcan.sh); returns run.json plus the wall time of the call."""
     import subprocess
     import time
     py = REPO / ".venv" / "bin" / "python"
     cmd = [str(py if py.exists() else sys.executable), "-m", "tools.run_stack", "--scenario", scenario,
-           "--mode", mode, "--duration", f"{duration_s:g}", "--bus", "udp", "--run-dir", str(run_dir), "--no-plots"]
+           "--mode", mode, "--duration", f"{duration_s:g}", "--bus", bus, "--run-dir", str(run_dir), "--no-plots"]
     if rate_hz is not None:
         cmd += ["--rate-hz", f"{rate_hz:g}"]
     if faults:
