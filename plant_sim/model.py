@@ -61,15 +61,17 @@ def _inertia(izz: float) -> str:
 def object_inertial(scn: Scenario) -> tuple[float, tuple[float, float], float]:
     """Mass, CM (object body frame: origin at grasp 1, x along the object) and izz about that
     CM of the object including its internal momentum source (a point mass m_s at r_s from the
-    object CM, Eq. 14b). L_s is not a mass property: in plane motion omega x L_s = 0, so it
+    object CM, Eq. 14b), with the plant's model error (plant_truth) applied. L_s is not a mass property: in plane motion omega x L_s = 0, so it
     only adds a constant to the angular momentum (accounted for by the plant)."""
     o = scn.object
     ms = o.momentum_source
+    tr = scn.plant_truth
+    mo, io = o.mass_kg * tr.object_mass_scale, o.inertia_kgm2 * tr.object_inertia_scale
     c1 = (o.grasp_offset_m[0], 0.0)
     c2 = (o.grasp_offset_m[0] + ms.offset_m[0], ms.offset_m[1])
-    m = o.mass_kg + ms.mass_kg
-    cm = ((o.mass_kg * c1[0] + ms.mass_kg * c2[0]) / m, (o.mass_kg * c1[1] + ms.mass_kg * c2[1]) / m)
-    izz = (o.inertia_kgm2 + o.mass_kg * ((c1[0] - cm[0]) ** 2 + (c1[1] - cm[1]) ** 2)
+    m = mo + ms.mass_kg
+    cm = ((mo * c1[0] + ms.mass_kg * c2[0]) / m, (mo * c1[1] + ms.mass_kg * c2[1]) / m)
+    izz = (io + mo * ((c1[0] - cm[0]) ** 2 + (c1[1] - cm[1]) ** 2)
            + ms.mass_kg * ((c2[0] - cm[0]) ** 2 + (c2[1] - cm[1]) ** 2))
     return m, cm, izz
 
@@ -97,12 +99,15 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
     w('      <joint name="base_x" type="slide" axis="1 0 0" pos="0 0 0"/>')
     w('      <joint name="base_y" type="slide" axis="0 1 0" pos="0 0 0"/>')
     w('      <joint name="base_psi" type="hinge" axis="0 0 1" pos="0 0 0"/>')
-    w(f'      <inertial pos="0 0 0" mass="{_f(b.mass_kg)}" diaginertia="{_inertia(b.inertia_kgm2)}"/>')
+    tr = scn.plant_truth            # model error: the plant's masses and inertias, the model's geometry
+    w(f'      <inertial pos="0 0 0" mass="{_f(b.mass_kg * tr.base_mass_scale)}" '
+      f'diaginertia="{_inertia(b.inertia_kgm2 * tr.base_inertia_scale)}"/>')
     w('      <geom type="box" size="0.5 0.5 0.05"/>')
     w('      <site name="base_cm" pos="0 0 0"/>')
     dp = scn.disturbance.base.point_body_m
     w(f'      <site name="base_disturbance" pos="{_v(dp[0], dp[1], 0)}"/>')
     off = scn.derived.rcc_offset_link_m
+    j = 0                           # joint index over all appendages (plant_truth's order)
     for ap in scn.appendages:
         mx, my = ap.mount_body_m
         ind = "      "
@@ -113,8 +118,9 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
             bn = f"{ap.name}_link{i + 1}"
             w(f'{ind}<body name="{bn}" pos="{pos}">')
             w(f'{ind}  <joint name="{ap.name}_joint{i + 1}" type="hinge" axis="0 0 1" pos="0 0 0"/>')
-            w(f'{ind}  <inertial pos="{_v(r, 0, 0)}" mass="{_f(ap.link_mass_kg[i])}" '
-              f'diaginertia="{_inertia(ap.link_inertia_kgm2[i])}"/>')
+            w(f'{ind}  <inertial pos="{_v(r, 0, 0)}" mass="{_f(ap.link_mass_kg[i] * tr.link_mass_scale[j])}" '
+              f'diaginertia="{_inertia(ap.link_inertia_kgm2[i] * tr.link_inertia_scale[j])}"/>')
+            j += 1
             w(f'{ind}  <geom type="capsule" fromto="0 0 0 {_v(r + l, 0, 0)}" size="0.03"/>')
             w(f'{ind}  <site name="{ap.name}_joint{i + 1}" pos="0 0 0"/>')
             closers.append(f"{ind}</body>")

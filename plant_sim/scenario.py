@@ -166,6 +166,14 @@ SCHEMA: dict[str, Any] = {
         command_timeout_s=Key("float", rule=">0"),
         seed=Key("int", rule=">=0"),
     ),
+    "plant_truth": _t(
+        base_mass_scale=Key("float", rule=">0", doc="plant base mass / base.mass_kg"),
+        base_inertia_scale=Key("float", rule=">0", doc="plant base inertia / base.inertia_kgm2"),
+        link_mass_scale=Key("float", "joints", ">0", doc="plant link mass / link_mass_kg, per joint in appendage order"),
+        link_inertia_scale=Key("float", "joints", ">0", doc="plant link inertia / link_inertia_kgm2, per joint"),
+        object_mass_scale=Key("float", rule=">0", doc="plant object mass / object.mass_kg"),
+        object_inertia_scale=Key("float", rule=">0", doc="plant object inertia / object.inertia_kgm2"),
+    ),
     "sensors": {
         "base_pose": _SENSOR(3, "x0, y0 (m), psi0 (rad)"),
         "base_rate": _SENSOR(3, "m/s, m/s, rad/s"),
@@ -544,6 +552,24 @@ class PlantCfg:
 
 
 @dataclass(frozen=True)
+class PlantTruth:
+    """Model error: the plant's inertial parameters as multiples of the scenario's (which the
+    controller's model uses). All 1: the model is exact (the paper's assumption). The initial
+    geometry (q0) comes from the model's values, so both sides start from the same pose."""
+    base_mass_scale: float
+    base_inertia_scale: float
+    link_mass_scale: tuple[float, ...]
+    link_inertia_scale: tuple[float, ...]
+    object_mass_scale: float
+    object_inertia_scale: float
+
+    @property
+    def exact(self) -> bool:
+        return all(v == 1.0 for v in (self.base_mass_scale, self.base_inertia_scale, self.object_mass_scale,
+                                      self.object_inertia_scale, *self.link_mass_scale, *self.link_inertia_scale))
+
+
+@dataclass(frozen=True)
 class SensorSpec:
     noise_std: tuple[float, ...]
     bias: tuple[float, ...]
@@ -578,6 +604,7 @@ class Scenario:
     controller: Controller
     supervisor: Supervisor
     plant: PlantCfg
+    plant_truth: PlantTruth
     sensors: dict[str, SensorSpec]
     derived: Derived
     raw: dict = field(repr=False, compare=False)   # the merged, validated TOML data
@@ -724,6 +751,7 @@ def load(name_or_path: str | os.PathLike, overrides: dict | None = None) -> Scen
         controller=Controller(**f("controller")),
         supervisor=Supervisor(**f("supervisor")),
         plant=PlantCfg(**f("plant")),
+        plant_truth=PlantTruth(**f("plant_truth")),
         sensors={k: SensorSpec(**f("sensors", k)) for k in S["sensors"]},
     )
     return Scenario(source=top, files=tuple(files), derived=_derive(kw), raw=data, **kw)

@@ -5,7 +5,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from plant_sim import kinematics, model as mdl, scenario
+from plant_sim import kinematics, model as mdl, native, scenario
+
+
+@pytest.fixture(scope="module", autouse=True)
+def plugin():
+    """The plant MJCF names the mic.forces engine plugin: load it (the file alone used to pass
+    only after another test had loaded it)."""
+    native.load_plugin()
 
 
 @pytest.fixture(scope="module")
@@ -43,6 +50,32 @@ def test_masses_and_planar_inertias_from_scenario(scn):
     assert m.body_inertia[b("object")][2] == scn.object.inertia_kgm2
     assert m.body_subtreemass[b("base")] == pytest.approx(72.0)
 
+
+
+def test_plant_truth_scales_the_plants_inertial_parameters_only():
+    """Model error (plant_truth): the plant's body masses and inertias are the model's times
+    each scale; the geometry and the initial pose (q0, from the model's values) are unchanged."""
+    s = dict(base_mass_scale=1.1, base_inertia_scale=0.9, link_mass_scale=[1.05, 0.95, 1.02, 0.98, 1.2],
+             link_inertia_scale=[0.9, 1.1, 1.0, 1.03, 0.8], object_mass_scale=1.07, object_inertia_scale=0.93)
+    nom = scenario.load("base")
+    err = scenario.load("base", overrides={"plant_truth": s})
+    assert nom.plant_truth.exact and not err.plant_truth.exact
+    m0, m = mdl.build_model(nom), mdl.build_model(err)
+    b = lambda n: m.body(n).id  # noqa: E731
+    assert m.body_mass[b("base")] == pytest.approx(nom.base.mass_kg * 1.1)
+    assert m.body_inertia[b("base")][2] == pytest.approx(nom.base.inertia_kgm2 * 0.9)
+    j = 0
+    for ap in nom.appendages:
+        for i in range(ap.n_links):
+            k = b(f"{ap.name}_link{i + 1}")
+            assert m.body_mass[k] == pytest.approx(ap.link_mass_kg[i] * s["link_mass_scale"][j])
+            assert m.body_inertia[k][2] == pytest.approx(ap.link_inertia_kgm2[i] * s["link_inertia_scale"][j])
+            j += 1
+    assert m.body_mass[b("object")] == pytest.approx(nom.object.mass_kg * 1.07)
+    assert m.body_inertia[b("object")][2] == pytest.approx(nom.object.inertia_kgm2 * 0.93)
+    np.testing.assert_array_equal(m.body_pos, m0.body_pos)
+    np.testing.assert_allclose(m.body_ipos, m0.body_ipos, atol=1e-12)   # the object CM: (m c)/m rounds
+    assert err.derived.q0 == nom.derived.q0 and err.base == nom.base and err.appendages == nom.appendages
 
 def test_q_layout_contract(scn):
     """q = (x0, y0, psi0, th11, th12, th21, th22, th31): without the object qpos[0:8] = q;
