@@ -1,0 +1,268 @@
+"""The campaign's table and summary report.
+
+- ``results.csv``: one row per run; run id, status, error, base scenario, seed, every varied
+  parameter (``p:<dotted key>``; arrays as JSON) and every metric of tools/campaign/metrics.py.
+  Only what the run's inputs determine, so the same campaign gives the same file.
+- ``timing.csv``: per run, what the machine determines (wall time, cycles per second, the
+  deadline share, the host).
+- ``results.json``: both, plus each run's replay command.
+- ``report.md`` with plots: the runs' status, the failed ones with their errors; per numeric
+  grid parameter, a robustness map (each selected metric against it, one line per base
+  scenario) and, per claim, the smallest value from which the claim holds on the rest of the
+  grid (the torque sweep's answer); for random parameters, histograms of the selected metrics
+  and each metric against each parameter; the worst runs with their replay command.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import metrics as mt
+
+TIMING = ("wall_s", "cycles_per_s", "deadline_share_met", "host")
+
+
+def _cell(v):
+    if v is None:
+        return ""
+    if isinstance(v, (list, tuple)):
+        return json.dumps(v)
+    if isinstance(v, float):
+        return repr(round(v, 12))
+    return v
+
+
+def param_keys(results: list[dict]) -> list[str]:
+    keys: list[str] = []
+    for r in results:
+        for k in r.get("params") or {}:
+            if k not in keys:
+                keys.append(k)
+    return keys
+
+
+def write_tables(out: Path, results: list[dict]) -> None:
+    pk = param_keys(results)
+    cols = [c for c in mt.columns() if c not in TIMING]
+    head = ["run_id", "status", "error", "scenario", "seed"] + [f"p:{k}" for k in pk] + cols
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(head)
+        for r in results:
+            m = r.get("metrics") or {}
+            w.writerow([r["run_id"], r["status"], r.get("error") or "", r["scenario"], r["seed"]]
+                       + [_cell((r.get("params") or {}).get(k)) for k in pk] + [_cell(m.get(c)) for c in cols])
+    with open(out / "timing.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["run_id"] + list(TIMING))
+        for r in results:
+            m = r.get("metrics") or {}
+            w.writerow([r["run_id"], _cell(r.get("wall_s")), _cell(m.get("cycles_per_s")),
+                        _cell(m.get("deadline_share_met")), r.get("host", "")])
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=float) + "\n")
+
+
+def _num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _badness(r: dict) -> tuple:
+    m = r.get("metrics") or {}
+    devs = [m.get(f"dev_{s}") for s in mt.CLAIM_STEMS]
+    return (m.get("claims_passed", -1) - m.get("claims_total", 0),
+            -max([d for d in devs if _num(d)] or [0.0]))
+
+
+def thresholds(results: list[dict], key: str) -> dict[str, dict[str, object]]:
+    """{scenario: {claim: the smallest grid value from which the claim holds at every larger
+    value ('never' / the smallest value when it always holds)}} for one numeric grid key."""
+    out: dict[str, dict[str, object]] = {}
+    for scn in sorted({r["scenario"] for r in results}):
+        rs = sorted((r for r in results if r["scenario"] == scn and r["status"] == "ok"
+                     and _num((r.get("params") or {}).get(key))), key=lambda r: r["params"][key])
+        if not rs:
+            continue
+        row = {}
+        for s in mt.CLAIM_STEMS:
+            vals = [(r["params"][key], (r["metrics"] or {}).get(f"pass_{s}")) for r in rs]
+            if all(p is None for _, p in vals):
+                continue
+            thr = "never"
+            for i in range(len(vals)):
+                if all(p == 1 for _, p in vals[i:]):
+                    thr = vals[i][0]
+                    break
+            row[s] = thr
+        out[scn] = row
+    return out
+
+
+def _plot_map(out: Path, results: list[dict], key: str, metrics: list[str], name: str) -> Path | None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ms = [m for m in metrics if any(_num((r.get("metrics") or {}).get(m)) for r in results)]
+    if not ms:
+        return None
+    fig, axes = plt.subplots(len(ms), 1, figsize=(7, 2.2 * len(ms)), sharex=True, squeeze=False)
+    for ax, m in zip(axes[:, 0], ms):
+        for scn in sorted({r["scenario"] for r in results}):
+            pts = sorted((r["params"][key], r["metrics"][m]) for r in results if r["scenario"] == scn
+                         and r["status"] == "ok" and _num(r["params"].get(key)) and _num(r["metrics"].get(m)))
+            if pts:
+                x, y = zip(*pts)
+                ax.plot(x, y, "o-", label=scn, ms=4)
+        ax.set_ylabel(m, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel(key)
+    if any(_num(r["params"].get(key)) and r["params"][key] > 0 for r in results):
+        vals = [r["params"][key] for r in results if _num(r["params"].get(key))]
+        if min(vals) > 0 and max(vals) / min(vals) > 20:
+            axes[-1, 0].set_xscale("log")
+    fig.suptitle(f"{name}: metrics against {key}", fontsize=10)
+    fig.tight_layout()
+    p = out / f"map_{key.replace('.', '_').replace('[', '_').replace(']', '')}.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    return p
+
+
+def _plot_random(out: Path, results: list[dict], keys: list[str], metrics: list[str], name: str) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in results if r["status"] == "ok"]
+    ms = [m for m in metrics if any(_num(r["metrics"].get(m)) for r in ok)]
+    paths = []
+    if not ms or not ok:
+        return paths
+    fig, axes = plt.subplots(1, len(ms), figsize=(3.2 * len(ms), 2.8), squeeze=False)
+    for ax, m in zip(axes[0], ms):
+        v = [r["metrics"][m] for r in ok if _num(r["metrics"].get(m))]
+        ax.hist(v, bins=min(30, max(5, len(v) // 4)))
+        ax.set_title(m, fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"{name}: {len(ok)} runs", fontsize=10)
+    fig.tight_layout()
+    p = out / "histograms.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+    # each metric against each random parameter (arrays: their mean)
+    fig, axes = plt.subplots(len(ms), len(keys), figsize=(2.6 * len(keys), 2.2 * len(ms)), squeeze=False)
+    for i, m in enumerate(ms):
+        for j, k in enumerate(keys):
+            ax = axes[i, j]
+            x = [float(np.mean(r["params"][k])) for r in ok if _num(r["metrics"].get(m))]
+            y = [r["metrics"][m] for r in ok if _num(r["metrics"].get(m))]
+            ax.plot(x, y, ".", ms=4)
+            ax.grid(alpha=0.3)
+            if i == len(ms) - 1:
+                ax.set_xlabel(k.split(".")[-1], fontsize=7)
+            if j == 0:
+                ax.set_ylabel(m, fontsize=7)
+            ax.tick_params(labelsize=6)
+    fig.tight_layout()
+    p = out / "scatter.png"
+    fig.savefig(p, dpi=110)
+    plt.close(fig)
+    paths.append(p)
+    return paths
+
+
+def write_report(out: Path, campaign, results: list[dict], info: dict) -> Path:
+    write_tables(out, results)
+    n = len(results)
+    by = {s: [r for r in results if r["status"] == s] for s in ("ok", "failed", "interrupted", "not run")}
+    sel = campaign.metrics or ["claims_passed", "contact_time_s", "final_ex_m", "final_ey_m"]
+    L = [f"# Campaign {campaign.name}", "", campaign.description, "",
+         f"Base scenario {campaign.scenario}; {n} runs ({campaign.samples} sample(s) per grid point, master seed "
+         f"{campaign.seed}); lockstep, {campaign.duration_s or 'the scenario'} s each. "
+         f"This invocation ran {info.get('ran', 0)} run(s) in {info.get('wall_s', 0):.0f} s "
+         f"on {info.get('executor', 'local')}" + (" and was **interrupted**" if info.get("interrupted") else "") + ".", "",
+         f"Status: ok {len(by['ok'])}, failed {len(by['failed'])}, interrupted {len(by['interrupted'])}, "
+         f"not run {len(by['not run'])}. Table: results.csv (timing.csv: wall time, cycles/s, deadline share).", ""]
+    if by["failed"]:
+        L += ["## Failed runs", "", "| run | parameters | error |", "|---|---|---|"]
+        for r in by["failed"]:
+            L.append(f"| {r['run_id']} | {_params(r)} | {str(r.get('error')).replace('|', '/')[:300]} |")
+        L.append("")
+    ok = by["ok"]
+    grid_num = [k for k, v in campaign.grid.items() if k != "scenario" and all(_num(x) for x in v) and len(v) > 1]
+    for k in grid_num:
+        p = _plot_map(out, ok, k, sel, campaign.name)
+        L += [f"## Robustness map: against {k}", ""]
+        if p:
+            L += [f"![{k}]({p.name})", ""]
+        th = thresholds(ok, k)
+        stems = [s for s in mt.CLAIM_STEMS if any(s in row for row in th.values())]
+        if th and stems:
+            L += [f"Smallest {k} from which each claim holds at every larger value of the grid "
+                  f"({', '.join(f'{v:g}' for v in sorted(campaign.grid[k]))}):", "",
+                  "| scenario | " + " | ".join(stems) + " |", "|---" * (len(stems) + 1) + "|"]
+            for scn, row in th.items():
+                L.append(f"| {scn} | " + " | ".join(_fmt(row.get(s, "n/a")) for s in stems) + " |")
+            L.append("")
+        L += _grid_table(ok, k, sel)
+    if campaign.random and ok:
+        paths = _plot_random(out, ok, list(campaign.random), sel, campaign.name)
+        L += ["## Monte Carlo", ""]
+        for m in sel:
+            v = np.array([r["metrics"][m] for r in ok if _num(r["metrics"].get(m))], dtype=float)
+            if len(v):
+                L.append(f"- {m}: median {np.median(v):.4g}, 5-95 % {np.percentile(v, 5):.4g} .. "
+                         f"{np.percentile(v, 95):.4g}, min {v.min():.4g}, max {v.max():.4g} ({len(v)} runs)")
+        L.append("")
+        allc = [r for r in ok if (r["metrics"] or {}).get("claims_total")]
+        if allc:
+            L.append("Share of runs in which each claim holds:")
+            L.append("")
+            for s in mt.CLAIM_STEMS:
+                v = [r["metrics"].get(f"pass_{s}") for r in allc if r["metrics"].get(f"pass_{s}") is not None]
+                if v:
+                    L.append(f"- {s}: {100 * np.mean(v):.0f} % of {len(v)}")
+            L.append("")
+        L += [f"![{p.stem}]({p.name})" for p in paths] + [""]
+    worst = sorted(ok, key=_badness)[:5]
+    if worst:
+        L += ["## Worst runs", "", "| run | parameters | claims passed | failed claims | replay |", "|---|---|---|---|---|"]
+        for r in worst:
+            m = r["metrics"]
+            failed = ", ".join(s for s in mt.CLAIM_STEMS if m.get(f"pass_{s}") == 0)
+            L.append(f"| {r['run_id']} | {_params(r)} | {m.get('claims_passed')}/{m.get('claims_total')} | "
+                     f"{failed or '-'} | `{r['replay']}` |")
+        L.append("")
+    p = out / "report.md"
+    p.write_text("\n".join(L) + "\n")
+    return p
+
+
+def _fmt(v) -> str:
+    return f"{v:g}" if _num(v) else str(v)
+
+
+def _params(r: dict) -> str:
+    ps = r.get("params") or {}
+    parts = [f"{r['scenario']}"]
+    for k, v in ps.items():
+        if isinstance(v, list):
+            parts.append(f"{k.split('.')[-1]}=[{', '.join(f'{x:.3g}' for x in v)}]")
+        else:
+            parts.append(f"{k.split('.')[-1]}={_fmt(v) if not isinstance(v, float) else f'{v:.4g}'}")
+    return ", ".join(parts)
+
+
+def _grid_table(ok: list[dict], key: str, sel: list[str]) -> list[str]:
+    L = [f"| scenario | {key} | " + " | ".join(sel) + " |", "|---" * (len(sel) + 2) + "|"]
+    for r in sorted(ok, key=lambda r: (r["scenario"], r["params"].get(key))):
+        m = r["metrics"]
+        L.append(f"| {r['scenario']} | {_fmt(r['params'].get(key))} | "
+                 + " | ".join(_fmt(round(m[c], 6)) if _num(m.get(c)) else str(m.get(c)) for c in sel) + " |")
+    return L + [""]

@@ -1,0 +1,263 @@
+"""Run a campaign's runs on an executor, skip the finished ones, collect one table.
+
+Each run is one `tools/run_stack.py --mode lockstep` over udp, which makes its own private
+network namespace (runs cannot hear each other), on the run's resolved scenario file. The
+task (``run_one``) is a plain function of a dict, so the same task runs on:
+
+- the local executor (default): ``concurrent.futures`` with one run per core (each run is a
+  pair of processes that take turns, about one core);
+- a Dask cluster: ``DASK_SCHEDULER=tcp://host:8786`` (``distributed.Client``), or
+  ``--dask local:N`` (a ``distributed.LocalCluster`` of N single-threaded worker processes).
+  Remote workers need this repository, built, at the same path; the table and each run's
+  result come back through Dask, the logs stay on the worker.
+
+Layout: runs/campaigns/NAME/{campaign.toml, results.csv, results.json, report.md, *.png} and
+runs/NAME/rNNNN/{scenario.toml, result.json, run.json, ...}. A run is finished when its
+result.json says ``ok`` for the same run key (scenario, parameters, seed); a re-run skips it.
+Ctrl-C stops the campaign: queued runs are cancelled, running ones get SIGINT (run_stack
+stops its stack and cleans up) and are not marked finished, so the next run resumes there.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+from pathlib import Path
+
+from . import spec as cs
+
+REPO = cs.REPO
+_LOGS = ("telemetry.lcmlog", "bus.log")
+
+# the running run_stack processes of this (client or worker) process, for Ctrl-C
+_children: dict[int, subprocess.Popen] = {}
+_children_lock = threading.Lock()
+
+
+def _python() -> str:
+    py = REPO / ".venv" / "bin" / "python"
+    return str(py if py.exists() else sys.executable)
+
+
+def run_one(task: dict) -> dict:
+    """One campaign run (a picklable task: the local executor's and Dask's). ``task``: run_id,
+    key, scenario_toml (text), duration_s, run_dir, keep_logs, build_dir, timeout_s.
+    Returns the result dict (also written to run_dir/result.json)."""
+    import tomllib
+
+    from plant_sim import scenario as sc
+
+    run_dir = Path(task["run_dir"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    for stale in ("result.json", "run.json", *_LOGS):
+        (run_dir / stale).unlink(missing_ok=True)
+    scn_path = run_dir / "scenario.toml"
+    scn_path.write_text(task["scenario_toml"])
+    t0 = time.monotonic()
+    res = dict(run_id=task["run_id"], key=task["key"], status="failed", error=None, metrics=None,
+               host=os.uname().nodename, run_dir=str(run_dir))
+
+    def done(**kw) -> dict:
+        res.update(kw, wall_s=round(time.monotonic() - t0, 3))
+        (run_dir / "result.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+        return res
+
+    try:
+        sc.load(scn_path)
+    except sc.ScenarioError as e:
+        return done(error=f"scenario: {e}")
+    duration = task.get("duration_s") or tomllib.loads(task["scenario_toml"])["scenario"]["duration_s"]
+    cmd = [_python(), "-m", "tools.run_stack", "--scenario", str(scn_path), "--mode", "lockstep",
+           "--duration", f"{duration:g}", "--bus", "udp", "--run-dir", str(run_dir), "--no-plots"]
+    env = dict(os.environ, MIC_BUILD_DIR=task["build_dir"])
+    with open(run_dir / "run_stack.out", "w") as f:
+        p = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env, start_new_session=True)
+        with _children_lock:
+            _children[p.pid] = p
+        try:
+            rc = p.wait(timeout=task.get("timeout_s", 120 + 10 * duration))
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGINT)
+            rc = p.wait()
+            return done(error=f"run_stack timed out after {task.get('timeout_s')} s")
+        finally:
+            with _children_lock:
+                _children.pop(p.pid, None)
+    tail = " | ".join((run_dir / "run_stack.out").read_text(errors="replace").strip().splitlines()[-6:])
+    rj = run_dir / "run.json"
+    if not rj.exists():
+        return done(status="interrupted" if rc in (130, -2) else "failed",
+                    error=f"run_stack exit {rc}, no run.json: {tail}")
+    info = json.loads(rj.read_text())
+    if info.get("interrupted"):
+        return done(status="interrupted", error="interrupted")
+    if rc != 0 and not info.get("controller_summary"):
+        return done(error=f"run_stack exit {rc} (exit codes {info.get('exit_codes')}): {tail}")
+    try:
+        from . import metrics
+        m = metrics.extract(run_dir, scn_path)
+    except Exception as e:        # a run whose logs cannot be measured is a failed run, named
+        return done(error=f"metrics: {type(e).__name__}: {e}")
+    if not task.get("keep_logs"):
+        for name in _LOGS:
+            (run_dir / name).unlink(missing_ok=True)
+    return done(status="ok", metrics=m, exit_codes=info.get("exit_codes"), run_stack_rc=rc)
+
+
+def interrupt_children() -> int:
+    """SIGINT to every running run_stack of this process (each stops its stack and cleans up)."""
+    with _children_lock:
+        ps = list(_children.values())
+    for p in ps:
+        try:
+            os.killpg(p.pid, signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    return len(ps)
+
+
+def _interrupt_worker() -> int:      # runs on each Dask worker
+    return interrupt_children()
+
+
+class Progress:
+    def __init__(self, total: int, skipped: int, out=sys.stderr):
+        self.total, self.skipped, self.out = total, skipped, out
+        self.done = self.failed = 0
+        self.t0 = time.monotonic()
+
+    def update(self, res: dict) -> None:
+        if res["status"] == "ok":
+            self.done += 1
+        else:
+            self.failed += 1
+        n = self.done + self.failed
+        todo = self.total - self.skipped - n
+        el = time.monotonic() - self.t0
+        eta = el / n * todo if n else float("nan")
+        err = f"  ({res['run_id']} {res['status']}: {str(res.get('error'))[:120]})" if res["status"] != "ok" else ""
+        print(f"campaign: {self.skipped + n}/{self.total} runs (done {self.done}, failed {self.failed}, "
+              f"skipped {self.skipped}), elapsed {el:.0f} s, ETA {eta:.0f} s{err}", file=self.out, flush=True)
+
+
+def _local(tasks: list[dict], workers: int, progress: Progress) -> tuple[list[dict], bool]:
+    results, interrupted = [], False
+    ex = ThreadPoolExecutor(max_workers=workers)
+    futs = {ex.submit(run_one, t) for t in tasks}
+    try:
+        while futs:
+            fin, futs = wait(futs, return_when=FIRST_COMPLETED)
+            for f in fin:
+                r = f.result()
+                results.append(r)
+                progress.update(r)
+    except KeyboardInterrupt:
+        interrupted = True
+        for f in futs:
+            f.cancel()
+        n = interrupt_children()
+        print(f"campaign: interrupted: {n} running run(s) stopped, queued ones cancelled", file=sys.stderr, flush=True)
+        for f in futs:
+            if not f.cancelled():
+                try:
+                    results.append(f.result())
+                except Exception:
+                    pass
+    finally:
+        ex.shutdown(wait=True, cancel_futures=True)
+    return results, interrupted
+
+
+def _dask(tasks: list[dict], address: str, progress: Progress) -> tuple[list[dict], bool]:
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if address.startswith("local:"):
+        n = int(address.split(":", 1)[1])
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                               host="127.0.0.1", silence_logs=40)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    results, interrupted = [], False
+    try:
+        futs = [client.submit(run_one, t, key=f"{t['campaign']}-{t['run_id']}-{t['key']}", pure=False) for t in tasks]
+        try:
+            for f in as_completed(futs):
+                r = f.result()
+                results.append(r)
+                progress.update(r)
+        except KeyboardInterrupt:
+            interrupted = True
+            client.cancel(futs)
+            client.run(_interrupt_worker)
+            print("campaign: interrupted: the cluster's running runs stopped, queued ones cancelled",
+                  file=sys.stderr, flush=True)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return results, interrupted
+
+
+def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str = "local",
+                 workers: int | None = None, only: list[int] | None = None) -> dict:
+    """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
+    executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address."""
+    import tomli_w
+
+    out = out_root / c.name
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    (out / "campaign.toml").write_text(c.path.read_text())
+    runs = cs.expand(c)
+    if only is not None:
+        runs = [r for r in runs if r.index in only]
+    tasks, finished = [], []
+    for r in runs:
+        rd = out / "runs" / r.run_id
+        prev = rd / "result.json"
+        if prev.exists():
+            try:
+                pr = json.loads(prev.read_text())
+            except json.JSONDecodeError:
+                pr = {}
+            if pr.get("status") == "ok" and pr.get("key") == r.key():
+                finished.append(pr)
+                continue
+        data = cs.resolved_scenario(r, c)
+        text = (f"# campaign {c.name}, run {r.index} (key {r.key()}, seed {r.seed}): standalone, replay with\n"
+                f"# make run SCENARIO={rd / 'scenario.toml'} MODE=lockstep"
+                + (f" DURATION={c.duration_s:g}" if c.duration_s else "") + "\n" + tomli_w.dumps(data))
+        tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), scenario_toml=text, duration_s=c.duration_s,
+                          run_dir=str(rd), keep_logs=c.keep_logs, build_dir=str(build_dir),
+                          timeout_s=120 + 10 * (c.duration_s or 20.0)))
+    progress = Progress(len(runs), len(finished))
+    print(f"campaign {c.name}: {len(runs)} runs, {len(finished)} finished before, {len(tasks)} to run on "
+          f"{executor if executor != 'local' else f'local ({workers or os.cpu_count()} at a time)'}",
+          file=sys.stderr, flush=True)
+    t0 = time.monotonic()
+    if not tasks:
+        new, interrupted = [], False
+    elif executor in ("local", "serial"):
+        new, interrupted = _local(tasks, 1 if executor == "serial" else (workers or os.cpu_count() or 1), progress)
+    else:
+        new, interrupted = _dask(tasks, executor, progress)
+    wall = time.monotonic() - t0
+    by_id = {r["run_id"]: r for r in finished + new}
+    specs = {r.run_id: r for r in runs}
+    results = []
+    for r in runs:
+        res = by_id.get(r.run_id)
+        if res is None:
+            res = dict(run_id=r.run_id, key=r.key(), status="not run", error="interrupted before it started")
+        res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed,
+                   replay=f"make run SCENARIO={out / 'runs' / r.run_id / 'scenario.toml'} MODE=lockstep"
+                   + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
+        results.append(res)
+    del specs
+    return dict(results=results, interrupted=interrupted, out=out, wall_s=wall, ran=len(new))

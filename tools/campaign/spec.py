@@ -1,0 +1,334 @@
+"""Campaign files: load, validate, expand into runs.
+
+A campaign is a TOML file (campaigns/NAME.toml)::
+
+    [campaign]
+    name = "mdes_sweep"                  # the output folder: runs/campaigns/NAME
+    description = "..."
+    scenario = "fig4_mdes_1_unsat"       # the base scenario (name or path); a grid may vary it
+    duration_s = 20.0                    # per run (default: the scenario's)
+    seed = 2026                          # master seed: every run's draws and noise seed derive from it
+    samples = 1                          # Monte Carlo samples per grid point
+    noise_seed = "fixed"                 # "fixed": the scenario's plant.seed; "per_run": a seed per run
+    metrics = ["contact_time_s", "pass_imp_object"]   # columns of the report (the table has them all)
+    keep_logs = false                    # keep telemetry.lcmlog and bus.log of every run
+
+    [grid]                               # full factorial over dotted scenario keys
+    "controller.desired_mass_kg" = [0.15, 0.2, 0.5, 1.0]
+    scenario = ["fig4_mdes_1_unsat", "fig5_mdes_0p15_unsat"]     # the base scenario itself
+
+    [random]                             # drawn per sample; array keys: each element drawn
+    "plant_truth.base_mass_scale" = { dist = "uniform", low = 0.9, high = 1.1 }
+    "plant_truth.link_inertia_scale" = { dist = "normal", mean = 1.0, std = 0.05 }
+    "controller.stiffness_N_per_m" = { dist = "uniform", low = -0.1, high = 0.1, relative = true }
+
+``relative = true`` draws a fraction d and sets base * (1 + d). Dotted keys name scenario
+keys (``appendage[1].link_mass_kg`` indexes an array of tables); a key that the base scenario
+does not have is an error naming the campaign file and the key, at load time. Values are
+checked when a run starts, by the scenario validator: a bad value fails that run (its error
+in the table), and the campaign goes on.
+
+Runs are numbered in a fixed order (grid points in key order, then samples); run i draws from
+``numpy.random.default_rng([seed, i])``, so a campaign gives the same runs every time and any
+run can be made again from its number alone.
+"""
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import itertools
+import json
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from plant_sim import scenario as sc
+
+REPO = Path(__file__).resolve().parents[2]
+CAMPAIGN_DIR = REPO / "campaigns"
+
+_CAMPAIGN_KEYS = {"name": str, "description": str, "scenario": str, "duration_s": (int, float), "seed": int,
+                  "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool}
+_REQUIRED = ("name", "scenario", "seed")
+_DISTS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
+_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+_SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+
+
+class CampaignError(ValueError):
+    """A campaign file is unreadable or wrong; the message names the file and the key."""
+
+
+@dataclass(frozen=True)
+class Draw:
+    dist: str
+    a: float              # low / mean
+    b: float              # high / std
+    relative: bool = False
+
+
+@dataclass
+class Campaign:
+    path: Path
+    name: str
+    description: str
+    scenario: str
+    duration_s: float | None
+    seed: int
+    samples: int
+    noise_seed: str
+    metrics: list[str]
+    keep_logs: bool
+    grid: dict[str, list]                 # dotted key -> values ("scenario" = the base scenario)
+    random: dict[str, Draw]
+    raw: dict = field(repr=False, default_factory=dict)
+
+    @property
+    def n_runs(self) -> int:
+        n = self.samples
+        for v in self.grid.values():
+            n *= len(v)
+        return n
+
+
+@dataclass
+class RunSpec:
+    """One run of a campaign: its number, the base scenario, the parameters it sets
+    (dotted key -> value), and its seed."""
+    index: int
+    scenario: str
+    params: dict
+    seed: int
+
+    @property
+    def run_id(self) -> str:
+        return f"r{self.index:04d}"
+
+    def key(self) -> str:
+        """A digest of what the run is: a finished run is reused only while it matches."""
+        blob = json.dumps(dict(scenario=self.scenario, params=self.params, seed=self.seed), sort_keys=True, default=float)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def resolve_path(name_or_path: str) -> Path:
+    s = str(name_or_path)
+    if "/" in s or s.endswith(".toml") and Path(s).is_file():
+        return Path(s).resolve()
+    return (CAMPAIGN_DIR / (s if s.endswith(".toml") else f"{s}.toml")).resolve()
+
+
+def _display(p: Path) -> str:
+    try:
+        return str(p.resolve().relative_to(REPO))
+    except ValueError:
+        return str(p)
+
+
+def parse_key(dotted: str) -> list[str | int]:
+    """'appendage[1].link_mass_kg' -> ['appendage', 1, 'link_mass_kg']; ValueError when malformed."""
+    out: list[str | int] = []
+    for seg in dotted.split("."):
+        m = _SEG.match(seg)
+        if not m:
+            raise ValueError(f"malformed key segment {seg!r} (want name or name[index])")
+        out.append(m.group(1))
+        if m.group(2) is not None:
+            out.append(int(m.group(2)))
+    return out
+
+
+def _lookup(data, path: list) -> object:
+    d = data
+    for k in path:
+        d = d[k]
+    return d
+
+
+def _set(data, path: list, value) -> None:
+    d = data
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+
+
+def _leaves(d, prefix="") -> list[str]:
+    out = []
+    if isinstance(d, dict):
+        for k, v in d.items():
+            out += _leaves(v, f"{prefix}.{k}" if prefix else k)
+    elif isinstance(d, list) and d and isinstance(d[0], dict):
+        for i, v in enumerate(d):
+            out += _leaves(v, f"{prefix}[{i}]")
+    else:
+        out.append(prefix)
+    return out
+
+
+def check_key(where: str, dotted: str, data: dict) -> list:
+    """The parsed path of a scenario key, or CampaignError naming ``where`` and the key."""
+    try:
+        path = parse_key(dotted)
+        v = _lookup(data, path)
+    except (ValueError, KeyError, IndexError, TypeError) as e:
+        close = difflib.get_close_matches(dotted, _leaves(data), n=1)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        detail = f": {e}" if isinstance(e, ValueError) else ""
+        raise CampaignError(f"{where}: {dotted!r}: no such key in the scenario{detail}{hint}") from None
+    if isinstance(v, dict) or (isinstance(v, list) and v and isinstance(v[0], dict)):
+        raise CampaignError(f"{where}: {dotted!r}: is a table, not a value")
+    return path
+
+
+def base_data(scenario: str) -> dict:
+    """The merged data of a scenario (its extends chain resolved), as a TOML-shaped dict."""
+    data, _origin, _files = sc.load_merged(sc.resolve_path(scenario))
+    return data
+
+
+def load(path_or_name) -> Campaign:
+    path = resolve_path(path_or_name)
+    disp = _display(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise CampaignError(f"{disp}: no such campaign file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise CampaignError(f"{disp}: TOML syntax error: {e}") from None
+    for k in raw:
+        if k not in ("campaign", "grid", "random"):
+            raise CampaignError(f"{disp}: {k}: unknown table (known: campaign, grid, random)")
+    c = raw.get("campaign")
+    if not isinstance(c, dict):
+        raise CampaignError(f"{disp}: campaign: missing table [campaign]")
+    for k, v in c.items():
+        if k not in _CAMPAIGN_KEYS:
+            close = difflib.get_close_matches(k, _CAMPAIGN_KEYS, n=1)
+            raise CampaignError(f"{disp}: campaign.{k}: unknown key" + (f" (did you mean {close[0]}?)" if close else ""))
+        want = _CAMPAIGN_KEYS[k]
+        if not isinstance(v, want) or (want is int and isinstance(v, bool)):
+            raise CampaignError(f"{disp}: campaign.{k}: wrong type {type(v).__name__}")
+    for k in _REQUIRED:
+        if k not in c:
+            raise CampaignError(f"{disp}: campaign.{k}: missing")
+    if not _NAME.match(c["name"]):
+        raise CampaignError(f"{disp}: campaign.name: {c['name']!r}: letters, digits, '_', '.', '-' only")
+    samples = c.get("samples", 1)
+    if samples < 1:
+        raise CampaignError(f"{disp}: campaign.samples: must be >= 1, got {samples}")
+    if c["seed"] < 0:
+        raise CampaignError(f"{disp}: campaign.seed: must be >= 0, got {c['seed']}")
+    dur = c.get("duration_s")
+    if dur is not None and not dur > 0:
+        raise CampaignError(f"{disp}: campaign.duration_s: must be > 0, got {dur}")
+    ns = c.get("noise_seed", "fixed")
+    if ns not in ("fixed", "per_run"):
+        raise CampaignError(f"{disp}: campaign.noise_seed: {ns!r}: want 'fixed' or 'per_run'")
+    metrics = c.get("metrics", [])
+    if not all(isinstance(m, str) for m in metrics):
+        raise CampaignError(f"{disp}: campaign.metrics: a list of column names")
+
+    grid_raw = raw.get("grid", {})
+    rand_raw = raw.get("random", {})
+    if not isinstance(grid_raw, dict) or not isinstance(rand_raw, dict):
+        raise CampaignError(f"{disp}: grid and random must be tables")
+    scenarios = grid_raw.get("scenario", [c["scenario"]])
+    if not isinstance(scenarios, list) or not scenarios or not all(isinstance(s, str) for s in scenarios):
+        raise CampaignError(f"{disp}: grid.scenario: a non-empty list of scenario names")
+    datas = {}
+    for s in scenarios:
+        try:
+            datas[s] = base_data(s)
+        except sc.ScenarioError as e:
+            raise CampaignError(f"{disp}: {'grid.scenario' if 'scenario' in grid_raw else 'campaign.scenario'}: {e}") from None
+    grid: dict[str, list] = {}
+    for k, vals in grid_raw.items():
+        if k == "scenario":
+            grid[k] = list(vals)
+            continue
+        if not isinstance(vals, list) or not vals:
+            raise CampaignError(f"{disp}: grid.{k!r}: a non-empty list of values")
+        for s, d in datas.items():
+            check_key(f"{disp}: grid", k, d)
+        grid[k] = list(vals)
+    random: dict[str, Draw] = {}
+    for k, spec in rand_raw.items():
+        where = f"{disp}: random.{k!r}"
+        if k in grid:
+            raise CampaignError(f"{where}: also in [grid]")
+        for s, d in datas.items():
+            check_key(f"{disp}: random", k, d)
+        if not isinstance(spec, dict) or spec.get("dist") not in _DISTS:
+            raise CampaignError(f"{where}: want {{ dist = \"uniform\", low, high }} or {{ dist = \"normal\", mean, std }}")
+        names = _DISTS[spec["dist"]]
+        extra = set(spec) - {"dist", "relative", *names}
+        if extra:
+            raise CampaignError(f"{where}: unknown field(s) {sorted(extra)} for dist {spec['dist']!r}")
+        try:
+            a, b = (float(spec[n]) for n in names)
+        except KeyError as e:
+            raise CampaignError(f"{where}: missing {e.args[0]!r}") from None
+        except (TypeError, ValueError):
+            raise CampaignError(f"{where}: {names[0]} and {names[1]} must be numbers") from None
+        if spec["dist"] == "uniform" and not a <= b:
+            raise CampaignError(f"{where}: low must be <= high, got {a} > {b}")
+        if spec["dist"] == "normal" and not b >= 0:
+            raise CampaignError(f"{where}: std must be >= 0, got {b}")
+        rel = spec.get("relative", False)
+        if not isinstance(rel, bool):
+            raise CampaignError(f"{where}: relative: true or false")
+        random[k] = Draw(spec["dist"], a, b, rel)
+    return Campaign(path=path, name=c["name"], description=c.get("description", ""), scenario=c["scenario"],
+                    duration_s=float(dur) if dur is not None else None, seed=c["seed"], samples=samples,
+                    noise_seed=ns, metrics=list(metrics), keep_logs=c.get("keep_logs", False),
+                    grid=grid, random=random, raw=raw)
+
+
+def _draw(rng: np.random.Generator, d: Draw, base):
+    def one(b):
+        x = rng.uniform(d.a, d.b) if d.dist == "uniform" else rng.normal(d.a, d.b)
+        return float(b * (1.0 + x)) if d.relative else float(x)
+    if isinstance(base, list):
+        return [one(b) for b in base]
+    return one(base)
+
+
+def expand(c: Campaign) -> list[RunSpec]:
+    """Every run of the campaign, in its fixed order."""
+    keys = list(c.grid)
+    points = list(itertools.product(*(c.grid[k] for k in keys))) if keys else [()]
+    datas: dict[str, dict] = {}
+    out = []
+    i = 0
+    for point in points:
+        fixed = dict(zip(keys, point))
+        scn = fixed.pop("scenario", c.scenario)
+        data = datas.setdefault(scn, base_data(scn))
+        for _ in range(c.samples):
+            rng = np.random.default_rng([c.seed, i])
+            params = dict(fixed)
+            for k, d in c.random.items():
+                params[k] = _draw(rng, d, _lookup(data, parse_key(k)))
+            seed = int(rng.integers(0, 2**31 - 1))
+            if c.noise_seed == "per_run":
+                params["plant.seed"] = seed
+            out.append(RunSpec(i, scn, params, seed))
+            i += 1
+    return out
+
+
+def resolved_scenario(run: RunSpec, campaign: Campaign) -> dict:
+    """The run's scenario as one standalone TOML-shaped dict: the base scenario merged, the
+    run's parameters set, the name made the run's, the campaign's duration."""
+    data = copy.deepcopy(base_data(run.scenario))
+    for k, v in run.params.items():
+        _set(data, parse_key(k), v)
+    data["scenario"]["name"] = f"{campaign.name}_{run.run_id}"
+    data["scenario"]["description"] = (f"campaign {campaign.name} run {run.index}: {run.scenario} with "
+                                       + (", ".join(f"{k} = {v}" for k, v in run.params.items()) or "no changes"))
+    if campaign.duration_s is not None:
+        data["scenario"]["duration_s"] = campaign.duration_s
+    return data
