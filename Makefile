@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak test-vcan test-vcan-qemu \
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults
 
 help:  ## list the targets
@@ -119,6 +119,14 @@ faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean r
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan%,$(BUS)),bash tools/vcan/with-vcan.sh) \
 	  $(PY) -m tools.faults --seconds $(FAULT_SECONDS) $(if $(BUS),--bus $(BUS)) \
 	  $(if $(FAULT_CASES),--only $(FAULT_CASES)) $(if $(FAULT_OUT),--out $(FAULT_OUT))
+
+# Campaigns (tools/campaign): sweeps and Monte Carlo over scenarios, each run a lockstep run in its
+# own network namespace; local executor (one run per core) or Dask (DASK_SCHEDULER=tcp://host:8786,
+# or CAMPAIGN_EXECUTOR=local:N for a LocalCluster) -> runs/campaigns/NAME/{results.csv,report.md}
+CAMPAIGN ?= campaigns/mdes_sweep.toml
+campaign: build-quiet  ## sweep / Monte Carlo (CAMPAIGN=campaigns/NAME.toml, DASK_SCHEDULER=, CAMPAIGN_EXECUTOR=, CAMPAIGN_ONLY=0,3)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.campaign $(CAMPAIGN) \
+	  $(if $(CAMPAIGN_EXECUTOR),--executor $(CAMPAIGN_EXECUTOR)) $(if $(CAMPAIGN_ONLY),--only $(CAMPAIGN_ONLY))
 
 # Soak (tools/soak.py): SOAK_SECONDS of real time at 1 kHz with telemetry; pass = 0 messages lost
 # (logger against both publishers), no RSS growth, no fd leak (each process, /proc every 10 s)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import sys
+import threading
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -60,10 +61,21 @@ def python_dir() -> Path:
 
 
 _module = None
+_module_lock = threading.Lock()
 
 
 def module():
-    """The generated ``mic_lcm`` package (imported once)."""
+    """The generated ``mic_lcm`` package (imported once). Thread-safe: the package is in
+    sys.modules before it has run (for its relative imports), so without the lock a second
+    thread took the half-imported package and found no types (the campaign's local executor)."""
+    global _module
+    if _module is not None:
+        return _module
+    with _module_lock:
+        return _import_module()
+
+
+def _import_module():
     global _module
     if _module is None:
         d = python_dir()

@@ -19,6 +19,7 @@
 //  - the telemetry record's measured object pose, errors and commands are finite.
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <memory>
@@ -111,10 +112,16 @@ void require(bool ok) {
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   const mic::ScenarioResult sc = mic::load_scenario(std::string(MIC_SCENARIO_DIR) + "/base.toml");
-  if (!sc.ok) std::abort();
+  if (!sc.ok) {  // a set-up failure, not a finding: say which (a binary older than the scenario's schema)
+    std::fprintf(stderr, "fuzz_frames: cannot load the scenario: %s\n", sc.error.c_str());
+    std::abort();
+  }
   g_cfg = sc.config;
   g_proto = std::make_unique<mic::Controller<double>>();
-  if (g_proto->configure(g_cfg) != nullptr) std::abort();
+  if (const char* e = g_proto->configure(g_cfg)) {
+    std::fprintf(stderr, "fuzz_frames: Controller::configure: %s\n", e);
+    std::abort();
+  }
   return 0;
 }
 

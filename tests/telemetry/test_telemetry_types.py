@@ -75,3 +75,33 @@ def test_lcm_modes_are_the_dbc_node_states():
     cls = tt.types()["controller_status_t"]
     lcm_modes = {n[len("MODE_"):]: getattr(cls, n) for n in dir(cls) if n.startswith("MODE_")}
     assert lcm_modes == tt.node_states()
+
+
+def test_generated_types_import_once_across_threads(build):
+    """Threads that ask for the generated types at the same time all get every type: the
+    package is registered before it runs (for its relative imports), and a second thread used
+    to take it half-imported and find no types (seen from the campaign's thread executor)."""
+    import subprocess
+    import sys
+
+    code = """
+import threading
+from tools import telemetry_types as tt
+n = 8
+bar = threading.Barrier(n)
+got = []
+def ask():
+    bar.wait()
+    try:
+        got.append(len(tt.channels()))
+    except Exception as e:
+        got.append(repr(e))
+ts = [threading.Thread(target=ask) for _ in range(n)]
+[t.start() for t in ts]
+[t.join() for t in ts]
+print(got)
+assert len(set(got)) == 1 and isinstance(got[0], int) and got[0] > 0, got
+"""
+    for _ in range(5):     # a fresh interpreter each time: the import happens once per process
+        r = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout + r.stderr

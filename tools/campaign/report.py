@@ -54,7 +54,8 @@ def write_tables(out: Path, results: list[dict]) -> None:
         w.writerow(head)
         for r in results:
             m = r.get("metrics") or {}
-            w.writerow([r["run_id"], r["status"], r.get("error") or "", r["scenario"], r["seed"]]
+            err = (r.get("error") or "").replace(f"{out}/", "")    # paths relative to the campaign folder
+            w.writerow([r["run_id"], r["status"], err, r["scenario"], r["seed"]]
                        + [_cell((r.get("params") or {}).get(k)) for k in pk] + [_cell(m.get(c)) for c in cols])
     with open(out / "timing.csv", "w", newline="") as f:
         w = csv.writer(f)

@@ -37,6 +37,7 @@ _LOGS = ("telemetry.lcmlog", "bus.log")
 # the running run_stack processes of this (client or worker) process, for Ctrl-C
 _children: dict[int, subprocess.Popen] = {}
 _children_lock = threading.Lock()
+_stopping = threading.Event()      # set by interrupt_children: what ends now is interrupted, not failed
 
 
 def _python() -> str:
@@ -67,6 +68,8 @@ def run_one(task: dict) -> dict:
         (run_dir / "result.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
         return res
 
+    if _stopping.is_set():
+        return done(status="not run", error="interrupted before it started")
     try:
         sc.load(scn_path)
     except sc.ScenarioError as e:
@@ -88,6 +91,8 @@ def run_one(task: dict) -> dict:
         finally:
             with _children_lock:
                 _children.pop(p.pid, None)
+    if _stopping.is_set():
+        return done(status="interrupted", error=f"interrupted (run_stack exit {rc})")
     tail = " | ".join((run_dir / "run_stack.out").read_text(errors="replace").strip().splitlines()[-6:])
     rj = run_dir / "run.json"
     if not rj.exists():
@@ -111,6 +116,7 @@ def run_one(task: dict) -> dict:
 
 def interrupt_children() -> int:
     """SIGINT to every running run_stack of this process (each stops its stack and cleans up)."""
+    _stopping.set()
     with _children_lock:
         ps = list(_children.values())
     for p in ps:

@@ -1,0 +1,243 @@
+"""Campaigns (tools/campaign): the file's validation, seeded expansion, the resolved scenario,
+and small campaigns of real lockstep runs on the local executor and on a Dask LocalCluster.
+
+Properties: a bad campaign file is an error naming the file and the key; the same file expands
+to the same runs (numbered, seeded by [master seed, run number]) and gives the same table on
+either executor and after an interrupted run is resumed; a run with a bad parameter fails with
+the scenario validator's message and the others go on."""
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from plant_sim import scenario as sc
+from tools.campaign import report, runner, spec
+
+REPO = Path(__file__).resolve().parents[2]
+PY = REPO / ".venv" / "bin" / "python"
+BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+
+
+def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+HEAD = '[campaign]\nname = "t"\nscenario = "fig4_mdes_1_unsat"\nseed = 3\n'
+
+BAD = [
+    ("unknown table", HEAD + "[grids]\n", "grids: unknown table"),
+    ("typo in a campaign key", HEAD + "sample = 4\n", "campaign.sample: unknown key (did you mean samples?)"),
+    ("missing seed", '[campaign]\nname = "t"\nscenario = "base"\n', "campaign.seed: missing"),
+    ("wrong type", HEAD + 'samples = "4"\n', "campaign.samples: wrong type str"),
+    ("zero samples", HEAD + "samples = 0\n", "campaign.samples: must be >= 1"),
+    ("unknown scenario", '[campaign]\nname = "t"\nscenario = "nope"\nseed = 1\n', "no such scenario file"),
+    ("grid key not in the scenario", HEAD + '[grid]\n"controller.desired_mas_kg" = [1.0]\n',
+     "'controller.desired_mas_kg': no such key in the scenario (did you mean controller.desired_mass_kg?)"),
+    ("grid key is a table", HEAD + '[grid]\n"controller" = [1.0]\n', "'controller': is a table"),
+    ("empty grid", HEAD + '[grid]\n"base.mass_kg" = []\n', "a non-empty list"),
+    ("index past the array of tables", HEAD + '[grid]\n"appendage[7].link_mass_kg" = [[1.0, 1.0]]\n',
+     "'appendage[7].link_mass_kg': no such key"),
+    ("unknown distribution", HEAD + '[random]\n"base.mass_kg" = { dist = "cauchy", a = 1 }\n', "want { dist"),
+    ("uniform low > high", HEAD + '[random]\n"base.mass_kg" = { dist = "uniform", low = 2, high = 1 }\n',
+     "low must be <= high"),
+    ("negative std", HEAD + '[random]\n"base.mass_kg" = { dist = "normal", mean = 1, std = -1 }\n', "std must be >= 0"),
+    ("missing bound", HEAD + '[random]\n"base.mass_kg" = { dist = "uniform", low = 1 }\n', "missing 'high'"),
+    ("grid and random", HEAD + '[grid]\n"base.mass_kg" = [1.0]\n[random]\n"base.mass_kg" = { dist = "normal", mean = 1, std = 1 }\n',
+     "also in [grid]"),
+    ("bad noise_seed", HEAD + 'noise_seed = "each"\n', "campaign.noise_seed: 'each'"),
+]
+
+
+@pytest.mark.parametrize("text,msg", [b[1:] for b in BAD], ids=[b[0] for b in BAD])
+def test_bad_campaign_file_is_an_error_naming_file_and_key(tmp_path, text, msg):
+    p = write(tmp_path, text)
+    with pytest.raises(spec.CampaignError) as e:
+        spec.load(p)
+    assert str(p) in str(e.value) and msg in str(e.value), str(e.value)
+
+
+def test_cli_exits_2_with_the_message(tmp_path):
+    p = write(tmp_path, HEAD + "sample = 4\n")
+    r = subprocess.run([str(PY), "-m", "tools.campaign", str(p), "--check"], cwd=REPO, capture_output=True, text=True)
+    assert r.returncode == 2 and "campaign.sample: unknown key" in r.stderr, r.stderr
+
+
+MC = HEAD + '''samples = 50
+[random]
+"plant_truth.link_mass_scale" = { dist = "uniform", low = 0.9, high = 1.1 }
+"controller.stiffness_N_per_m" = { dist = "uniform", low = -0.1, high = 0.1, relative = true }
+"base.mass_kg" = { dist = "normal", mean = 50.0, std = 1.0 }
+'''
+
+
+def test_expansion_is_seeded_and_within_the_distributions(tmp_path):
+    """Same file -> the same runs; run i draws from default_rng([seed, i]), so a run does not
+    depend on the others; another master seed -> other draws; uniform draws inside their bounds,
+    relative draws scale the base value, array keys get one draw per element."""
+    c = spec.load(write(tmp_path, MC))
+    a, b = spec.expand(c), spec.expand(spec.load(write(tmp_path, MC, "same.toml")))
+    assert [(r.params, r.seed) for r in a] == [(r.params, r.seed) for r in b]
+    assert len(a) == 50 and len({r.seed for r in a}) == 50
+    other = spec.expand(spec.load(write(tmp_path, MC.replace("seed = 3", "seed = 4"), "other.toml")))
+    assert all(x.params != y.params for x, y in zip(a, other))
+    kp = sc.load("fig4_mdes_1_unsat").controller.stiffness_N_per_m
+    for r in a:
+        lm = r.params["plant_truth.link_mass_scale"]
+        assert len(lm) == 5 and all(0.9 <= v <= 1.1 for v in lm) and len(set(lm)) == 5
+        assert 0.9 * kp <= r.params["controller.stiffness_N_per_m"] <= 1.1 * kp
+    m = [r.params["base.mass_kg"] for r in a]
+    assert 45 < min(m) and max(m) < 55 and abs(sum(m) / len(m) - 50.0) < 1.0
+    # a grid point's samples get the same draws whichever subset of the grid is run
+    only = spec.expand(c)[7]
+    assert only.params == a[7].params and only.key() == a[7].key()
+
+
+def test_grid_is_a_full_factorial_over_scenarios(tmp_path):
+    c = spec.load(write(tmp_path, HEAD + '''samples = 2
+[grid]
+scenario = ["fig4_mdes_1_unsat", "fig5_mdes_1p0_unsat"]
+"controller.desired_mass_kg" = [0.2, 1.0]
+"appendage[1].joint_torque_limit_Nm" = [[70.0, 70.0], [140.0, 140.0]]
+'''))
+    runs = spec.expand(c)
+    assert c.n_runs == len(runs) == 16
+    combos = {(r.scenario, r.params["controller.desired_mass_kg"], tuple(r.params["appendage[1].joint_torque_limit_Nm"]))
+              for r in runs}
+    assert len(combos) == 8
+
+
+def test_resolved_scenario_is_standalone_and_sets_the_parameters(tmp_path):
+    import tomli_w
+
+    c = spec.load(write(tmp_path, MC.replace("samples = 50", "samples = 2\nduration_s = 3.5")))
+    r = spec.expand(c)[1]
+    p = tmp_path / "s.toml"
+    p.write_text(tomli_w.dumps(spec.resolved_scenario(r, c)))
+    assert "extends" not in p.read_text()
+    s = sc.load(p)
+    assert s.plant_truth.link_mass_scale == tuple(r.params["plant_truth.link_mass_scale"])
+    assert s.controller.stiffness_N_per_m == r.params["controller.stiffness_N_per_m"]
+    assert s.base.mass_kg == r.params["base.mass_kg"] and s.scenario.duration_s == 3.5
+    assert s.scenario.name == "t_r0001"
+    base = sc.load("fig4_mdes_1_unsat")
+    assert s.trajectory == base.trajectory and s.obstacle == base.obstacle
+
+
+def test_thresholds_find_the_smallest_value_from_which_a_claim_holds():
+    rows = [dict(scenario="a", status="ok", params={"k": v}, metrics={"pass_contact": p, "pass_eq27": q})
+            for v, p, q in ((10, 0, 0), (20, 1, 0), (30, 0, 1), (40, 1, 1), (50, 1, 1))]
+    th = report.thresholds(rows, "k")
+    assert th["a"]["contact"] == 40 and th["a"]["eq27"] == 30
+    rows[-1]["metrics"]["pass_eq27"] = 0
+    assert report.thresholds(rows, "k")["a"]["eq27"] == "never"
+
+
+# ---------------------------------------------------------------------------------------------
+# Real runs: four 1 s lockstep runs, two of them with a bad parameter
+# ---------------------------------------------------------------------------------------------
+
+SMALL = '''[campaign]
+name = "small"
+scenario = "fig4_mdes_1_unsat"
+duration_s = 1.0
+seed = 11
+samples = 2
+noise_seed = "per_run"
+[grid]
+"controller.desired_mass_kg" = [1.0, -1.0]
+[random]
+"plant_truth.object_mass_scale" = { dist = "uniform", low = 0.9, high = 1.1 }
+'''
+
+
+def netns_ok() -> bool:
+    flags = ["-n"] if os.geteuid() == 0 else ["-r", "-n"]
+    return shutil.which("unshare") is not None and subprocess.run(["unshare", *flags, "true"]).returncode == 0
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    if not netns_ok():
+        pytest.skip("no private network namespace (root or user namespaces needed)")
+    assert (BUILD / "app" / "mic_controller").exists(), "the firmware build must precede these tests"
+    d = tmp_path_factory.mktemp("campaign")
+    return write(d, SMALL, "small.toml")
+
+
+def table(out: Path) -> list[list[str]]:
+    with open(out / "small" / "results.csv") as f:
+        return list(csv.reader(f))
+
+
+def run_cli(camp: Path, out: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([str(PY), "-m", "tools.campaign", str(camp), "--out", str(out), *args], cwd=REPO,
+                          capture_output=True, text=True, timeout=timeout, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)))
+
+
+@pytest.fixture(scope="module")
+def local_run(small):
+    out = small.parent / "local"
+    r = run_cli(small, out, "--executor", "local")
+    return out, r
+
+
+def test_local_campaign_reports_failed_runs_and_goes_on(local_run):
+    out, r = local_run
+    assert r.returncode == 1, r.stdout + r.stderr     # 1: a run failed
+    t = table(out)
+    head, rows = t[0], t[1:]
+    assert [x[:2] for x in rows] == [["r0000", "ok"], ["r0001", "ok"], ["r0002", "failed"], ["r0003", "failed"]]
+    err = rows[2][head.index("error")]
+    assert "runs/r0002/scenario.toml: controller.desired_mass_kg: must be > 0, got -1.0" in err, err
+    for row in rows[:2]:
+        m = dict(zip(head, row))
+        assert m["final_mode"] == "run" and int(m["claims_total"]) > 0 and m["p:plant.seed"] == m["seed"]
+    assert "failed 2" in r.stderr and "ETA" in r.stderr
+    rep = (out / "small" / "report.md").read_text()
+    assert "## Failed runs" in rep and "make run SCENARIO=" in rep
+    # the run's resolved scenario replays it: same file, same seed
+    s = sc.load(out / "small" / "runs" / "r0000" / "scenario.toml")
+    assert s.plant.seed == int(rows[0][head.index("seed")])
+    assert not (out / "small" / "runs" / "r0000" / "telemetry.lcmlog").exists()    # keep_logs = false
+
+
+def test_dask_local_cluster_gives_the_same_table(small, local_run):
+    pytest.importorskip("distributed")
+    out = small.parent / "dask"
+    r = run_cli(small, out, "--executor", "local:2")
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert table(out) == table(local_run[0])
+
+
+def test_interrupted_campaign_resumes_to_the_same_table(small, local_run):
+    """SIGINT while the second run is going: exit 130, the finished run kept; the same command
+    again runs only the rest, and the table equals the uninterrupted one."""
+    out = small.parent / "resume"
+    p = subprocess.Popen([str(PY), "-m", "tools.campaign", str(small), "--out", str(out), "--executor", "serial"],
+                         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)))
+    first = out / "small" / "runs" / "r0000" / "result.json"
+    second = out / "small" / "runs" / "r0001" / "run_stack.out"
+    t0 = time.monotonic()
+    while not (first.exists() and second.exists()) and time.monotonic() - t0 < 120 and p.poll() is None:
+        time.sleep(0.05)
+    assert p.poll() is None, "the campaign ended before it could be interrupted: " + p.communicate()[1]
+    p.send_signal(signal.SIGINT)
+    so, se = p.communicate(timeout=120)
+    assert p.returncode == 130, se
+    assert "interrupted" in se
+    rows = table(out)[1:]
+    assert rows[0][1] == "ok" and rows[1][1] in ("interrupted", "not run") and rows[3][1] == "not run", rows
+    r = run_cli(small, out, "--executor", "serial")
+    assert "1 finished before, 3 to run" in r.stderr, r.stderr
+    assert table(out) == table(local_run[0])
