@@ -14,6 +14,7 @@ Input files in ``--dir`` (default runs/bench); any may be missing, or hold
 | 5       | busload.json (busload.py)             | (analysis: bus load and WCRT vs deadline) |
 | 6       | scaling.json (scaling.py, core per N) | Pinocchio per N (scaling.json "pinocchio") |
 | 9       | instructions per step (instructions.json: callgrind, core double/float/fixed) | Pinocchio CRBA + NLE + Jacobians, same tree, same run |
+| 10      | campaign_rate.json (campaign_rate.py): runs per minute, local executor and Dask LocalCluster | serial, the same campaign in the same run |
 | 7       | vcan.json (vcan.py): ping-pong and python-can on vcan0, real-time loop per rate, lockstep speed | cyclictest in the same UML; section 4's host lockstep |
 
 Usage: ``python -m tools.bench.report [--dir runs/bench] [--out runs/bench/report.md]``
@@ -345,7 +346,7 @@ def build(d: Path, out: Path) -> str:
             f"(units: us unless stated). Load average at report time: "
             f"{', '.join(f'{x:.2f}' for x in os.getloadavg())} (a shared machine: tails include other jobs).", ""]
     body = []
-    for fn in (section1, section2, section3, section4, section5, section6, section7, section8, section9):
+    for fn in (section1, section2, section3, section4, section5, section6, section7, section8, section9, section10):
         try:
             body += fn(d, out.parent) + [""]
         except Exception as e:  # noqa: BLE001 - one broken input must not hide the others
@@ -383,6 +384,15 @@ def section9(d: Path, _rel) -> list[str]:
     L += ["", "Commands: " + "; ".join(f"`{r[k]['command']}`" for k in ("controller_fixed", "pinocchio_all") if k in r)]
     return L
 
+
+
+def section10(d: Path, _rel) -> list[str]:
+    """Campaign throughput: serial, local executor, Dask LocalCluster (tools/bench/campaign_rate.py)."""
+    from tools.bench import campaign_rate
+    r, why = _load(d, "campaign_rate.json")
+    if r is None:
+        return ["## 10. Campaign throughput (tools/campaign)", "", f"not measured: {why}"]
+    return campaign_rate.markdown(r)
 
 
 def main(argv=None) -> int:

@@ -70,6 +70,7 @@ def main(argv=None) -> int:
     ap.add_argument("--vcan-host-rt", type=int, default=None,
                     help="section 7: run UML SCHED_FIFO PRIO on the host (default: SCHED_OTHER)")
     ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+    ap.add_argument("--campaign-runs", type=int, default=8, help="section 10: runs per executor")
     a = ap.parse_args(argv)
     out = a.out
     out.mkdir(parents=True, exist_ok=True)
@@ -246,13 +247,23 @@ def main(argv=None) -> int:
             print("bench: " + " | ".join(row))
     failed["plant_rt"] = _step("8 real time with the native plant (figures a-h)", plant_rt)
 
+    # 10. campaign throughput: serial vs the local executor vs a Dask LocalCluster (tools/campaign)
+    def campaign_rate():
+        from tools.bench import campaign_rate as cr
+        res = cr.run(out / "campaign_rate", a.campaign_runs, 4.0, a.build_dir.resolve())
+        _write(out, "campaign_rate.json", res)
+        print(f"bench: campaign speed-up {res['speedup_local_vs_serial']}x, Dask overhead "
+              f"{100 * res['dask_overhead_vs_local']:+.1f} %")
+    failed["campaign_rate"] = _step("10 campaign throughput", campaign_rate)
+
     for k, why in failed.items():
         if why:
             files = {"busload": ["busload.json"], "cyclictest": ["cyclictest.json"], "core": ["core.json"],
                      "pinocchio": ["pinocchio.json"], "physics": ["physics.json"], "scaling": ["scaling.json"],
                      "realtime": ["lateness.json", "bus_latency.json"], "pingpong": ["pingpong.json"],
                      "lockstep": ["lockstep.json"], "plant_rt": ["plant_rt.json"], "vcan": ["vcan.json"],
-                     "instructions": ["instructions.json"], "secoc": ["secoc.json"]}[k]
+                     "instructions": ["instructions.json"], "secoc": ["secoc.json"],
+                     "campaign_rate": ["campaign_rate.json"]}[k]
             for f in files:   # a file this run already wrote before the failure stays
                 if not (out / f).exists() or (out / f).stat().st_mtime < t_start:
                     _write(out, f, _not(f"the bench step failed: {why}"))
