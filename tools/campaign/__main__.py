@@ -1,7 +1,7 @@
 """`make campaign CAMPAIGN=campaigns/NAME.toml`: sweeps and Monte Carlo over scenarios.
 
     python -m tools.campaign CAMPAIGN [--out runs/campaigns] [--executor local|serial|local:N|tcp://HOST:8786]
-                                      [--workers N] [--only 0,3,7] [--check]
+                                      [--workers N] [--only 0,3,10-19] [--check]
 
 The executor defaults to $DASK_SCHEDULER when set (a Dask scheduler address), else ``local``
 (one run per core). ``local:N`` starts a Dask LocalCluster of N workers; ``serial`` runs one at
@@ -27,7 +27,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "campaigns")
     ap.add_argument("--executor", default=os.environ.get("DASK_SCHEDULER") or "local")
     ap.add_argument("--workers", type=int, default=None, help="local executor: runs at a time (default: cores)")
-    ap.add_argument("--only", default=None, help="comma-separated run numbers")
+    ap.add_argument("--only", default=None, help="run numbers and ranges: 0,3,10-19")
     ap.add_argument("--check", action="store_true", help="validate and list the runs, run nothing")
     ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
     a = ap.parse_args(argv)
@@ -45,9 +45,12 @@ def main(argv=None) -> int:
     only = None
     if a.only:
         try:
-            only = [int(x) for x in a.only.split(",")]
+            only = []
+            for part in a.only.split(","):
+                lo, _, hi = part.partition("-")
+                only += list(range(int(lo), int(hi) + 1)) if hi else [int(lo)]
         except ValueError:
-            print(f"campaign: --only {a.only!r}: comma-separated run numbers", file=sys.stderr)
+            print(f"campaign: --only {a.only!r}: comma-separated run numbers or ranges (0,3,10-19)", file=sys.stderr)
             return 2
     t0 = time.monotonic()
     res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only)
