@@ -241,3 +241,23 @@ def test_interrupted_campaign_resumes_to_the_same_table(small, local_run):
     r = run_cli(small, out, "--executor", "serial")
     assert "1 finished before, 3 to run" in r.stderr, r.stderr
     assert table(out) == table(local_run[0])
+
+
+def test_a_run_replays_exactly_from_its_scenario_file(small, local_run, tmp_path):
+    """The replay command's inputs (the run's scenario.toml: parameters and noise seed; lockstep;
+    the duration) reproduce the run: its metrics equal the campaign table's row."""
+    from tools.campaign import metrics
+
+    out = local_run[0] / "small" / "runs" / "r0001"
+    rd = tmp_path / "replay"
+    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", str(out / "scenario.toml"), "--mode", "lockstep",
+                        "--duration", "1", "--bus", "udp", "--run-dir", str(rd), "--no-plots"], cwd=REPO,
+                       capture_output=True, text=True, timeout=300, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)))
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    got = metrics.extract(rd, out / "scenario.toml")
+    head, *rows = table(local_run[0])
+    row = dict(zip(head, rows[1]))
+    for c in metrics.columns():
+        if c in report.TIMING or c not in row:
+            continue
+        assert report._cell(got[c]) == ("" if row[c] == "" else type(report._cell(got[c]))(row[c])), c
