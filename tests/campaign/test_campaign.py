@@ -8,6 +8,7 @@ the scenario validator's message and the others go on."""
 from __future__ import annotations
 
 import csv
+import math
 import os
 import shutil
 import signal
@@ -141,6 +142,33 @@ def test_thresholds_find_the_smallest_value_from_which_a_claim_holds():
     rows[-1]["metrics"]["pass_eq27"] = 0
     assert report.thresholds(rows, "k")["a"]["eq27"] == "never"
 
+
+
+def test_tolerance_is_the_largest_perturbation_below_the_first_failure(tmp_path):
+    """A run's perturbation is the RMS of its draws' relative deviations from the model; a claim's
+    tolerated model error is the largest perturbation up to which it holds in every run (a failure
+    caps it, whatever passes above); the pass share per third of the runs sorted by it."""
+    c = spec.load(write(tmp_path, HEAD + '''samples = 4
+[random]
+"plant_truth.base_mass_scale" = { dist = "uniform", low = 0.9, high = 1.1 }
+"base.mass_kg" = { dist = "uniform", low = -0.1, high = 0.1, relative = true }
+'''))
+    m0 = sc.load("fig4_mdes_1_unsat").base.mass_kg
+    rows = [dict(scenario="fig4_mdes_1_unsat", status="ok", params={"plant_truth.base_mass_scale": 1 + a, "base.mass_kg": m0 * (1 + b)},
+                 metrics={"pass_contact": p}) for a, b, p in ((0.01, -0.02, 1), (0.04, 0.0, 1), (0.0, -0.06, 0), (0.08, 0.0, 1))]
+    rms = [math.sqrt((0.01 ** 2 + 0.02 ** 2) / 2), 0.04 / math.sqrt(2), 0.06 / math.sqrt(2), 0.08 / math.sqrt(2)]
+    assert [report.perturbation(r, c, {}) for r in rows] == pytest.approx(rms)
+    t = report.tolerance(rows, c)["contact"]
+    assert t["tolerated"] == pytest.approx(rms[1]) and t["first_failure"] == pytest.approx(rms[2]) and t["share"] == 0.75
+    assert t["thirds"] == [1.0, 0.0, 1.0]          # numpy splits 4 runs 2 / 1 / 1; the failure is the third
+
+
+def test_rank_correlation_is_spearmans_rho():
+    x = [0.1, 0.5, 0.2, 0.9, 0.3]
+    assert report.rank_correlation(x, [v ** 3 for v in x]) == pytest.approx(1.0)     # monotone: +1
+    assert report.rank_correlation(x, [-v for v in x]) == pytest.approx(-1.0)
+    assert report.rank_correlation(x, [1.0] * 5) is None                             # a constant: undefined
+    assert report.rank_correlation([1, 2, 3, 4], [1, 3, 2, 4]) == pytest.approx(0.8)  # 1 - 6*2/(4*15)
 
 # ---------------------------------------------------------------------------------------------
 # Real runs: four 1 s lockstep runs, two of them with a bad parameter

@@ -102,6 +102,56 @@ def thresholds(results: list[dict], key: str) -> dict[str, dict[str, object]]:
     return out
 
 
+def perturbation(r: dict, campaign, bases: dict) -> float:
+    """The size of a run's random draws: the RMS over every element of every [random] parameter
+    of its relative deviation v / base - 1 from the base scenario's value (v - base where base is
+    0). One number for a draw of many parameters: the model's overall error in that run."""
+    from . import spec as cs
+
+    devs = []
+    for k in campaign.random:
+        base = bases.setdefault((r["scenario"], k), cs._lookup(cs.base_data(r["scenario"]), cs.parse_key(k)))
+        vs, bs = (r["params"][k], base) if isinstance(base, list) else ([r["params"][k]], [base])
+        devs += [(v / b - 1.0) if b else (v - b) for v, b in zip(vs, bs)]
+    return float(np.sqrt(np.mean(np.square(devs)))) if devs else 0.0
+
+
+def tolerance(results: list[dict], campaign) -> dict[str, dict]:
+    """Per claim: the share of runs in which it holds, overall and in each third of the runs
+    sorted by perturbation size (smallest third first); the largest perturbation up to which it
+    holds in every run (None when it fails in the smallest) and the smallest at which it fails."""
+    bases: dict = {}
+    ok = [r for r in results if r["status"] == "ok"]
+    sized = sorted(((perturbation(r, campaign, bases), r) for r in ok), key=lambda x: x[0])
+    out = {}
+    for s in mt.CLAIM_STEMS:
+        vals = [(e, r["metrics"].get(f"pass_{s}")) for e, r in sized if r["metrics"].get(f"pass_{s}") is not None]
+        if not vals:
+            continue
+        tol = None
+        for e, p in vals:
+            if p != 1:
+                break
+            tol = e
+        first_fail = next((e for e, p in vals if p != 1), None)
+        thirds = [float(np.mean([p == 1 for _, p in part])) if len(part) else None
+                  for part in np.array_split(np.array(vals, dtype=object), 3)] if len(vals) >= 3 else []
+        out[s] = dict(tolerated=tol, first_failure=first_fail, share=float(np.mean([p == 1 for _, p in vals])),
+                      n=len(vals), thirds=thirds,
+                      third_bounds=[float(part[-1][0]) for part in np.array_split(np.array(vals, dtype=object), 3)]
+                      if len(vals) >= 3 else [])
+    return out
+
+
+def rank_correlation(x, y) -> float | None:
+    """Spearman's rho (ranks by argsort; ties are rare in continuous draws)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if len(x) < 3 or np.all(x == x[0]) or np.all(y == y[0]):
+        return None
+    rx, ry = np.argsort(np.argsort(x)), np.argsort(np.argsort(y))
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
 def _plot_map(out: Path, results: list[dict], key: str, metrics: list[str], name: str) -> Path | None:
     import matplotlib
     matplotlib.use("Agg")
@@ -229,6 +279,39 @@ def write_report(out: Path, campaign, results: list[dict], info: dict) -> Path:
                 v = [r["metrics"].get(f"pass_{s}") for r in allc if r["metrics"].get(f"pass_{s}") is not None]
                 if v:
                     L.append(f"- {s}: {100 * np.mean(v):.0f} % of {len(v)}")
+            L.append("")
+        tol = tolerance(ok, campaign)
+        if tol:
+            b = next(iter(tol.values()))["third_bounds"]
+            hdr = (f"smallest third (RMS <= {100 * b[0]:.1f} %) | middle (<= {100 * b[1]:.1f} %) | "
+                   f"largest (<= {100 * b[2]:.1f} %)") if b else "thirds"
+            L += ["Model-error tolerance per claim. A run's perturbation is the RMS of its draws' relative "
+                  "deviations from the model; the runs are split into thirds by it. *Tolerated*: the largest "
+                  "perturbation up to which the claim holds in every run; *first failure*: the smallest "
+                  "perturbation of a run where it does not.", "",
+                  f"| claim | holds in | {hdr} | tolerated | first failure |", "|---|---|---|---|---|---|---|"]
+            for s_, t in tol.items():
+                tl = "-" if t["tolerated"] is None else f"{100 * t['tolerated']:.1f} %"
+                ff = "never" if t["first_failure"] is None else f"{100 * t['first_failure']:.1f} %"
+                th = " | ".join("-" if x is None else f"{100 * x:.0f} %" for x in t["thirds"]) or "- | - | -"
+                L.append(f"| {s_} | {100 * t['share']:.0f} % of {t['n']} | {th} | {tl} | {ff} |")
+            L.append("")
+        cols = [m for m in sel if any(_num(r["metrics"].get(m)) for r in ok)]
+        elems = []
+        for k in campaign.random:
+            v0 = ok[0]["params"][k]
+            elems += [(f"{k}[{i}]", k, i) for i in range(len(v0))] if isinstance(v0, list) else [(k, k, None)]
+        if cols and len(ok) >= 3:
+            L += ["Rank correlation (Spearman) of each drawn parameter with each metric, over the ok runs:", "",
+                  "| parameter | " + " | ".join(cols) + " |", "|---" * (len(cols) + 1) + "|"]
+            for name, k, i in elems:
+                cells = []
+                for m in cols:
+                    pts = [((r["params"][k] if i is None else r["params"][k][i]), r["metrics"][m]) for r in ok
+                           if _num(r["metrics"].get(m))]
+                    rho = rank_correlation(*zip(*pts)) if len(pts) >= 3 else None
+                    cells.append("-" if rho is None else f"{rho:+.2f}")
+                L.append(f"| {name} | " + " | ".join(cells) + " |")
             L.append("")
         L += [f"![{p.stem}]({p.name})" for p in paths] + [""]
     worst = sorted(ok, key=_badness)[:5]
