@@ -41,3 +41,10 @@ target_link_libraries(mic_bus_tests PRIVATE mic_bus mic_alloc_counter mic_warnin
 target_compile_definitions(mic_bus_tests PRIVATE
   MIC_GOLDEN_FRAMES="${MIC_REPO_ROOT}/tests/bus/golden_frames.json")
 gtest_discover_tests(mic_bus_tests)
+# The UDP multicast loopback tests skip outside a private network namespace (MIC_BUS_NETNS);
+# here they run inside one, so ctest (and the sanitizer builds, make test-asan / test-tsan) covers
+# the udp driver too. Skipped (exit 77) where no namespace can be created.
+add_test(NAME bus_udp_loopback_netns
+  COMMAND ${CMAKE_COMMAND} -E env MIC_BUS_NETNS=1 ${MIC_REPO_ROOT}/tools/netns-run
+          $<TARGET_FILE:mic_bus_tests> --gtest_filter=UdpLoopback.*)
+set_tests_properties(bus_udp_loopback_netns PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
