@@ -180,7 +180,12 @@ int main(int argc, char** argv) {
       if (rec.write_failed) break;
     }
     if (g_stop) break;
-    if (lc.handleTimeout(100) < 0 && !g_stop) {  // a signal may interrupt the wait
+    // A signal interrupts the wait (EINTR): not a failure. The loop's g_stop test then ends it.
+    // errno, not g_stop alone: under ThreadSanitizer the handler runs deferred, after the
+    // interrupted select has returned, so g_stop was still 0 here (make test-tsan: exit 1 on stop)
+    const int r = lc.handleTimeout(100);
+    const int e = errno;
+    if (r < 0 && e != EINTR && !g_stop) {
       lcm_failed = true;
       break;
     }
