@@ -115,10 +115,11 @@ fuzz: setup  ## libFuzzer/atheris campaign, 1e7 runs per target (FUZZ_RUNS=, FUZ
 # Bus faults (tools/faults.py): fig4_mdes_1 in lockstep under each fault (loss, bursts, reorder,
 # duplicates, bit flips, injected by the nodes' FaultDriver) against the clean run -> runs/faults/report.md
 FAULT_SECONDS ?= 8
-faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b, BUS=vcan0: in UML, FAULT_OUT=)
+faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b, BUS=vcan0: in UML, FAULT_OUT=, FAULT_LOCKSTEP_TIMEOUT=s)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan%,$(BUS)),bash tools/vcan/with-vcan.sh) \
 	  $(PY) -m tools.faults --seconds $(FAULT_SECONDS) $(if $(BUS),--bus $(BUS)) \
-	  $(if $(FAULT_CASES),--only $(FAULT_CASES)) $(if $(FAULT_OUT),--out $(FAULT_OUT))
+	  $(if $(FAULT_CASES),--only $(FAULT_CASES)) $(if $(FAULT_OUT),--out $(FAULT_OUT)) \
+	  $(if $(FAULT_LOCKSTEP_TIMEOUT),--lockstep-timeout-s $(FAULT_LOCKSTEP_TIMEOUT))
 
 # Campaigns (tools/campaign): sweeps and Monte Carlo over scenarios, each run a lockstep run in its
 # own network namespace; local executor (one run per core) or Dask (DASK_SCHEDULER=tcp://host:8786,

@@ -1,7 +1,7 @@
 """`make faults`: fig4_mdes_1 in lockstep under each bus fault, against the clean run.
 
     python -m tools.faults [--seconds 8] [--scenario fig4_mdes_1] [--out runs/faults] [--only NAME,...]
-                           [--bus udp|vcan0]
+                           [--bus udp|vcan0] [--lockstep-timeout-s S]
 
 Each case is one `tools/run_stack.py --mode lockstep --faults RULES` run (udp in the stack's
 network namespace, or SocketCAN vcan0: `make faults BUS=vcan0` runs the whole campaign inside the
@@ -15,7 +15,14 @@ Per case, in runs/faults/report.md and report.json:
 - modes: entries into hold and safe, the final mode and its reason;
 - counters: the faults injected (both nodes' `mic_bus_faults` lines), the controller's sensor
   timeouts, stale frames and E2E rejections, the plant's rejected frames by kind;
-- crashed: any node not ending with exit 0 (or 130 on the stop signal).
+- crashed: any node not ending with exit 0 (or 130 on the stop signal);
+- late frames: stale sensor frames in a case without a delay rule. In lockstep a frame is stale
+  only when it arrived after the controller's lockstep timeout (the host's timing, not a fault,
+  then made that cycle a hold), so such a case's verdicts are not the fault's alone: the report
+  names them. The timeout (--lockstep-timeout-s) is 0.05 s on udp and 2 s on vcan: the UML guest on
+  a loaded host delivered 2.7 % of the cycles' sensor frames later than 50 ms (max 0.9 s), which
+  with 0.05 s gave the clean run 196 timeouts and a safe entry. Each frame that never comes costs
+  one timeout of wall time.
 Targets (issue 11): 1 % random sensor loss keeps the object within 2x the clean run's error with
 no safe entry; a 100 ms sensor burst gives hold, then safe (the scenario's
 safe_after_missed_cycles), and recovers as the cycle contract says: a controller that went safe
@@ -64,7 +71,20 @@ CASES: list[tuple[str, str, str]] = [
      "the plant misses that cycle (the next SYNC is a cycle ahead: counted); the controller holds"),
 ]
 SEED = 7
-LOCKSTEP_TIMEOUT_S = 0.05   # the controller's wait for sensor frames that will never come
+#: the controller's wait for sensor frames that will never come (wall time), per bus: it must exceed
+#: every SYNC-to-sensor latency of the host, or a late frame becomes a hold (counted: late frames)
+LOCKSTEP_TIMEOUT_S = {"udp": 0.05, "vcan": 2.0}
+#: the share of cycles that may wait out the timeout, for each run's own time limit
+WAITING_SHARE = 0.1
+
+
+def lockstep_timeout_s(bus: str) -> float:
+    return LOCKSTEP_TIMEOUT_S["vcan" if bus.startswith("vcan") else "udp"]
+
+
+def late_frames(r: dict) -> int:
+    """Stale sensor frames of a case whose rules delay nothing: frames after the lockstep timeout."""
+    return 0 if "delay" in (r.get("rules") or "") else int(r.get("stale_frames") or 0)
 
 
 def dbc_ids() -> dict[str, int]:
@@ -115,7 +135,7 @@ def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str,
                e2e={k: v for k, v in (cs.get("e2e") or {}).items() if k != "ok"},
                plant_rejected=ps.get("rejected_by_kind"), plant_commands_applied=ps.get("commands_applied"),
                plant_watchdog_tripped=ps.get("watchdog_tripped"),
-               injected=fault_lines(Path(info["run_dir"])),
+               injected=fault_lines(Path(info["run_dir"])), wall_s=cs.get("wall_s"),
                exit_codes=info.get("exit_codes"),
                crashed=any(rc not in (0, 130) for rc in (info.get("exit_codes") or {}).values()))
     if clean is not None:
@@ -127,9 +147,12 @@ def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str,
     return res
 
 
-def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp") -> str:
+def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
+             timeout_s: float | None = None) -> str:
     where = "udp multicast in the stack's network namespace" if bus == "udp" else f"SocketCAN {bus}"
+    timeout_s = lockstep_timeout_s(bus) if timeout_s is None else timeout_s
     L = [f"# Bus faults: {scenario}, {seconds:g} s lockstep per case (seed {SEED}), on {where}", "",
+         f"Lockstep timeout (the controller's wait for a cycle's sensor frames): {timeout_s:g} s.", "",
          "Faults are injected on reception in both nodes (FaultDriver); the bus log holds the wire. "
          "error ratio = RMS |object error| / the clean run's. Targets: 1 % sensor loss -> ratio <= 2, "
          "no safe; 100 ms sensor burst -> hold, then safe, then recovery (reset, run).", "",
@@ -161,6 +184,13 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp") 
                  f"recoveries {r.get('recoveries')}, final mode {r['final_mode']} ({r['final_reason']}): "
                  f"**{'PASS' if ok else 'MISS'}**")
     L.append(f"- crashed: {', '.join(r['case'] for r in rows if r['crashed']) or 'none'}")
+    late = [f"{r['case']} ({late_frames(r)})" for r in rows if late_frames(r)]
+    L += ["", "## Timing", "",
+          "- late frames (stale without a delay rule: arrived after the lockstep timeout, so the host's timing made "
+          f"those cycles holds; the verdicts of these cases are not the faults' alone): {', '.join(late) or 'none'}"]
+    walls = [f"{r['case']} {r['wall_s']:.0f}" for r in rows if r.get("wall_s") is not None]
+    if walls:
+        L.append(f"- controller wall time per case (s): {', '.join(walls)}")
     return "\n".join(L) + "\n"
 
 
@@ -171,7 +201,12 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "faults")
     ap.add_argument("--only", default=None, help="comma-separated case names (clean is always run)")
     ap.add_argument("--bus", default="udp", help="udp (default) or a SocketCAN vcan interface (vcan0)")
+    ap.add_argument("--lockstep-timeout-s", type=float, default=None,
+                    help="the controller's wait for sensor frames (default: 0.05 on udp, 2 on vcan)")
     a = ap.parse_args(argv)
+    timeout = lockstep_timeout_s(a.bus) if a.lockstep_timeout_s is None else a.lockstep_timeout_s
+    if not timeout > 0:
+        raise SystemExit(f"faults: --lockstep-timeout-s {a.lockstep_timeout_s}: must be > 0")
     ids, modes = dbc_ids(), tt.node_states()
     cases = CASES if not a.only else [c for c in CASES if c[0] == "clean" or c[0] in a.only.split(",")]
     rows, clean = [], None
@@ -181,7 +216,8 @@ def main(argv=None) -> int:
         run_dir = a.out / name
         try:
             info = loop.run_stack("lockstep", a.scenario, a.seconds, run_dir, faults=spec or None,
-                                  lockstep_timeout_s=LOCKSTEP_TIMEOUT_S, timeout_s=300 + 60 * a.seconds, bus=a.bus)
+                                  lockstep_timeout_s=timeout, bus=a.bus,
+                                  timeout_s=300 + 60 * a.seconds + WAITING_SHARE * a.seconds * 1000 * timeout)  # 1 kHz cycles
         except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
             rows.append(dict(case=name, expected=expected, crashed=True, hold_entries=0, safe_entries=0,
                              final_mode=None, final_reason=str(e)[:200], sensor_timeouts=None, stale_frames=None))
@@ -196,11 +232,16 @@ def main(argv=None) -> int:
         r["expected"], r["rules"] = expected, spec
         rows.append(r)
         print(f"  holds {r['hold_entries']}, safe {r['safe_entries']}, final {r['final_mode']} "
-              f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}", flush=True)
+              f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}"
+              + (f", LATE FRAMES {late_frames(r)}" if late_frames(r) else ""), flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
-    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus))
+    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus, timeout))
     print(f"faults: {a.out / 'report.md'}")
+    if any(late_frames(r) for r in rows):
+        print(f"faults: WARNING: sensor frames later than the lockstep timeout ({timeout:g} s) in "
+              f"{', '.join(r['case'] for r in rows if late_frames(r))}: the host's timing entered those verdicts "
+              "(--lockstep-timeout-s)", flush=True)
     return 1 if any(r.get("crashed") for r in rows) else 0
 
 

@@ -37,3 +37,24 @@ def test_targets_pass_and_miss_by_the_issue_rules():
            row("sync_loss_1pct", crashed=True)]
     text = faults.markdown(bad, 8, "fig4_mdes_1")
     assert text.count("**MISS**") == 2 and "crashed: sync_loss_1pct" in text
+
+
+def test_late_frames_are_stale_frames_of_cases_that_delay_nothing_and_the_report_names_them():
+    """In lockstep a stale frame without a delay rule arrived after the controller's timeout: the
+    host's timing, not the fault, made that cycle a hold. The report must say so, per case."""
+    rows = [row("clean", stale_frames=351, rules=""),
+            row("sensor_loss_1pct", stale_frames=0, rules="0x180:drop:0.01,seed=7"),
+            row("sensor_reorder_1pct", stale_frames=12, rules="0x180:delay:0.01:1,seed=7")]
+    assert [faults.late_frames(r) for r in rows] == [351, 0, 0]
+    text = faults.markdown(rows, 5, "fig4_mdes_1", "vcan0", 2.0)
+    assert "Lockstep timeout" in text and "2 s" in text
+    timing = text.split("## Timing", 1)[1]
+    assert "clean (351)" in timing and "sensor_reorder_1pct" not in timing
+    assert "none" in faults.markdown(rows[1:], 5, "fig4_mdes_1").split("## Timing", 1)[1]
+
+
+def test_the_lockstep_timeout_is_per_bus_and_a_bad_one_is_refused_by_name():
+    assert faults.lockstep_timeout_s("udp") == 0.05
+    assert faults.lockstep_timeout_s("vcan0") == 2.0
+    with pytest.raises(SystemExit, match="--lockstep-timeout-s"):
+        faults.main(["--lockstep-timeout-s", "0", "--only", "none", "--out", "/nonexistent/x"])
