@@ -329,6 +329,8 @@ def write_report(out: Path, campaign, results: list[dict], info: dict) -> Path:
 
 
 def _fmt(v) -> str:
+    if isinstance(v, int) and not isinstance(v, bool):
+        return str(v)
     return f"{v:g}" if _num(v) else str(v)
 
 
