@@ -10,8 +10,8 @@ rule of plant_sim/scenario.py and of the C++ loader):
   on the 0.5 m circle at 90, 0, 45, 135, -135, -157.5 deg, initially pointing outwards
   (joint 1 = mount angle, joint 2 = 0.5 rad);
 - the antenna is kept (``--no-antenna`` drops it), so q has 3 + 2 N (+ 1) entries;
-- the per-joint sensor arrays (``[sensors.joint_angle]``, ``[sensors.joint_rate]``) are
-  resized with base.toml's per-joint values.
+- the per-joint sensor arrays (``[sensors.joint_angle]``, ``[sensors.joint_rate]``) and the
+  per-joint model-error scales (``[plant_truth]``) are resized with base.toml's per-joint values.
 N = 1 cannot be a valid plant_sim scenario: its schema needs exactly one pivot and one RCC
 end-effector (the paper's two-arm grasp), and the arm disturbance names arm 2. The file
 is still written (arm 1 with the pivot only) and its validation error is reported, so a
@@ -109,6 +109,10 @@ def scenario_text(n_arms: int, out_dir: Path, antenna: bool = True, base: Path =
         for k, v in src.items():
             L.append(f"{k} = {_toml_value([v[0]] * n_j)}")
         L.append("")
+    L.append("[plant_truth]")         # the per-joint model-error scales, resized likewise (base.toml's first value)
+    for k in ("link_mass_scale", "link_inertia_scale"):
+        L.append(f"{k} = {_toml_value([raw['plant_truth'][k][0]] * n_j)}")
+    L.append("")
     return "\n".join(L)
 
 
