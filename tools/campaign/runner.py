@@ -255,7 +255,6 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         new, interrupted = _dask(tasks, executor, progress)
     wall = time.monotonic() - t0
     by_id = {r["run_id"]: r for r in finished + new}
-    specs = {r.run_id: r for r in runs}
     results = []
     for r in runs:
         res = by_id.get(r.run_id)
@@ -265,5 +264,4 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
                    replay=f"make run SCENARIO={out / 'runs' / r.run_id / 'scenario.toml'} MODE=lockstep"
                    + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
         results.append(res)
-    del specs
     return dict(results=results, interrupted=interrupted, out=out, wall_s=wall, ran=len(new))
