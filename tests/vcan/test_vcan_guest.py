@@ -130,16 +130,20 @@ def test_harness_skips_with_reason_when_it_cannot_run():
 
 
 def test_harness_timeout_is_enforced():
-    """VCAN_TIMEOUT bounds the run: a guest killed during boot gives exit 124 promptly."""
+    """VCAN_TIMEOUT bounds the run: a guest command that outlasts it (sleep 60 against a 3 s
+    limit) is killed, with exit 124, well before it would have ended. The command must outlast the
+    limit whatever the boot time: `true` raced the limit when UML booted in under 3 s."""
     if os.environ.get("VCAN_SKIP") == "1":
         pytest.skip("VCAN_SKIP=1")
     t0 = time.monotonic()
-    p = subprocess.run([str(RUN), "true"], env={**os.environ, "VCAN_TIMEOUT": "3"},
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run([str(RUN), "sleep", "60"], env={**os.environ, "VCAN_TIMEOUT": "3"},
+                       capture_output=True, text=True, timeout=90)
     assert p.returncode in (124, 77), p.stderr
     if p.returncode == 77:
         pytest.skip(p.stderr.strip())
-    assert time.monotonic() - t0 < 20, "timeout not enforced within 20 s"
+    elapsed = time.monotonic() - t0
+    assert elapsed < 20, "timeout not enforced within 20 s"
+    assert elapsed >= 2.9, f"the 3 s limit fired early, after {elapsed:.2f} s"
     assert "timeout after 3 s" in p.stderr
 
 

@@ -45,6 +45,8 @@ fail() { echo "vcan-uml: error: $*" >&2; exit 125; }
 (($#)) || set -- ip -d link show vcan0
 timeout_s=${VCAN_TIMEOUT:-600}
 [[ $timeout_s =~ ^[0-9]+$ ]] || fail "VCAN_TIMEOUT=$timeout_s is not a whole number of seconds"
+# Deadline in microseconds from now (bash's SECONDS counts whole seconds and fired up to 1 s early).
+deadline_us=$(( ${EPOCHREALTIME/./} + timeout_s * 1000000 ))
 
 # --- what UML needs on the host -------------------------------------------------------------
 uml=${VCAN_UML:-$(command -v linux.uml)}
@@ -181,7 +183,7 @@ on_signal() {
 trap on_signal INT TERM
 timed_out=0
 while kill -0 "$uml_pid" 2>/dev/null; do
-  if ((SECONDS >= timeout_s)); then
+  if (( ${EPOCHREALTIME/./} >= deadline_us )); then
     timed_out=1; kill -KILL -- "-$uml_pid" 2>/dev/null; break
   fi
   if ((stopping && SECONDS - stopping > 30)); then
