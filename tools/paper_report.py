@@ -703,7 +703,9 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
     L = ["## Beyond the paper: the authority governor", "",
          "`controller.authority_governor = true` (firmware/core/include/mic/governor.hpp): the demanded "
          "object force Kp e is bounded by share x min(base torque limit / measured lever, thrust limit), "
-         "share 0.5, with anti-windup while the base torque saturates. Runs with the paper's limits. "
+         "share 0.5, with anti-windup while the base torque saturates, by a governed reference that holds "
+         "the object's, the end-effectors' and the base's desired points back (firmware/core/README.md "
+         "\"Authority governor\"). Runs with the paper's limits. "
          f"Targets (Fig. 4): contact held to the end; after contact the object within {GOV['object_band_m']} m "
          f"of its rest position on the wall (x) and of y_des (y); base attitude within {GOV['attitude_rad']} rad; "
          f"base torque clipped in < {100 * GOV['torque_sat_share']:.0f} % of the cycles after contact.", "",

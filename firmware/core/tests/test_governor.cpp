@@ -1,5 +1,6 @@
 // The authority governor (mic/governor.hpp) and the contact filter's clean
 // start (controller.hpp): the properties they promise.
+#include <algorithm>
 #include <cmath>
 
 #include "plant.hpp"
@@ -39,38 +40,100 @@ TEST(Governor, BoundIsShareOfTorqueOverLeverOrThrust) {
   }
 }
 
-TEST(Governor, ReferenceAdvancesToTheBoundThenHoldsAndIsUntouchedInside) {
-  // A reference governor: x_g advances toward x_des only up to Kp |x_g - x| = F_max (then
-  // holds, rate 0), retreats toward the object at most retreat_m_per_s * dt when above the
-  // bound, and inside the bound equals x_des with the outputs not written (the paper's law,
-  // bit-identical).
+TEST(Governor, ReferenceIsUntouchedInsideTheBound) {
+  // Where Kp |x_des - x| <= F_max the governor writes nothing and x_g = x_des: the paper's law,
+  // bit-identical.
+  const auto g = paper_limits();
+  const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03), near(2.95, 0.4);  // Kp e = 5 N < 23.3 N
+  GovernorState<double> st;
+  Vec2<double> a(7, 7), b(7, 7), c(7, 7);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_FALSE(govern_reference(g, 100.0, near, x, pb, 1e-3, st, &a, &b, &c));
+    EXPECT_FALSE(st.active);
+    EXPECT_FALSE(st.engaged);
+  }
+  EXPECT_EQ(a, Vec2<double>(7, 7));
+  EXPECT_EQ(b, Vec2<double>(7, 7));
+  EXPECT_EQ(st.xg, near);
+}
+
+TEST(Governor, ReferenceEngagesContinuouslyAndSettlesOnTheBound) {
+  // A demand above the bound engages the governor with x_g starting at x_des (no jump), then
+  // x_g moves toward the object at the retreat speed while the demand is far above the bound,
+  // slows as the margin closes, and settles where Kp |x_g - x| = F_max with rate 0; its rate
+  // never exceeds the larger of the two speeds and its acceleration output is 0.
   const auto g = paper_limits();
   const double kp = 100.0, dt = 1e-3;
   const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03), xdes(3.74, 0.4);  // Kp e = 84 N > 23.3 N
   GovernorState<double> st;
-  st.primed = true;
-  st.xg = x + Vec2<double>(0.1, 0.0);
-  Vec2<double> xg(-1, -1), xgd(-1, -1), xgdd(-1, -1);
+  Vec2<double> xg = Vec2<double>::Zero(), xgd = Vec2<double>::Zero(), xgdd = Vec2<double>::Zero();
   ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
-  EXPECT_TRUE(st.active);
+  EXPECT_TRUE(st.engaged && st.active);
   EXPECT_NEAR(st.bound_N, 0.5 * 20.0 / 0.43, 1e-9);
-  EXPECT_NEAR(kp * (xg - x).norm(), st.bound_N, 1e-9);
+  EXPECT_NEAR((xdes - xg).norm(), g.retreat_m_per_s * dt, 1e-12);  // one retreat step from x_des
+  EXPECT_NEAR(xgd.x(), -g.retreat_m_per_s, 1e-12);
   EXPECT_NEAR(xg.y(), 0.4, 1e-15);
-  EXPECT_NEAR(xgd.x(), (xg.x() - 3.0) / dt, 1e-6);
   EXPECT_EQ(xgdd, Vec2<double>(0.0, 0.0));
+  const double vmax = std::max(g.advance_m_per_s, g.retreat_m_per_s);
+  for (int k = 0; k < 8000; ++k) {  // (0.84 - 0.233) m at 0.2 m/s, then tau = band / retreat = 0.1 s
+    ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
+    ASSERT_LE(xgd.norm(), vmax * (1 + 1e-12)) << k;
+  }
+  EXPECT_NEAR(kp * (xg - x).norm(), st.bound_N, 1e-9);
+  EXPECT_LT(xgd.norm(), 1e-10);
+  st.scale = 0.5;  // the bound halves: retreat, at most at retreat_m_per_s
   const Vec2<double> held = xg;
-  ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));  // held
-  EXPECT_NEAR((xg - held).norm(), 0.0, 1e-12);
-  EXPECT_NEAR(xgd.norm(), 0.0, 1e-9);
-  st.scale = 0.5;  // the bound halves: retreat, rate-limited
   ASSERT_TRUE(govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd));
   EXPECT_NEAR((held - xg).norm(), g.retreat_m_per_s * dt, 1e-12);
-  const Vec2<double> near(2.95, 0.4);  // Kp e = 5 N: inside
-  Vec2<double> a(7, 7), b(7, 7), c(7, 7);
-  EXPECT_FALSE(govern_reference(g, kp, near, x, pb, dt, st, &a, &b, &c));
-  EXPECT_FALSE(st.active);
-  EXPECT_EQ(a, Vec2<double>(7, 7));
+}
+
+TEST(Governor, ReferenceRateCarriesMeasurementNoiseOnlyThroughTheMargin) {
+  // Held on the bound, the object measurement jittering by +-1e-4 m each cycle: the reference
+  // rate changes by at most (advance / band) * 2e-4 m/s per cycle (its gain from the
+  // measurement), not by the jitter over dt (0.2 m/s) as when x_g was put on the bound around
+  // the measured object every cycle; the base torque chattered between -3 and -20 N m that way.
+  const auto g = paper_limits();
+  const double kp = 100.0, dt = 1e-3, jitter = 1e-4;
+  const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03), xdes(3.74, 0.4);
+  GovernorState<double> st;
+  Vec2<double> xg = Vec2<double>::Zero(), xgd = Vec2<double>::Zero(), xgdd = Vec2<double>::Zero();
+  for (int k = 0; k < 8000; ++k) govern_reference(g, kp, xdes, x, pb, dt, st, &xg, &xgd, &xgdd);
+  double prev = xgd.x(), worst = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    const Vec2<double> xm = x + Vec2<double>((k % 2 ? 1.0 : -1.0) * jitter, 0.0);
+    ASSERT_TRUE(govern_reference(g, kp, xdes, xm, pb, dt, st, &xg, &xgd, &xgdd));
+    worst = std::max(worst, std::abs(xgd.x() - prev));
+    prev = xgd.x();
+  }
+  EXPECT_GT(worst, 0.0);  // the margin does see the measurement
+  EXPECT_LE(worst, g.advance_m_per_s / g.band_m * 2 * jitter * 1.05);
+  EXPECT_LT(worst, 0.05 * (2 * jitter / dt));
+  EXPECT_NEAR(kp * (xg - x).norm(), st.bound_N, kp * 2 * jitter);  // still on the bound
+}
+
+TEST(Governor, ReferenceCatchesUpAndReleasesWhenTheDemandFallsInside) {
+  // Engaged and held back, then the desired point comes back within the bound (the contact is
+  // over): x_g advances toward x_des at most at advance_m_per_s, reaches it, and the governor
+  // releases (false, x_g = x_des), with no step larger than one advance step at the release.
+  const auto g = paper_limits();
+  const double kp = 100.0, dt = 1e-3;
+  const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03), far(3.74, 0.4), near(2.95, 0.4);
+  GovernorState<double> st;
+  Vec2<double> xg = Vec2<double>::Zero(), xgd = Vec2<double>::Zero(), xgdd = Vec2<double>::Zero();
+  for (int k = 0; k < 8000; ++k) govern_reference(g, kp, far, x, pb, dt, st, &xg, &xgd, &xgdd);
+  ASSERT_TRUE(st.engaged);
+  Vec2<double> prev = xg;
+  int k = 0;
+  for (; k < 5000 && govern_reference(g, kp, near, x, pb, dt, st, &xg, &xgd, &xgdd); ++k) {
+    ASSERT_LE((xg - prev).norm(), g.advance_m_per_s * dt * (1 + 1e-12)) << k;
+    prev = xg;
+  }
+  ASSERT_LT(k, 5000) << "never released";
+  EXPECT_FALSE(st.engaged);
   EXPECT_EQ(st.xg, near);
+  EXPECT_LE((near - prev).norm(), g.advance_m_per_s * dt * (1 + 1e-12));
+  // |x_g(engaged end) - near| = 0.233 - 0.05 m at <= 0.5 m/s: at least 0.37 s
+  EXPECT_GE(k, static_cast<int>(0.18 / (g.advance_m_per_s * dt)));
 }
 
 TEST(Governor, AntiWindupShrinksWhileSaturatedAndRecovers) {
@@ -107,7 +170,10 @@ TEST(Governor, ControllerDemandSettlesOnTheBoundAgainstAWallForce) {
   const auto& st = ctl.governor();
   ASSERT_TRUE(st.active);
   const double e = std::hypot(o.object_error_m[0], o.object_error_m[1]);
-  EXPECT_NEAR(cfg.stiffness_N_per_m * e, st.bound_N, 1e-6);
+  // within 1 % of the bound: the measurement stands still here while the base's desired point
+  // moves with the object's, so the base torque saturates and the anti-windup moves the bound;
+  // x_g follows it with the time constant band / speed
+  EXPECT_NEAR(cfg.stiffness_N_per_m * e, st.bound_N, 0.01 * st.bound_N);
   const double lever = std::abs(m.object_pose[1] - m.base_pose[1]);
   EXPECT_NEAR(st.lever_m, lever, 5e-3);  // e is almost along x
   EXPECT_LE(st.bound_N, 0.5 * 20.0 / st.lever_m * (1 + 1e-12));

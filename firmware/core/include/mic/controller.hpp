@@ -514,7 +514,7 @@ class Controller {
 
   /// Authority governor (mic/governor.hpp): anti-windup from the last run
   /// cycle's base-torque saturation, then the bounded object reference; the
-  /// end-effectors' desired points move with the object's.
+  /// end-effectors' and the base's desired points move with the object's.
   void govern(S dt) {
     governor_windup(gov_, (last_saturated_ & 4u) != 0u, dt, gov_state_);
     Vec2<S> xg, xgd, xgdd;
@@ -522,9 +522,17 @@ class Controller {
     const Vec2<S> pb(q_(0), q_(1));
     if (!govern_reference(gov_, gains_.kp, des_.x, x, pb, dt, gov_state_, &xg, &xgd, &xgdd)) return;
     const Vec2<S> shift = xg - des_.x;
+    const Vec2<S> shift_dot = xgd - des_.x_dot, shift_ddot = xgdd - des_.x_ddot;
     des_.x = xg;
     des_.x_dot = xgd;
     des_.x_ddot = xgdd;
+    // the base's desired point moves with the object's: the whole formation is held back, so
+    // the base block does not push the blocked object on its own (its error grew at the base
+    // trajectory's speed, and its Kp e_b reached the wall through the arms: the contact force
+    // exceeded the bound and the contact broke at M_des 0.5)
+    des_.xt.template head<2>() += shift;
+    des_.xt_dot.template head<2>() += shift_dot;
+    des_.xt_ddot.template head<2>() += shift_ddot;
     for (int ia = 0; ia < model_.n_app; ++ia) {
       const auto& a = model_.app[static_cast<std::size_t>(ia)];
       if (a.role != Role::kManipulator) continue;

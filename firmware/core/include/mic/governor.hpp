@@ -12,9 +12,10 @@
 //
 // and, when Kp |e| > F_max, holds the object's desired point back (and the
 // end-effectors' desired points with it, the grasp is rigid): a governed
-// reference x_g that advances toward x_des only as far as Kp |x_g - x| <= F_max
-// allows (a reference governor), so the impedance keeps its stiffness and
-// damping about a held point.
+// reference x_g, a state that advances toward x_des only while
+// Kp |x_g - x| < F_max and retreats toward the object while above it, at a
+// speed proportional to the margin (a reference governor), so the impedance
+// keeps its stiffness and damping about a point that moves smoothly.
 // s in [s_min, 1] is the anti-windup factor: it decreases while the base
 // torque command saturates (the budget was too optimistic, e.g. transients
 // or the attitude's own needs) and recovers when it does not. Where the bound
@@ -38,7 +39,10 @@ struct GovernorParams {
   S scale_min = S(0.2);     // anti-windup floor
   S scale_down_per_s = S(2.0);  // while the base torque saturates
   S scale_up_per_s = S(0.5);    // while it does not
-  S retreat_m_per_s = S(0.05);  // largest speed of the reference back toward the object
+  S advance_m_per_s = S(0.5);   // largest speed of the reference toward x_des (above the
+                                //   trajectory's 0.8 m/s peak only at t < 2.3 s, where it never binds)
+  S retreat_m_per_s = S(0.2);   // largest speed of the reference back toward the object (20 N/s at Kp 100)
+  S band_m = S(0.02);           // margin, as a distance kp |x_g - x|, over which the speed goes 0 -> max
 };
 
 template <class S>
@@ -48,6 +52,7 @@ struct GovernorState {
   S lever_m = S(0);
   bool active = false;  // the bound held the reference back in the last cycle
   bool primed = false;
+  bool engaged = false;  // x_g is a state of its own (since the demand first exceeded the bound)
   Vec2<S> xg = Vec2<S>::Zero();  // the governed object reference
 };
 
@@ -77,59 +82,88 @@ inline void governor_windup(const GovernorParams<S>& g, bool torque_saturated, S
   }
 }
 
-/// The governed object reference x_g, a state: each cycle it moves toward the
-/// desired point x_des by the largest fraction k in [0, 1] that keeps
-/// kp |x_g - x| <= F_max (x: the measured object), so it stops advancing while
-/// the bound binds and the impedance keeps its full stiffness and damping about
-/// a held point (moving the reference with the object would remove both). When
-/// the demand is already above the bound (the bound fell: anti-windup, lever),
-/// x_g retreats toward the object at most retreat_m_per_s. Returns true and
-/// (x_g, its rate, acceleration 0) when x_g differs from x_des; false, leaving
-/// the outputs untouched and x_g = x_des, when the bound does not bind.
+/// The governed object reference x_g, a state that engages when the demand
+/// first exceeds the bound (x_g = x_des at that instant, so the reference is
+/// continuous) and then moves at a rate set by the margin to the bound,
+///
+///   m = clamp((F_max - kp |x_g - x|) / (kp band_m), -1, 1)
+///   sigma = m + max(0, -c), c = u . (x_des - x_g) / |x_des - x_g|
+///   x_g' = min(sigma, 1) advance_m_per_s (toward x_des)  when sigma >= 0,
+///          min(-sigma, 1) retreat_m_per_s (toward x)     when sigma < 0,
+///
+/// (u: the demand's direction, x_g - x; c < 0 when x_des came back between x_g
+/// and the object, where advancing lowers the demand and needs no margin),
+/// so x_g settles where kp |x_g - x| = F_max (time constant band / speed) and
+/// its rate is continuous in the measurements: the measured object enters the
+/// rate only through m, with gain speed / band. (An earlier version put x_g
+/// on the bound every cycle, x_g = x + (F_max / kp) u, whose finite-difference
+/// rate carried the object's sensor noise divided by dt into Kd: the base
+/// torque command chattered between -3 and -20 N m in a period of 4-5 cycles
+/// and was clipped in 19-25 % of the cycles after contact.) It releases,
+/// x_g = x_des and false again, once x_g is back on x_des with the demand
+/// inside the bound. Returns true and (x_g, its rate, acceleration 0) while
+/// engaged; false, leaving the outputs untouched and x_g = x_des, otherwise.
 template <class S>
 inline bool govern_reference(const GovernorParams<S>& g, S kp, const Vec2<S>& x_des, const Vec2<S>& x,
                              const Vec2<S>& p_base, S dt, GovernorState<S>& st, Vec2<S>* xg,
                              Vec2<S>* xg_dot, Vec2<S>* xg_ddot) {
   using std::sqrt;
-  if (!st.primed) {
+  st.active = false;
+  if (!st.primed || !(kp > S(0))) {
     st.xg = x_des;
     st.primed = true;
+    st.engaged = false;
+    if (!(kp > S(0))) return false;
   }
   const Vec2<S> e = x_des - x;
   const S en = sqrt(e.squaredNorm());
-  st.active = false;
-  if (!(kp > S(0)) || !(en > S(0))) {
+  if (!st.engaged) {
+    if (!(en > S(0))) {
+      st.xg = x_des;
+      return false;
+    }
+    st.bound_N = contact_force_bound(g, x, p_base, Vec2<S>(e / en), st.scale, &st.lever_m);
+    if (kp * en <= st.bound_N) {
+      st.xg = x_des;
+      return false;
+    }
+    st.engaged = true;
     st.xg = x_des;
-    return false;
   }
-  st.bound_N = contact_force_bound(g, x, p_base, Vec2<S>(e / en), st.scale, &st.lever_m);
-  if (kp * en <= st.bound_N) {
-    st.xg = x_des;
-    return false;
-  }
-  const S r = st.bound_N / kp;
+  // engaged: the demanded force is kp (x_g - x), along a = x_g - x
   const Vec2<S> a = st.xg - x;
   const S an = sqrt(a.squaredNorm());
-  Vec2<S> next = st.xg;
-  if (an > r) {
-    // above the bound already: retreat toward the object, rate-limited
-    const S step = (an - r) < g.retreat_m_per_s * dt ? (an - r) : g.retreat_m_per_s * dt;
-    next = st.xg - a * (step / an);
-  } else {
-    // advance toward x_des up to the bound: |a + k d| = r, the positive root
-    const Vec2<S> d = x_des - st.xg;
-    const S dd = d.squaredNorm();
-    if (dd > S(0)) {
-      const S ad = a.dot(d);
-      const S disc = ad * ad - dd * (a.squaredNorm() - r * r);
-      S k = (-ad + sqrt(disc > S(0) ? disc : S(0))) / dd;
-      k = k < S(0) ? S(0) : (k > S(1) ? S(1) : k);
-      next = st.xg + k * d;
+  const Vec2<S> u = an > S(0) ? Vec2<S>(a / an) : (en > S(0) ? Vec2<S>(e / en) : Vec2<S>(S(1), S(0)));
+  st.bound_N = contact_force_bound(g, x, p_base, u, st.scale, &st.lever_m);
+  S m = (st.bound_N - kp * an) / (kp * g.band_m);
+  m = m > S(1) ? S(1) : (m < S(-1) ? S(-1) : m);
+  const Vec2<S> d = x_des - st.xg;
+  const S dn = sqrt(d.squaredNorm());
+  // c < 0: advancing toward x_des lowers the demand (x_des came back between x_g and x), so
+  // the margin does not hold the advance back; sigma is continuous in c and m.
+  const S c = dn > S(0) ? S(u.dot(d) / dn) : S(0);
+  const S sigma = m + (c < S(0) ? S(-c) : S(0));
+  Vec2<S> v = Vec2<S>::Zero();
+  if (sigma >= S(0)) {
+    const S step = g.advance_m_per_s * (sigma < S(1) ? sigma : S(1)) * dt;
+    if (dn <= step) {  // back on x_des
+      if (!(en > S(0)) || kp * en <= contact_force_bound(g, x, p_base, Vec2<S>(e / en), st.scale)) {
+        st.engaged = false;
+        st.xg = x_des;
+        return false;
+      }
+      v = dt > S(0) ? Vec2<S>(d / dt) : Vec2<S>::Zero();
+    } else {
+      v = d * (step / (dt * dn));
     }
+  } else if (an > S(0)) {
+    S speed = (sigma > S(-1) ? S(-sigma) : S(1)) * g.retreat_m_per_s;
+    if (dt > S(0) && speed * dt > an) speed = an / dt;  // never past the object
+    v = -u * speed;
   }
-  *xg_dot = dt > S(0) ? Vec2<S>((next - st.xg) / dt) : Vec2<S>::Zero();
-  st.xg = next;
-  *xg = next;
+  st.xg += v * dt;
+  *xg = st.xg;
+  *xg_dot = v;
   *xg_ddot = Vec2<S>::Zero();
   st.active = true;
   return true;
