@@ -690,6 +690,7 @@ def governor_metrics(c: Case) -> dict:
         out["max_abs_y_err_m"] = float(np.max(np.abs(po[m, 1] - y_des)))
         ma = rd.t >= tc
         out["torque_sat_share_after"] = float(np.mean((rd.sat_ctrl[ma] & 0b100) != 0)) if ma.any() else None
+        out["thrust_sat_share_after"] = float(np.mean((rd.sat_ctrl[ma] & 0b011) != 0)) if ma.any() else None
         fc = np.asarray(tr["contact_force_N"])[:, 0]
         fin = tr["t"] >= tr["t"][-1] - ra.FINAL_WINDOW_S
         out["final_force_N"] = float(np.mean(fc[fin]))
@@ -710,7 +711,8 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
          f"of its rest position on the wall (x) and of y_des (y); base attitude within {GOV['attitude_rad']} rad; "
          f"base torque clipped in < {100 * GOV['torque_sat_share']:.0f} % of the cycles after contact.", "",
          "| scenario | contact | in contact at end | off the wall max | abs y error max | max abs attitude "
-         "| base torque clipped after contact | final F_c,x | verdict |", "|---|---|---|---|---|---|---|---|---|"]
+         "| base torque clipped after contact | thrust clipped after contact (no target) | final F_c,x | verdict |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     res = {}
     for scn, d in runs.items():
         if scn.endswith("_unsat_gov"):
@@ -729,6 +731,7 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
         L.append(f"| {scn} | {_f(g['contact_s'], '.3f')} s | {g['in_contact_end']} | {_f(g.get('max_off_wall_m'), '.4f')} m "
                  f"| {_f(g.get('max_abs_y_err_m'), '.4f')} m | {g['max_attitude_rad']:.4f} rad "
                  f"| {_f(None if g.get('torque_sat_share_after') is None else 100 * g['torque_sat_share_after'], '.2f')} % "
+                 f"| {_f(None if g.get('thrust_sat_share_after') is None else 100 * g['thrust_sat_share_after'], '.2f')} % "
                  f"| {_f(g.get('final_force_N'), '.2f')} N | {('PASS' if ok else 'DEPART') if target else ('(no target) ' + ('meets' if ok else 'misses'))} |")
     # identity where no limit binds
     u = readings.get("unsaturated", {}).get("fig4_mdes_1")
