@@ -154,7 +154,7 @@ inline bool govern_reference(const GovernorParams<S>& g, S kp, const Vec2<S>& x_
       }
       v = dt > S(0) ? Vec2<S>(d / dt) : Vec2<S>::Zero();
     } else {
-      v = d * (step / (dt * dn));
+      v = dt > S(0) ? Vec2<S>(d * (step / (dt * dn))) : Vec2<S>::Zero();
     }
   } else if (an > S(0)) {
     S speed = (sigma > S(-1) ? S(-sigma) : S(1)) * g.retreat_m_per_s;
