@@ -107,8 +107,11 @@ firmware-arm: build  ## Cortex-M7 build + QEMU replay vs host -> runs/arm/report
 # Fuzzing (libFuzzer + ASan + UBSan, clang-14; atheris for the LCM log reader): each target to
 # FUZZ_RUNS executions, at most FUZZ_SECONDS each -> runs/fuzz/report.md. Outside `make test`
 # (ctest's fuzz_replay.* run the committed corpus and crash reproducers there).
+# The cap is what the slowest C++ target needs for 1e7 on a free core of a 2-core VM (fuzz_frames,
+# ~4 700 s; firmware/fuzz/README.md), so `make fuzz` takes about 3-4 h there; the Python target
+# stops at the cap (~1 000/s). FUZZ_SECONDS=900 gives a quick pass.
 FUZZ_RUNS ?= 10000000
-FUZZ_SECONDS ?= 900
+FUZZ_SECONDS ?= 6000
 fuzz: setup  ## libFuzzer/atheris campaign, 1e7 runs per target (FUZZ_RUNS=, FUZZ_SECONDS= cap each) -> runs/fuzz/report.md
 	$(PY) -m tools.fuzz.run --runs $(FUZZ_RUNS) --seconds $(FUZZ_SECONDS) --jobs $(JOBS)
 

@@ -2,7 +2,7 @@
 clang-14 (build/fuzz, -fsanitize=fuzzer,address,undefined), run each one, write
 runs/fuzz/report.md.
 
-    python -m tools.fuzz.run                    # each target to 1e7 runs, 900 s cap each
+    python -m tools.fuzz.run                    # each target to 1e7 runs, 900 s cap each (make fuzz: 6000 s)
     python -m tools.fuzz.run --smoke 3          # each target for 3 s (make test)
     python -m tools.fuzz.run --only fuzz_scenario --runs 1000000 --seconds 120
 
