@@ -143,6 +143,11 @@ def _f(x, fmt=".4g"):
     return "-" if x is None else format(x, fmt)
 
 
+def _pct(share):
+    """A share in [0, 1] as a percentage with two decimals, "-" when None."""
+    return _f(None if share is None else 100 * share, ".2f")
+
+
 def _saturation_why(c: Case) -> str:
     """The reason of a departure when the base torque is clipped after contact (> 1 % of the cycles)."""
     tc = c.contact.get("time_s")
@@ -689,8 +694,10 @@ def governor_metrics(c: Case) -> dict:
         out["max_off_wall_m"] = float(np.max(rest_x - po[m, 0]))
         out["max_abs_y_err_m"] = float(np.max(np.abs(po[m, 1] - y_des)))
         ma = rd.t >= tc
-        out["torque_sat_share_after"] = float(np.mean((rd.sat_ctrl[ma] & 0b100) != 0)) if ma.any() else None
-        out["thrust_sat_share_after"] = float(np.mean((rd.sat_ctrl[ma] & 0b011) != 0)) if ma.any() else None
+        def share(bits):  # of the control cycles after contact with any of these mask bits set
+            return float(np.mean((rd.sat_ctrl[ma] & bits) != 0)) if ma.any() else None
+        out["torque_sat_share_after"] = share(0b100)
+        out["thrust_sat_share_after"] = share(0b011)
         fc = np.asarray(tr["contact_force_N"])[:, 0]
         fin = tr["t"] >= tr["t"][-1] - ra.FINAL_WINDOW_S
         out["final_force_N"] = float(np.mean(fc[fin]))
@@ -730,8 +737,7 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
         res[scn] = dict(g, ok=ok, target=target)
         L.append(f"| {scn} | {_f(g['contact_s'], '.3f')} s | {g['in_contact_end']} | {_f(g.get('max_off_wall_m'), '.4f')} m "
                  f"| {_f(g.get('max_abs_y_err_m'), '.4f')} m | {g['max_attitude_rad']:.4f} rad "
-                 f"| {_f(None if g.get('torque_sat_share_after') is None else 100 * g['torque_sat_share_after'], '.2f')} % "
-                 f"| {_f(None if g.get('thrust_sat_share_after') is None else 100 * g['thrust_sat_share_after'], '.2f')} % "
+                 f"| {_pct(g.get('torque_sat_share_after'))} % | {_pct(g.get('thrust_sat_share_after'))} % "
                  f"| {_f(g.get('final_force_N'), '.2f')} N | {('PASS' if ok else 'DEPART') if target else ('(no target) ' + ('meets' if ok else 'misses'))} |")
     # identity where no limit binds
     u = readings.get("unsaturated", {}).get("fig4_mdes_1")

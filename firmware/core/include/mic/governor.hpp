@@ -51,7 +51,6 @@ struct GovernorState {
   S bound_N = S(0);  // F_max of the last cycle
   S lever_m = S(0);
   bool active = false;  // the bound held the reference back in the last cycle
-  bool primed = false;
   bool engaged = false;  // x_g is a state of its own (since the demand first exceeded the bound)
   Vec2<S> xg = Vec2<S>::Zero();  // the governed object reference
 };
@@ -109,21 +108,21 @@ inline bool govern_reference(const GovernorParams<S>& g, S kp, const Vec2<S>& x_
                              Vec2<S>* xg_dot, Vec2<S>* xg_ddot) {
   using std::sqrt;
   st.active = false;
-  if (!st.primed || !(kp > S(0))) {
+  if (!(kp > S(0))) {
     st.xg = x_des;
-    st.primed = true;
     st.engaged = false;
-    if (!(kp > S(0))) return false;
+    return false;
   }
   const Vec2<S> e = x_des - x;
   const S en = sqrt(e.squaredNorm());
+  // the paper's demand kp (x_des - x) is within the bound along its own direction (en > 0)
+  const auto demand_inside = [&](S* bound, S* lever) {
+    const S b = contact_force_bound(g, x, p_base, Vec2<S>(e / en), st.scale, lever);
+    if (bound) *bound = b;
+    return kp * en <= b;
+  };
   if (!st.engaged) {
-    if (!(en > S(0))) {
-      st.xg = x_des;
-      return false;
-    }
-    st.bound_N = contact_force_bound(g, x, p_base, Vec2<S>(e / en), st.scale, &st.lever_m);
-    if (kp * en <= st.bound_N) {
+    if (!(en > S(0)) || demand_inside(&st.bound_N, &st.lever_m)) {
       st.xg = x_des;
       return false;
     }
@@ -147,7 +146,7 @@ inline bool govern_reference(const GovernorParams<S>& g, S kp, const Vec2<S>& x_
   if (sigma >= S(0)) {
     const S step = g.advance_m_per_s * (sigma < S(1) ? sigma : S(1)) * dt;
     if (dn <= step) {  // back on x_des
-      if (!(en > S(0)) || kp * en <= contact_force_bound(g, x, p_base, Vec2<S>(e / en), st.scale)) {
+      if (!(en > S(0)) || demand_inside(nullptr, nullptr)) {
         st.engaged = false;
         st.xg = x_des;
         return false;
