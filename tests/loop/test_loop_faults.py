@@ -18,8 +18,12 @@ MODE_RUN, MODE_SAFE = (telemetry_types.node_states()[m] for m in ("RUN", "SAFE")
 LOSS_REASONS = {2, 3, 5}          # REASON_SENSOR_MISSING, _SENSOR_STALE, _PEER_LOST (controller_status_t)
 COMMAND_TIMEOUT_BIT = 1 << 0      # node_health_t.fault_bits of the plant (HB_PLANT CommandTimeout)
 SAFE_WITHIN_CYCLES = 10           # issue 4: safe within 10 cycles of the plant's loss
-PHASE_S = 3.0                     # netns_faults.py: each phase (before a kill, after a restart) lasts 3 s
-IN_RUN_SHARE = 0.6                # share of a phase's cycles in mode run that counts as "running"
+# How many cycles get their sensors in time is this VM's speed, not the protocol: the same run's
+# second before the plant's kill is the baseline, and a resumed loop must get at least this share
+# of that baseline's run share. (CI, 2026-12-17, cyclictest p99 0.9 ms: 321 of about 550 cycles in
+# run after the controller restart; a fixed 60 % share failed on it.)
+RESUMED_SHARE_OF_BASELINE = 0.5
+WINDOW_S = 0.5                    # and no window this long without a cycle in run
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +48,39 @@ def _split_controllers(st):
     assert len(restart) == 1, f"expected one controller restart in the log, found {len(restart)}"
     k = restart[0] + 1
     return slice(0, k), slice(k, len(cyc))
+
+
+def _baseline_run_share(ev, st):
+    """The first controller's share of cycles in run in the second before the plant's kill."""
+    first, _ = _split_controllers(st)
+    t = st.log_utime[first] * 1e-6
+    before = (t > ev["plant_kill"] - 1.0) & (t <= ev["plant_kill"])
+    return float((st["mode"][first][before] == MODE_RUN).mean())
+
+
+def _assert_resumed(st, part, window, baseline, what):
+    """The loop has resumed in the records st[part][window]:
+    - the mode rule of the cycle contract, exactly: from its first cycle in run on, the controller
+      is in run in every cycle whose sensor set arrived complete and fresh (sensor_plant_utime set),
+      and in hold or safe in every other one;
+    - it is alive throughout: no WINDOW_S without a cycle in run;
+    - it runs about as often as before the faults on this machine: its run share is at least
+      RESUMED_SHARE_OF_BASELINE of the baseline's."""
+    mode = st["mode"][part][window]
+    fresh = st["sensor_plant_utime"][part][window] >= 0
+    t = st.log_utime[part][window] * 1e-6
+    run = mode == MODE_RUN
+    assert run.any(), f"never in run {what}"
+    k0 = np.flatnonzero(run)[0]
+    wrong = np.flatnonzero(run[k0:] != fresh[k0:])
+    assert len(wrong) == 0, (f"{what}: {len(wrong)} cycles where mode run differs from a fresh sensor set, first at "
+                             f"cycle {st['cycle'][part][window][k0 + wrong[0]]} (mode {mode[k0 + wrong[0]]})")
+    t_run = t[run]
+    gaps = np.diff(np.r_[t[0], t_run, t[-1]])
+    assert gaps.max() < WINDOW_S, f"{what}: {gaps.max():.3f} s without a cycle in run"
+    share = float(run[k0:].mean())
+    print(f"{what}: run in {run.sum()} of {len(run)} cycles ({share:.1%}; baseline before the faults {baseline:.1%})")
+    assert share >= RESUMED_SHARE_OF_BASELINE * baseline
 
 
 def test_controller_is_safe_within_10_cycles_of_plant_loss(fault_run):
@@ -80,8 +117,8 @@ def test_loop_resumes_after_plant_restart(fault_run):
     st = log["MIC_CONTROLLER_STATUS"]
     first, _ = _split_controllers(st)
     t = st.log_utime[first] * 1e-6
-    back = (t > ev["plant_ready"]) & (t < ev["controller_kill"]) & (st["mode"][first] == MODE_RUN)
-    assert back.sum() > IN_RUN_SHARE * PHASE_S * RATE_HZ, f"only {back.sum()} cycles in run after the plant restart"
+    _assert_resumed(st, first, (t > ev["plant_ready"]) & (t < ev["controller_kill"]), _baseline_run_share(ev, st),
+                    "after the plant restart")
 
 
 def test_plant_zeroes_actuators_after_controller_loss(fault_run):
@@ -124,7 +161,9 @@ def test_loop_resumes_after_controller_restart(fault_run):
     ev, log, _ = fault_run
     st = log["MIC_CONTROLLER_STATUS"]
     _, second = _split_controllers(st)
-    assert (st["mode"][second] == MODE_RUN).sum() > IN_RUN_SHARE * PHASE_S * RATE_HZ
+    t = st.log_utime[second] * 1e-6
+    assert st["cycle"][second][0] == 0
+    _assert_resumed(st, second, t < ev["stop"], _baseline_run_share(ev, st), "after the controller restart")
     truth = log["MIC_PLANT_TRUTH"]
     tt = truth.log_utime * 1e-6
     # up to the stop: the controller is stopped first, and the plant then rightly trips its watchdog
