@@ -704,6 +704,25 @@ def governor_metrics(c: Case) -> dict:
     return out
 
 
+def governor_misses(g: dict) -> list[str]:
+    """The governor targets (GOV) that governor_metrics(c) misses, each named with its figure."""
+    if g["contact_s"] is None:
+        return ["no contact"]
+    miss = []
+    if not g["in_contact_end"]:
+        miss.append("not in contact at the end")
+    if g["max_off_wall_m"] > GOV["object_band_m"]:
+        miss.append(f"{g['max_off_wall_m']:.4f} m off the wall > {GOV['object_band_m']} m")
+    if g["max_abs_y_err_m"] > GOV["object_band_m"]:
+        miss.append(f"abs y error {g['max_abs_y_err_m']:.4f} m > {GOV['object_band_m']} m")
+    if g["max_attitude_rad"] > GOV["attitude_rad"]:
+        miss.append(f"attitude {g['max_attitude_rad']:.4f} rad > {GOV['attitude_rad']} rad")
+    if not g["torque_sat_share_after"] < GOV["torque_sat_share"]:
+        miss.append(f"base torque clipped in {100 * g['torque_sat_share_after']:.2f} % of the cycles after contact "
+                    f">= {100 * GOV['torque_sat_share']:.0f} %")
+    return miss
+
+
 def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[list[str], dict]:
     runs = scan_runs(root / "governor")
     if not runs:
@@ -712,8 +731,11 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
          "`controller.authority_governor = true` (firmware/core/include/mic/governor.hpp): the demanded "
          "object force Kp e is bounded by share x min(base torque limit / measured lever, thrust limit), "
          "share 0.5, with anti-windup while the base torque saturates, by a governed reference that holds "
-         "the object's, the end-effectors' and the base's desired points back (firmware/core/README.md "
-         "\"Authority governor\"). Runs with the paper's limits. "
+         "the object's, the end-effectors' and the base's desired points back; the contact-force estimate "
+         "the law sees is limited to twice that bound along it (an impact's peak would otherwise live on in "
+         "the low-pass after the bounce); and while the thrust saturates the law's desired inertia grows "
+         "(up to 5 M_des, back to M_des when it does not: the force feedback reaches the thrusters amplified "
+         "by about H_b / M_des) (firmware/core/README.md \"Authority governor\"). Runs with the paper's limits. "
          f"Targets (Fig. 4): contact held to the end; after contact the object within {GOV['object_band_m']} m "
          f"of its rest position on the wall (x) and of y_des (y); base attitude within {GOV['attitude_rad']} rad; "
          f"base torque clipped in < {100 * GOV['torque_sat_share']:.0f} % of the cycles after contact.", "",
@@ -726,13 +748,7 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
             continue
         c = load_case(base_case(scn), d, scn)
         g = governor_metrics(c)
-        ok = None
-        if g["contact_s"] is not None:
-            ok = (g["in_contact_end"] and g["max_off_wall_m"] <= GOV["object_band_m"]
-                  and g["max_abs_y_err_m"] <= GOV["object_band_m"] and g["max_attitude_rad"] <= GOV["attitude_rad"]
-                  and g["torque_sat_share_after"] < GOV["torque_sat_share"])
-        else:
-            ok = False
+        ok = not governor_misses(g)
         target = c.name in FIG4
         res[scn] = dict(g, ok=ok, target=target)
         L.append(f"| {scn} | {_f(g['contact_s'], '.3f')} s | {g['in_contact_end']} | {_f(g.get('max_off_wall_m'), '.4f')} m "

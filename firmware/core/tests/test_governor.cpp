@@ -149,6 +149,47 @@ TEST(Governor, AntiWindupShrinksWhileSaturatedAndRecovers) {
   EXPECT_DOUBLE_EQ(st.scale, 1.0);
 }
 
+TEST(Governor, InertiaGrowsWhileTheThrustSaturatesAndReturnsToThePapers) {
+  // The law's M_des factor: + inertia_up_per_s while the thrust saturates, up to inertia_max;
+  // - inertia_down_per_s while it does not, down to exactly 1 (the paper's impedance).
+  const auto g = paper_limits();
+  GovernorState<double> st;
+  for (int k = 0; k < 100; ++k) governor_inertia(g, false, 1e-3, st);
+  EXPECT_EQ(st.inertia, 1.0);  // never below the paper's M_des
+  for (int k = 0; k < 100; ++k) governor_inertia(g, true, 1e-3, st);
+  EXPECT_NEAR(st.inertia, 1.0 + 0.1 * g.inertia_up_per_s, 1e-12);
+  for (int k = 0; k < 10000; ++k) governor_inertia(g, true, 1e-3, st);
+  EXPECT_DOUBLE_EQ(st.inertia, g.inertia_max);
+  for (int k = 0; k < 100; ++k) governor_inertia(g, false, 1e-3, st);
+  EXPECT_NEAR(st.inertia, g.inertia_max - 0.1 * g.inertia_down_per_s, 1e-12);
+  for (int k = 0; k < 100000; ++k) governor_inertia(g, false, 1e-3, st);
+  EXPECT_EQ(st.inertia, 1.0);
+}
+
+TEST(Governor, ContactEstimateIsLimitedToWhatTheBaseCanHoldAlongIt) {
+  // |F| <= estimate_limit * F_max(direction of F) at scale 1, direction kept; a force inside
+  // the limit passes bit-identical.
+  const auto g = paper_limits();
+  const Vec2<double> x(2.9, 0.4), pb(2.0, -0.03);
+  const double fmax_x = 0.5 * 20.0 / 0.43;
+  const Vec2<double> inside(-0.9 * g.estimate_limit * fmax_x, 0.0);
+  EXPECT_EQ(limit_contact_estimate(g, inside, x, pb), inside);
+  const Vec2<double> impact(-183.0, 0.0);  // an impact peak at M_des 0.2
+  const Vec2<double> lim = limit_contact_estimate(g, impact, x, pb);
+  EXPECT_NEAR(lim.x(), -g.estimate_limit * fmax_x, 1e-9);
+  EXPECT_EQ(lim.y(), 0.0);
+  for (double ang = 0.0; ang < 6.28; ang += 0.1) {
+    const Vec2<double> f = 500.0 * Vec2<double>(std::cos(ang), std::sin(ang));
+    const Vec2<double> l = limit_contact_estimate(g, f, x, pb);
+    const double bound = contact_force_bound(g, x, pb, Vec2<double>(f / f.norm()), 1.0);
+    EXPECT_NEAR(l.norm(), g.estimate_limit * bound, 1e-9 * bound) << ang;
+    EXPECT_NEAR(l.x() * f.y() - l.y() * f.x(), 0.0, 1e-9) << ang;  // same direction
+    EXPECT_GT(l.dot(f), 0.0) << ang;
+  }
+  const Vec2<double> zero = Vec2<double>::Zero();
+  EXPECT_EQ(limit_contact_estimate(g, zero, x, pb), zero);
+}
+
 TEST(Governor, ControllerDemandSettlesOnTheBoundAgainstAWallForce) {
   // A controller with the governor at the paper's initial state, the object held 0.8 m behind
   // its desired point (Kp e = 80 N demanded), repeated for 17 s: the governed reference comes back to

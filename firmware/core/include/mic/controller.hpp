@@ -295,7 +295,13 @@ class Controller {
     desired_trajectory(model_, obj_, tr_, static_cast<S>(t_s), des_);
     estimate(static_cast<S>(period_s));
     if (gov_.enabled) govern(static_cast<S>(period_s));
-    evaluate_law(model_, obj_, gains_, data_, des_, in_, law_);
+    if (gov_.enabled && gov_state_.inertia != S(1)) {
+      Gains<S> g = gains_;
+      g.m_des *= gov_state_.inertia;
+      evaluate_law(model_, obj_, g, data_, des_, in_, law_);
+    } else {
+      evaluate_law(model_, obj_, gains_, data_, des_, in_, law_);
+    }
     map_actuators(out);
     last_x_ddot_cmd_ = law_.x_ddot_cmd;
     if (!finite_command(out)) {
@@ -504,6 +510,10 @@ class Controller {
     // Eq. (28); then the optional low-pass (DC gain 1, exact for the measured period).
     if (have) {
       fc_raw_ = estimate_contact(obj_, y(2), yd(2), ydd, fe_);
+      if (gov_.enabled) {
+        fc_raw_.template head<2>() = limit_contact_estimate(gov_, Vec2<S>(fc_raw_.template head<2>()),
+                                                            Vec2<S>(y.template head<2>()), Vec2<S>(q_(0), q_(1)));
+      }
       in_.fc_hat = fc_filter_.update(fc_raw_, dt);
     }
     prev_pose_[1] = prev_pose_[0];
@@ -517,6 +527,7 @@ class Controller {
   /// end-effectors' and the base's desired points move with the object's.
   void govern(S dt) {
     governor_windup(gov_, (last_saturated_ & 4u) != 0u, dt, gov_state_);
+    governor_inertia(gov_, (last_saturated_ & 3u) != 0u, dt, gov_state_);
     Vec2<S> xg, xgd, xgdd;
     const Vec2<S> x = in_.obj_pose.template head<2>();
     const Vec2<S> pb(q_(0), q_(1));

@@ -43,11 +43,16 @@ struct GovernorParams {
                                 //   trajectory's 0.8 m/s peak only at t < 2.3 s, where it never binds)
   S retreat_m_per_s = S(0.2);   // largest speed of the reference back toward the object (20 N/s at Kp 100)
   S band_m = S(0.02);           // margin, as a distance kp |x_g - x|, over which the speed goes 0 -> max
+  S estimate_limit = S(2.0);    // the contact-force estimate the law sees, at most this many bounds
+  S inertia_max = S(5.0);       // largest factor on M_des while the thrust saturates
+  S inertia_up_per_s = S(10.0);  // its rate while the thrust saturates
+  S inertia_down_per_s = S(0.5);  // and back toward 1 while it does not
 };
 
 template <class S>
 struct GovernorState {
   S scale = S(1);   // anti-windup factor s
+  S inertia = S(1);  // factor on M_des in the law (>= 1)
   S bound_N = S(0);  // F_max of the last cycle
   S lever_m = S(0);
   bool active = false;  // the bound held the reference back in the last cycle
@@ -69,6 +74,22 @@ inline S contact_force_bound(const GovernorParams<S>& g, const Vec2<S>& p_obj, c
   return g.share * scale * f;
 }
 
+/// The contact-force estimate the law sees: its force part limited in magnitude to
+/// g.estimate_limit times the force the base can hold along it (contact_force_bound at
+/// scale 1). An impact peaks far above that bound for a few milliseconds (183-300 N against
+/// 23 N at M_des 0.2); the low-pass would turn its impulse into a force that lasts about
+/// 1 / (2 pi f_c) after the object has bounced off, which the law, through U_fc / M_des,
+/// answers as a push from a wall that is no longer touched.
+template <class S>
+inline Vec2<S> limit_contact_estimate(const GovernorParams<S>& g, const Vec2<S>& f, const Vec2<S>& p_obj,
+                                      const Vec2<S>& p_base) {
+  using std::sqrt;
+  const S fn = sqrt(f.squaredNorm());
+  if (!(fn > S(0))) return f;
+  const S lim = g.estimate_limit * contact_force_bound(g, p_obj, p_base, Vec2<S>(f / fn), S(1));
+  return fn > lim ? Vec2<S>(f * (lim / fn)) : f;
+}
+
 /// Anti-windup update from the last cycle's base-torque saturation, period dt.
 template <class S>
 inline void governor_windup(const GovernorParams<S>& g, bool torque_saturated, S dt, GovernorState<S>& st) {
@@ -78,6 +99,22 @@ inline void governor_windup(const GovernorParams<S>& g, bool torque_saturated, S
   } else {
     st.scale += g.scale_up_per_s * dt;
     if (st.scale > S(1)) st.scale = S(1);
+  }
+}
+
+/// Inertia anti-windup: the law's desired inertia is M_des * st.inertia. Every force the
+/// law feeds back reaches the base's thrusters amplified by about H_b / M_des (75 kg / 0.2 kg
+/// at M_des 0.2: 1 N of estimate error asks for 375 N against a 100 N limit); while the thrust
+/// saturates, the factor grows, so the base is asked for accelerations it can give, and it
+/// returns to 1 (the paper's impedance) while it does not.
+template <class S>
+inline void governor_inertia(const GovernorParams<S>& g, bool thrust_saturated, S dt, GovernorState<S>& st) {
+  if (thrust_saturated) {
+    st.inertia += g.inertia_up_per_s * dt;
+    if (st.inertia > g.inertia_max) st.inertia = g.inertia_max;
+  } else {
+    st.inertia -= g.inertia_down_per_s * dt;
+    if (st.inertia < S(1)) st.inertia = S(1);
   }
 }
 

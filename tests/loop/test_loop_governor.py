@@ -1,0 +1,29 @@
+"""The authority governor (issue 10, firmware/core/include/mic/governor.hpp) in the hardest Fig. 4
+case, M_des = 0.2 with the paper's limits (scenarios/fig4_mdes_0p2_gov.toml), over the bus in
+lockstep, judged by tools/paper_report.py's own governor targets. Without the governor this case
+loses contact (the verbatim reading), and with the governor's bound alone it bounced off the wall
+with the thrust saturated in 88 % and the base torque in 93 % of the cycles after contact.
+
+One 20 s lockstep run (about 15-60 s of wall time)."""
+from __future__ import annotations
+
+import pytest
+
+from tools import paper_report as pr
+
+
+@pytest.fixture(scope="module")
+def gov_case(stack, tmp_path_factory):
+    d = stack("fig4_mdes_0p2_gov", "lockstep", 20.0, tmp_path_factory.mktemp("gov") / "fig4_mdes_0p2_gov")
+    return pr.load_case("fig4_mdes_0p2", d, "fig4_mdes_0p2_gov")
+
+
+def test_governed_fig4_mdes_0p2_holds_contact_within_its_actuators(gov_case):
+    """Contact at ~7.3 s held to the end; after contact the object within 5 cm of its rest position
+    on the wall and of y_des, base attitude within 0.2 rad, base torque clipped in < 5 % of the
+    cycles after contact; and the held contact force is the governor's bound, not the paper's
+    Kp e: share * torque limit / lever = 0.5 * 20 N m / ~0.43 m (within 10 %)."""
+    g = pr.governor_metrics(gov_case)
+    print({k: v for k, v in g.items()})
+    assert pr.governor_misses(g) == []
+    assert g["final_force_N"] == pytest.approx(-0.5 * 20.0 / 0.43, rel=0.10)
