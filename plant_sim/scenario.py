@@ -133,6 +133,8 @@ SCHEMA: dict[str, Any] = {
         base_travel_m=Key("float", 2, "finite"),
         base_rate_per_s=Key("float", rule=">0"),
         base_angle_rad=Key("float", rule="finite"),
+        antenna_angle_offset_rad=Key("float", rule="finite",
+                                     doc="each antenna's desired absolute angle minus its initial one (a step at t = 0)"),
     ),
     "controller": _t(
         rate_Hz=Key("float", rule=">0"),
@@ -512,6 +514,7 @@ class Trajectory:
     base_travel_m: V2
     base_rate_per_s: float
     base_angle_rad: float
+    antenna_angle_offset_rad: float
 
 
 @dataclass(frozen=True)

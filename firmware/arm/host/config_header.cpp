@@ -14,7 +14,7 @@ namespace {
 // the sizes of the structs as written out here (x86-64) stop the build until
 // the generator has been updated (and these numbers with it).
 static_assert(sizeof(mic::AppendageConfig) == 216, "AppendageConfig changed: update mic_config_header");
-static_assert(sizeof(mic::ControllerConfig) == 2496, "ControllerConfig changed: update mic_config_header");
+static_assert(sizeof(mic::ControllerConfig) == 2504, "ControllerConfig changed: update mic_config_header");
 
 void d(FILE* f, const char* name, double v) { std::fprintf(f, "  c.%s = %a;  // %.17g\n", name, v, v); }
 void i(FILE* f, const char* name, long v) { std::fprintf(f, "  c.%s = %ld;\n", name, v); }
@@ -86,6 +86,7 @@ int main(int argc, char** argv) {
   arr(f, "base_travel_m", c.base_travel_m);
   d(f, "base_rate_per_s", c.base_rate_per_s);
   d(f, "base_angle_rad", c.base_angle_rad);
+  d(f, "antenna_angle_offset_rad", c.antenna_angle_offset_rad);
   d(f, "rate_Hz", c.rate_Hz);
   d(f, "desired_mass_kg", c.desired_mass_kg);
   d(f, "stiffness_N_per_m", c.stiffness_N_per_m);

@@ -668,6 +668,7 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     pair("base_travel_m", c.base_travel_m);
     c.base_rate_per_s = rd.positive(*t, tn, "base_rate_per_s");
     c.base_angle_rad = rd.number(*t, tn, "base_angle_rad");
+    c.antenna_angle_offset_rad = rd.number(*t, tn, "antenna_angle_offset_rad");
   }
 
   if (const toml::table* t = rd.table("controller")) {

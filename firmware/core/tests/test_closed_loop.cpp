@@ -429,5 +429,38 @@ TEST(ContactFilter, StiffWallSettlesWithFilterAndBouncesWithout) {
   }
 }
 
+TEST(AntennaOffset, DesiredAngleIsTheInitialAnglePlusTheOffset) {
+  // trajectory.antenna_angle_offset_rad: each antenna's desired absolute angle is its initial
+  // absolute angle (base angle + its joint angles) plus the offset, so at the initial state its
+  // task error is the offset; the manipulators' and the base's rows do not change.
+  ControllerConfig cfg = load_or_die("base");
+  TestPlant plant(cfg);
+  const PlantState s = plant.initial(cfg);
+  PlantInput u;
+  u.Q.setZero(plant.model.nq);
+  const Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
+  Output<double> o0, o1;
+  Controller<double> c0, c1;
+  ASSERT_EQ(c0.configure(cfg), nullptr);
+  cfg.antenna_angle_offset_rad = 0.1;
+  ASSERT_EQ(c1.configure(cfg), nullptr);
+  c0.step(m, 0.0, 1e-3, o0);
+  c1.step(m, 0.0, 1e-3, o1);
+  int antennas = 0;
+  for (int ia = 0; ia < c1.model().n_app; ++ia) {
+    const auto& a = c1.model().app[static_cast<std::size_t>(ia)];
+    const int r = a.out_row;
+    if (a.role == Role::kAntenna) {
+      ++antennas;
+      EXPECT_NEAR(c0.law().et(r), 0.0, 1e-12);
+      EXPECT_NEAR(c1.law().et(r), 0.1, 1e-12);
+    } else {
+      EXPECT_EQ(c1.law().et.segment<2>(r), c0.law().et.segment<2>(r));
+    }
+  }
+  EXPECT_EQ(antennas, 1);
+  EXPECT_EQ(c1.law().et.head<3>(), c0.law().et.head<3>());
+}
+
 }  // namespace
 }  // namespace mic::test

@@ -66,6 +66,7 @@ struct ControllerConfig {
   std::array<double, 2> base_travel_m{};
   double base_rate_per_s = 0.0;
   double base_angle_rad = 0.0;
+  double antenna_angle_offset_rad = 0.0;  // desired minus initial absolute angle of each antenna
 
   // [controller]
   double rate_Hz = 1000.0;

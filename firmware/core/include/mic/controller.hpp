@@ -191,6 +191,7 @@ class Controller {
       const auto& a = model_.app[static_cast<std::size_t>(ia)];
       S phi = static_cast<S>(cfg.base_initial_angle_rad);
       for (int k = 0; k < a.n_joints; ++k) phi += a.q0[static_cast<std::size_t>(k)];
+      if (a.role == Role::kAntenna) phi += static_cast<S>(cfg.antenna_angle_offset_rad);
       tr_.antenna_angle[static_cast<std::size_t>(ia)] = phi;
     }
 
