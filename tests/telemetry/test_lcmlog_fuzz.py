@@ -40,7 +40,10 @@ def test_payload_cut_short_is_undecodable_not_a_crash(build):
 
     p = FUZZ / "regressions" / "fuzz_lcmlog" / "known_type_payload_cut_short"
     log = lcmlog.read(p)
-    assert log.undecodable == {"NOT_OURS": 1}, log.undecodable
+    # event 1 (NOT_OURS): a known fingerprint, 15 bytes of payload. (Event 0 carries
+    # controller_status_t's fingerprint of the finding's day: it decodes only while that type is
+    # unchanged, and is undecodable, not a crash, since the governor fields were added.)
+    assert log.undecodable.get("NOT_OURS") == 1, log.undecodable
     with pytest.raises(ValueError, match=r"event \d+"):
         lcmlog.read(p, strict=True)
 

@@ -382,6 +382,11 @@ class ControlCycle {
     st.base_torque_cmd_Nm = d(out_.base_torque_Nm);
     for (int j = 0; j < kBusJoints; ++j) st.joint_torque_cmd_Nm[j] = d(out_.joint_torque_Nm[static_cast<std::size_t>(j)]);
     st.saturation_mask = static_cast<std::int16_t>(out_.saturated & 0x7fffu);
+    const auto& gov = ctl_.governor();
+    st.governor_active = gov.active ? 1 : 0;
+    st.governor_bound_N = d(gov.bound_N);
+    st.governor_inertia_factor = d(gov.inertia);
+    st.governor_scale = d(gov.scale);
 
     auto& tt = rec.timing;
     tt.utime = utime;
