@@ -27,3 +27,22 @@ def test_governed_fig4_mdes_0p2_holds_contact_within_its_actuators(gov_case):
     print({k: v for k, v in g.items()})
     assert pr.governor_misses(g) == []
     assert g["final_force_N"] == pytest.approx(-0.5 * 20.0 / 0.43, rel=0.10)
+
+
+def test_governor_state_is_in_the_telemetry(gov_case):
+    """controller_status_t carries the governor's state: in the held contact (t >= 12 s) the
+    governed reference is active and the demanded force sits on the logged bound,
+    Kp |e| = governor_bound_N (within 1 %: x_g settles on it with time constant band / speed);
+    the inertia factor stays in [1, inertia_max = 5] and left 1 while the thrust saturated."""
+    import numpy as np
+    from tools import lcmlog
+    kp = gov_case.kp
+    st = lcmlog.read(gov_case.path / "telemetry.lcmlog")["MIC_CONTROLLER_STATUS"]
+    t = st["utime"] * 1e-6
+    held = t >= 12.0
+    assert st["governor_active"][held].mean() > 0.99
+    demand = kp * np.hypot(*st["object_error_m"][held].T)
+    assert np.allclose(demand, st["governor_bound_N"][held], rtol=0.01)
+    f = st["governor_inertia_factor"]
+    assert f.min() >= 1.0 and f.max() <= 5.0 and f.max() > 1.0
+    print(f"inertia factor: max {f.max():.2f}, at 12 s {f[np.searchsorted(t, 12.0)]:.2f}, at the end {f[-1]:.2f}")
