@@ -236,7 +236,10 @@ def case_rows(c: Case) -> list[Row]:
                         dev=rel))
     else:
         rows.append(Row(c.name, "steady contact force = Kp e (Eq. 27 at rest)", "not in contact at the end",
-                        "in contact", False, "no steady contact to measure", tol="-"))
+                        "in contact", False, sat_why or (
+                            "no steady contact to measure: the object bounces off the wall, the contact-force loop "
+                            "(gain about H_b / M_des) made unstable at small M_des by the estimate's low-pass; see the "
+                            "chain of evidence"), tol="-"))
     # 7-11. designed impedance per subsystem
     des = ra.designed_impedance(c.m_des, c.kp, c.kd)
     fits = ra.impedance_fits(rd)
