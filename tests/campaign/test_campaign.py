@@ -251,9 +251,14 @@ def test_interrupted_campaign_resumes_to_the_same_table(small, local_run):
     """SIGINT while the second run is going: exit 130, the finished run kept; the same command
     again runs only the rest, and the table equals the uninterrupted one."""
     out = small.parent / "resume"
+    # Ctrl-C reaches a campaign started from a terminal; one started as a background job of a
+    # non-interactive shell (`make test &`) inherits SIGINT ignored, and Python keeps it
+    # ignored: the campaign then ran to its end (exit 1) in a fresh-clone run started that way.
+    # The child starts with SIGINT at its default, as from a terminal.
     p = subprocess.Popen([str(PY), "-m", "tools.campaign", str(small), "--out", str(out), "--executor", "serial"],
                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)))
+                         env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)),
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     first = out / "small" / "runs" / "r0000" / "result.json"
     second = out / "small" / "runs" / "r0001" / "run_stack.out"
     t0 = time.monotonic()
