@@ -26,7 +26,9 @@ def test_governed_fig4_mdes_0p2_holds_contact_within_its_actuators(gov_case):
     g = pr.governor_metrics(gov_case)
     print({k: v for k, v in g.items()})
     assert pr.governor_misses(g) == []
-    assert g["final_force_N"] == pytest.approx(-0.5 * 20.0 / 0.43, rel=0.10)
+    scn = gov_case.scn
+    bound = scn.controller.governor_torque_share * scn.base.torque_limit_Nm / 0.43
+    assert g["final_force_N"] == pytest.approx(-bound, rel=0.10)
 
 
 def test_governor_state_is_in_the_telemetry(gov_case):

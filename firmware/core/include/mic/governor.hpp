@@ -90,32 +90,31 @@ inline Vec2<S> limit_contact_estimate(const GovernorParams<S>& g, const Vec2<S>&
   return fn > lim ? Vec2<S>(f * (lim / fn)) : f;
 }
 
-/// Anti-windup update from the last cycle's base-torque saturation, period dt.
+/// v moved toward target by at most step (>= 0), never past it: the ramp of both anti-windup
+/// factors below.
+template <class S>
+inline S ramp_toward(S v, S target, S step) {
+  if (v > target) return v - step < target ? target : v - step;
+  return v + step > target ? target : v + step;
+}
+
+/// Anti-windup update from the last cycle's base-torque saturation, period dt: s falls toward
+/// scale_min at scale_down_per_s while saturated, and rises back to 1 at scale_up_per_s.
 template <class S>
 inline void governor_windup(const GovernorParams<S>& g, bool torque_saturated, S dt, GovernorState<S>& st) {
-  if (torque_saturated) {
-    st.scale -= g.scale_down_per_s * dt;
-    if (st.scale < g.scale_min) st.scale = g.scale_min;
-  } else {
-    st.scale += g.scale_up_per_s * dt;
-    if (st.scale > S(1)) st.scale = S(1);
-  }
+  st.scale = torque_saturated ? ramp_toward(st.scale, g.scale_min, g.scale_down_per_s * dt)
+                              : ramp_toward(st.scale, S(1), g.scale_up_per_s * dt);
 }
 
 /// Inertia anti-windup: the law's desired inertia is M_des * st.inertia. Every force the
 /// law feeds back reaches the base's thrusters amplified by about H_b / M_des (75 kg / 0.2 kg
 /// at M_des 0.2: 1 N of estimate error asks for 375 N against a 100 N limit); while the thrust
-/// saturates, the factor grows, so the base is asked for accelerations it can give, and it
-/// returns to 1 (the paper's impedance) while it does not.
+/// saturates, the factor grows toward inertia_max, so the base is asked for accelerations it
+/// can give, and it returns to 1 (the paper's impedance) while it does not.
 template <class S>
 inline void governor_inertia(const GovernorParams<S>& g, bool thrust_saturated, S dt, GovernorState<S>& st) {
-  if (thrust_saturated) {
-    st.inertia += g.inertia_up_per_s * dt;
-    if (st.inertia > g.inertia_max) st.inertia = g.inertia_max;
-  } else {
-    st.inertia -= g.inertia_down_per_s * dt;
-    if (st.inertia < S(1)) st.inertia = S(1);
-  }
+  st.inertia = thrust_saturated ? ramp_toward(st.inertia, g.inertia_max, g.inertia_up_per_s * dt)
+                                : ramp_toward(st.inertia, S(1), g.inertia_down_per_s * dt);
 }
 
 /// The governed object reference x_g, a state that engages when the demand
