@@ -639,8 +639,19 @@ def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
         for r in rnames:
             row = by[k].get(r)
             cells += [_esc(row.measured), row.verdict] if row else ["(no run)", "-"]
-        L.append(f"| {_esc(k[0])} | {_esc(k[1])} | {_esc(any_row.expected)} | {_esc(any_row.tol)} | " + " | ".join(cells) + " |")
+        L.append(f"| {_esc(k[0])} | {_esc(k[1])} | {_esc(expected_cell(by[k]))} | {_esc(any_row.tol)} | "
+                 + " | ".join(cells) + " |")
     return L
+
+
+def expected_cell(rows_by_reading: dict[str, Row]) -> str:
+    """The expected value of one (case, claim): once when every reading expects the same, else
+    per reading (an expectation taken from the run itself, such as the desired x at the end of a
+    run that stopped early, differs between readings; the first reading's must not stand for all)."""
+    exp = {r: row.expected for r, row in rows_by_reading.items()}
+    if len(set(exp.values())) == 1:
+        return next(iter(exp.values()))
+    return "; ".join(f"{r}: {e}" for r, e in exp.items())
 
 
 def departures(rows: list[Row]) -> list[str]:

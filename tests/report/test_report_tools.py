@@ -133,3 +133,23 @@ def test_paper_report_missing_case_exit_1(tmp_path, synth_runs):
     assert r.returncode == 1
     assert "fig5_mdes_0p15" in r.stderr
     assert "Missing runs" in (only / "report.md").read_text()
+
+
+def test_claims_table_gives_each_reading_its_own_expected_value():
+    """Table rule: the expected column states what each reading's verdict was judged against.
+    When two readings expect different values (the final desired x of a run that went to safe
+    early is not that of a run that ran to its end), both are shown, each named by its reading;
+    when they agree it is stated once."""
+    sys.path.insert(0, str(REPO))
+    from tools import paper_report as pr
+    claim = "final x error = final desired x - obstacle x (literal: CM at the wall)"
+    rows = {"verbatim": [pr.Row("fig5_mdes_1p0", claim, "e_x = -0.0211 m", "x_des(end) - x_w = -1.2087 m", False),
+                         pr.Row("fig5_mdes_1p0", "steady", "1", "same", True)],
+            "unsaturated": [pr.Row("fig5_mdes_1p0", claim, "e_x = 0.7954 m", "x_des(end) - x_w = 0.6438 m", False),
+                            pr.Row("fig5_mdes_1p0", "steady", "1", "same", True)]}
+    table = pr.claims_table(rows)
+    (lit,) = [ln for ln in table if claim in ln]
+    assert "verbatim: x_des(end) - x_w = -1.2087 m" in lit
+    assert "unsaturated: x_des(end) - x_w = 0.6438 m" in lit
+    (same,) = [ln for ln in table if "| steady |" in ln]
+    assert "| same |" in same and "verbatim: same" not in same
