@@ -872,11 +872,25 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
         L.append(f"- `{scn}`: " + (f"with the cause removed, {len(passed)} of {len(v)} traced claims pass "
                                    f"({'; '.join(passed) or '-'})" if v else "no departing claim of its case to trace")
                  + (": the cause is confirmed for those." if passed else ": the cause is not confirmed."))
-    rest = sorted({k[1] for k in dep} - {cl for v in res.values() for cl in v if v[cl] == "PASS"})
+    rest = untraced(dep, res)
     if rest:
-        L.append("- Not traced to a cause by an experiment that then passes: " + "; ".join(rest) + " (see the "
-                 "departures of the unsaturated reading for the reading of each).")
-    return L + [""], res
+        L.append("- Not traced to a cause by an experiment that then passes: "
+                 + "; ".join(f"{cl} ({', '.join(cs)})" for cl, cs in rest.items())
+                 + " (see the departures of the unsaturated reading for the reading of each).")
+    res_all = {"experiments": res, "untraced": rest}
+    return L + [""], res_all
+
+
+def untraced(dep: dict[tuple[str, str], Row], res: dict[str, dict[str, str]]) -> dict[str, list[str]]:
+    """{claim: [cases]} of the departures of the unsaturated reading that no experiment of the
+    same case turned into a PASS. Per (case, claim): an antenna fit traced at M_des 1 does not
+    trace the antenna fit at M_des 0.2."""
+    passed = {(base_case(scn), cl) for scn, v in res.items() for cl, x in v.items() if x == "PASS"}
+    out: dict[str, list[str]] = {}
+    for case, claim in dep:
+        if (case, claim) not in passed:
+            out.setdefault(claim, []).append(case)
+    return out
 
 
 def write_report(root: Path, readings: dict[str, dict[str, Case]], missing: dict[str, list[str]],

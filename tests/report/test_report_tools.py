@@ -153,3 +153,20 @@ def test_claims_table_gives_each_reading_its_own_expected_value():
     assert "unsaturated: x_des(end) - x_w = 0.6438 m" in lit
     (same,) = [ln for ln in table if "| steady |" in ln]
     assert "| same |" in same and "verbatim: same" not in same
+
+
+def test_a_trace_confirms_a_departure_only_for_its_own_case():
+    """Chain-of-evidence rule: an experiment removes a cause from one case, so a PASS there
+    traces that (case, claim) only; the same claim departing in another case stays untraced
+    until an experiment of that case passes it."""
+    sys.path.insert(0, str(REPO))
+    from tools import paper_report as pr
+    ant = "designed impedance: antenna"
+    dep = {("fig4_mdes_1", ant): pr.Row("fig4_mdes_1", ant, "-25 %", "0 %", False),
+           ("fig4_mdes_0p2", ant): pr.Row("fig4_mdes_0p2", ant, "-30 %", "0 %", False)}
+    res = {"fig4_mdes_1_unsat_trace_antennastep": {ant: "PASS"}}
+    assert pr.untraced(dep, res) == {ant: ["fig4_mdes_0p2"]}
+    res["fig4_mdes_0p2_unsat_trace_slowfilter"] = {ant: "DEPART"}
+    assert pr.untraced(dep, res) == {ant: ["fig4_mdes_0p2"]}
+    res["fig4_mdes_0p2_unsat_trace_antennastep"] = {ant: "PASS"}
+    assert pr.untraced(dep, res) == {}
