@@ -162,6 +162,44 @@ def _saturation_why(c: Case) -> str:
             f"{100 * jshare:.0f} % of the cycles): the base cannot hold the contact torque and rotates")
 
 
+def _fit_candidates(fits: dict, names) -> list[tuple[str, dict]]:
+    return [(n, fits[n]) for n in names if fits.get(n) and fits[n]["rel_se_omega"] is not None
+            and fits[n]["rel_se_zeta"] is not None]
+
+
+def _best_fit(fits: dict, names) -> tuple[str, dict] | None:
+    """A subsystem's figure: its best-conditioned axis (smallest rel. s.e. sum), or None."""
+    cand = _fit_candidates(fits, names)
+    return min(cand, key=lambda nf: nf[1]["rel_se_omega"] + nf[1]["rel_se_zeta"]) if cand else None
+
+
+def _fit_holds(f: dict, des: dict) -> bool:
+    """Eq. 27 holds: the fit determines both parameters and both are within tolerance."""
+    return (max(f["rel_se_omega"], f["rel_se_zeta"]) <= TOL["impedance_rel_se"]
+            and abs(f["omega_n_rad_per_s"] / des["omega_n_rad_per_s"] - 1) <= TOL["impedance_rel"]
+            and abs(f["zeta"] / des["zeta"] - 1) <= TOL["impedance_rel"])
+
+
+def _rcc_why(c: Case, name: str, fit: dict) -> str:
+    """The reason of an end-effector 2 fit departure (asked only when the object's own fit holds)
+    when the RCC's deflection is a sizeable part of its error in the fit window (> 5 % of the
+    object error's peak) and accounts for the difference from the object's (the residual
+    e_E2 - e_G - delta below a quarter of the deflection), else ""."""
+    rd = c.rd
+    if rd.truth is None or "rcc_deflection_m" not in rd.truth or fit.get("t0_s") is None:
+        return ""
+    ax = {"xE2": 0, "yE2": 1}[name]
+    r = ra.rcc_deflection_in_error(rd.t, rd.task_err[:, 5 + ax], rd.obj_err[:, ax],
+                                   ra.truth_on(rd, "rcc_deflection_m")[:, ax], fit["t0_s"], fit["t1_s"])
+    if r["deflection_peak_m"] <= 0.05 * r["object_error_peak_m"] or r["residual_peak_m"] > 0.25 * r["deflection_peak_m"]:
+        return ""
+    return (f"end-effector 2 holds the object through the RCC, which must deflect to carry its share of Eq. 17's "
+            f"force: its error is the object's plus the deflection (peak {1e3 * r['deflection_peak_m']:.2f} mm against "
+            f"an object error of {1e3 * r['object_error_peak_m']:.2f} mm; e_E2 - e_G - delta at most "
+            f"{1e3 * r['residual_peak_m']:.3f} mm), a response of the RCC's own spring-damper, not Eq. 27's; "
+            f"see the chain of evidence")
+
+
 def case_rows(c: Case) -> list[Row]:
     rd, scn = c.rd, c.scn
     rows: list[Row] = []
@@ -245,25 +283,28 @@ def case_rows(c: Case) -> list[Row]:
     fits = ra.impedance_fits(rd)
     groups = {"base": ("x0", "y0", "psi0"), "end-effector 1": ("xE1", "yE1"), "end-effector 2": ("xE2", "yE2"),
               "antenna": ("phi3",), "object": ("object_x", "object_y")}
+    obj_best = _best_fit(fits, groups["object"])
+    object_holds = obj_best is not None and _fit_holds(obj_best[1], des)
     for g, names in groups.items():
-        cand = [(n, fits[n]) for n in names if fits.get(n) and fits[n]["rel_se_omega"] is not None
-                and fits[n]["rel_se_zeta"] is not None]
+        cand = _fit_candidates(fits, names)
         exp = f"omega_n = {des['omega_n_rad_per_s']:.3f} rad/s, zeta = {des['zeta']:.3f}"
         itol = f"± {100 * TOL['impedance_rel']:.0f} %, fit s.e. <= {100 * TOL['impedance_rel_se']:.0f} %"
         if not cand:
             rows.append(Row(c.name, f"designed impedance: {g}", "no free-response window (contact, saturation)",
                             exp, False, "no window without contact and saturation excites this subsystem", tol=itol))
             continue
-        n, f = min(cand, key=lambda nf: nf[1]["rel_se_omega"] + nf[1]["rel_se_zeta"])
+        n, f = _best_fit(fits, names)
         ew = f["omega_n_rad_per_s"] / des["omega_n_rad_per_s"] - 1
         ez = f["zeta"] / des["zeta"] - 1
         cond = max(f["rel_se_omega"], f["rel_se_zeta"]) <= TOL["impedance_rel_se"]
-        ok = cond and abs(ew) <= TOL["impedance_rel"] and abs(ez) <= TOL["impedance_rel"]
+        ok = _fit_holds(f, des)
         why = ""
         if not cond:
             why = "the free-response window does not determine both parameters (weak excitation of one mode)"
         elif not ok:
             why = "the fitted impedance differs from the designed one"
+        if not ok and g == "end-effector 2" and object_holds:
+            why = _rcc_why(c, n, f) or why
             if g == "antenna":
                 why = (f"the antenna starts at rest at its desired angle (a constant); its error, at most "
                        f"{float(np.max(np.abs(rd.task_err[:, 7]))):.2g} rad, is driven only through the coupling "

@@ -113,6 +113,25 @@ def truth_on(rd: RunData, name: str, t: np.ndarray | None = None) -> np.ndarray:
     return rd.truth[name][i]
 
 
+def rcc_deflection_in_error(t, e_ee2, e_obj, deflection, t0: float, t1: float) -> dict:
+    """How much of end-effector 2's error is the RCC's deflection, over [t0, t1].
+
+    End-effector 2 holds the object's grasp point 2 through the RCC (a spring-damper), so
+    x_E2 = x_grasp2 + delta and, the desired points being rigidly offset, e_E2 = e_grasp2 + delta
+    (e = desired - actual; with the object's orientation nearly constant e_grasp2 = e_G). Returns
+    the peaks of |delta|, |e_G| and of the residual |e_E2 - e_G - delta| (what the deflection
+    does not explain) in the window."""
+    t = np.asarray(t, float)
+    m = (t >= t0) & (t <= t1)
+    if not m.any():
+        raise ValueError(f"no sample in the window {t0}-{t1} s")
+    d = np.asarray(deflection, float)[m]
+    diff = np.asarray(e_ee2, float)[m] - np.asarray(e_obj, float)[m]
+    return {"deflection_peak_m": float(np.max(np.abs(d))),
+            "object_error_peak_m": float(np.max(np.abs(np.asarray(e_obj, float)[m]))),
+            "residual_peak_m": float(np.max(np.abs(diff - d)))}
+
+
 def orientation_error(rd: RunData) -> tuple[np.ndarray, np.ndarray, str]:
     """(t, theta_des - theta, source). Plant truth when logged, with theta_des
     the initial (first) truth angle; else the controller's estimate."""

@@ -167,3 +167,22 @@ def test_timing_stats_counts(run_05):
     assert tm["overrun_cycles"] == 3
     assert tm["e2e_failures"] == ans["crc_errors"] == 2
     assert tm["deadline_met_share"] == pytest.approx(1 - 3 / ans["n"])
+
+
+def test_rcc_deflection_explains_the_ee2_error_kinematics():
+    """Kinematics of the RCC grasp: x_E2 = x_G + offset + delta, so with rigidly offset desired
+    points e_E2 = e_G + delta. A synthetic record built that way has a residual at noise level;
+    one whose EE2 error is the object's alone leaves the whole deflection as residual."""
+    t = np.linspace(0.0, 1.5, 1501)
+    e_g = -4e-3 * np.exp(-5 * t) * np.cos(3 * t)
+    delta = -1.2e-3 * (np.exp(-2.4 * t) - np.exp(-40 * t))
+    rng = np.random.default_rng(3)
+    noise = 1e-6 * rng.standard_normal(t.size)
+    r = ra.rcc_deflection_in_error(t, e_g + delta + noise, e_g, delta, 0.0, 1.5)
+    assert r["deflection_peak_m"] == pytest.approx(np.max(np.abs(delta)))
+    assert r["object_error_peak_m"] == pytest.approx(4e-3)
+    assert r["residual_peak_m"] < 5e-6
+    r = ra.rcc_deflection_in_error(t, e_g, e_g, delta, 0.0, 1.5)
+    assert r["residual_peak_m"] == pytest.approx(np.max(np.abs(delta)))
+    with pytest.raises(ValueError, match="no sample in the window"):
+        ra.rcc_deflection_in_error(t, e_g, e_g, delta, 2.0, 3.0)
