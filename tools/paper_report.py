@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -844,10 +845,9 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
         if c is None:
             continue
         tr = c.rd.truth
-        on = np.flatnonzero(tr["disturbance_active"])
-        if on.size == 0:
+        t_on = disturbance_onset(c)
+        if t_on is None:
             continue
-        t_on = float(tr["t"][on[0]])
         psi = np.abs(np.asarray(tr["q"])[:, 2])
         k = np.flatnonzero((psi > att_limit) & (tr["t"] >= t_on))
         t_att = float(tr["t"][k[0]] - t_on) if k.size else None
@@ -863,28 +863,107 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
             ur, ux, _ = reading_rows({n: c for n, c in readings["unsaturated"].items() if n in FIG5})
             u_rows = ur + ux
         u_pass = {(r.case, r.claim) for r in u_rows if r.ok}
-        L += ["", "Base torque sweep (every other limit the paper's). A Fig. 5 claim *holds at T* when it passes "
-              "as it does in the unsaturated reading (claims that depart there for other causes are not asked of "
-              "the sweep):", "", "| base torque limit | claims held / asked | departing |", "|---|---|---|"]
-        torques = sorted({int(s.rsplit("_tq", 1)[1]) for s in sweep if "_tq" in s})
-        t_min = None
-        for T in torques:
-            cs = {}
-            for s_, d in sweep.items():
-                if s_.endswith(f"_tq{T}"):
-                    cs[base_case(s_)] = load_case(base_case(s_), d, s_)
-            r_, x_, _ = reading_rows(cs)
-            asked = [r for r in r_ + x_ if (r.case, r.claim) in u_pass]
-            held = [r for r in asked if r.ok]
-            miss = [f"{r.case}: {r.claim}" for r in asked if not r.ok]
-            res.setdefault("sweep", {})[T] = {"held": len(held), "asked": len(asked), "departing": miss}
-            if asked and len(held) == len(asked) and t_min is None:
-                t_min = T
-            L.append(f"| {T} N m | {len(held)} / {len(asked)} | {_esc('; '.join(miss)) or '-'} |")
-        res["min_torque_Nm"] = t_min
-        L += ["", f"Smallest base torque in the sweep at which every asked Fig. 5 claim holds: "
-              f"**{str(t_min) + ' N m' if t_min else 'none of ' + ', '.join(f'{t} N m' for t in torques)}**."]
+        tables = (("", "Base torque sweep (every other limit the paper's)"),
+                  ("_free", "Base torque sweep with every other limit lifted (thrust, joints, bus range)"))
+        for suffix, title in tables:
+            runs = {T: {base_case(s_): load_case(base_case(s_), d, s_) for s_, d in sweep.items()
+                        if sweep_torque(s_) == (T, suffix)}
+                    for T in sorted({sweep_torque(s_)[0] for s_ in sweep if sweep_torque(s_) and sweep_torque(s_)[1] == suffix})}
+            if not runs:
+                continue
+            L += ["", f"{title}. A Fig. 5 claim *holds at T* when it passes as it does in the unsaturated reading "
+                  "(claims that depart there for other causes are not asked of the sweep):", "",
+                  "| base torque limit | claims held / asked | departing | leaves run at | clipped in run after the disturbance onset (thrust / base torque / joints) |",
+                  "|---|---|---|---|---|"]
+            held_by: dict[int, dict[str, bool]] = {}
+            key = "sweep" + suffix
+            for T, cs in runs.items():
+                r_, x_, _ = reading_rows(cs)
+                asked = [r for r in r_ + x_ if (r.case, r.claim) in u_pass]
+                held = [r for r in asked if r.ok]
+                miss = [f"{r.case}: {r.claim}" for r in asked if not r.ok]
+                held_by[T] = {n_: all(r.ok for r in asked if r.case == n_) for n_ in sorted({r.case for r in asked})}
+                clip = "; ".join(f"{n}: " + " / ".join(f"{_pct(x)} %" for x in _clipped_after_onset(c)) for n, c in cs.items())
+                left = "; ".join(f"{n}: " + ("stays in run" if left_run_at(c) is None else f"{left_run_at(c):.3f} s")
+                                 for n, c in cs.items())
+                res.setdefault(key, {})[T] = {"held": len(held), "asked": len(asked), "departing": miss}
+                L.append(f"| {T} N m | {len(held)} / {len(asked)} | {_esc('; '.join(miss)) or '-'} | {left} | {clip} |")
+            t_min, t_case = holding_torques(held_by)
+            res["min_torque_Nm" + suffix] = t_min
+            res["min_torque_Nm_per_case" + suffix] = t_case
+            none = "none of " + ", ".join(f"{t} N m" for t in runs)
+            L += ["", f"Smallest base torque in this sweep from which every asked Fig. 5 claim holds: "
+                  f"**{str(t_min) + ' N m' if t_min else none}** (from there on, every larger torque of the "
+                  "sweep holds too); per case, its own claims: "
+                  + "; ".join(f"{n_} {str(t_) + ' N m' if t_ else none}" for n_, t_ in t_case.items()) + "."]
+    unsat = {n: c for n, c in readings.get("unsaturated", {}).items() if n in FIG5}
+    if unsat:
+        L += ["", "The base torque the unsaturated reading commands from the disturbance onset on (no limit binds "
+              "there, so this is what a limit must hold for that run's trajectory):", "",
+              "| case | median | 95th percentile | max |", "|---|---|---|---|"]
+        for n, c in unsat.items():
+            d = torque_demand_after_onset(c)
+            res.setdefault("torque_demand_Nm", {})[n] = dict(zip(("median", "p95", "max"), d))
+            L.append(f"| {n} | " + " | ".join(f"{x:.1f} N m" for x in d) + " |")
     return L + [""], res
+
+
+def holding_torques(held_by: dict[int, dict[str, bool]]) -> tuple[int | None, dict[str, int | None]]:
+    """From {torque: {case: all its asked claims held}}: the smallest torque from which every
+    case holds at that torque and every larger one in the sweep, and the same torque per case;
+    None where no such torque is in the sweep (a case that holds at 100 N m but not at 200 N m
+    does not hold from 100 N m)."""
+    per: dict[str, int | None] = {}
+    every: int | None = None
+    for T in sorted(held_by):
+        for n, ok in held_by[T].items():
+            per[n] = (per.get(n) or T) if ok else None
+        ok_all = bool(held_by[T]) and all(held_by[T].values())
+        every = (every or T) if ok_all else None
+    return every, per
+
+
+def sweep_torque(scenario: str) -> tuple[int, str] | None:
+    """(base torque [N m], suffix) of a sweep scenario name: ``fig5_mdes_1p0_tq50`` -> (50, ""),
+    ``fig5_mdes_1p0_tq50_free`` -> (50, "_free"); None for another name."""
+    m = re.search(r"_tq(\d+)(_[a-z]+)?$", scenario)
+    return (int(m.group(1)), m.group(2) or "") if m else None
+
+
+def disturbance_onset(c: Case) -> float | None:
+    """Plant time [s] of the first truth row with a disturbance active; None without one."""
+    tr = c.rd.truth
+    on = np.flatnonzero(tr["disturbance_active"])
+    return float(tr["t"][on[0]]) if on.size else None
+
+
+def left_run_at(c: Case) -> float | None:
+    """Plant time [s] of the first controller status row not in mode RUN (hold or safe); None
+    when the run stays in RUN."""
+    k = np.flatnonzero(c.rd.mode != ra.MODE_RUN)
+    return float(c.rd.t[k[0]]) if k.size else None
+
+
+def _clipped_after_onset(c: Case) -> tuple[float, float, float]:
+    """Shares of the control cycles in mode RUN from the disturbance onset on with the thrust,
+    the base torque, a joint clipped (controller saturation mask). Cycles out of RUN are left
+    out: hold and safe command no effort, so they clip nothing."""
+    t_on = disturbance_onset(c) or 0.0
+    s = c.rd.sat_ctrl[(c.rd.t >= t_on) & (c.rd.mode == ra.MODE_RUN)]
+    if s.size == 0:
+        return (0.0, 0.0, 0.0)
+    return (float(np.mean((s & 0b11) != 0)), float(np.mean((s & 0b100) != 0)), float(np.mean((s >> 3) != 0)))
+
+
+def torque_demand_after_onset(c: Case) -> tuple[float, float, float]:
+    """(median, 95th percentile, max) of the commanded |base torque| [N m] from the disturbance
+    onset on: in a run where no limit binds, what the base torque limit must hold."""
+    t_on = disturbance_onset(c) or 0.0
+    tau = np.abs(np.asarray(c.rd.cmd["base_torque_Nm"], dtype=float).reshape(len(c.rd.t), -1)[:, 0])
+    tau = tau[c.rd.t >= t_on]
+    if tau.size == 0:
+        return (0.0, 0.0, 0.0)
+    return tuple(float(x) for x in np.percentile(tau, [50, 95, 100]))
 
 
 def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:

@@ -14,7 +14,8 @@ RUNS/<reading>/<scenario>/):
 - ``governor``     the authority governor on with the paper's limits (``*_gov``), and on the
                    unsaturated fig4_mdes_1 (``fig4_mdes_1_unsat_gov``: must equal the run without it);
 - ``sweep``        Fig. 5 with the base torque limit raised (``fig5_mdes_*_tq*``): the smallest base
-                   torque at which Fig. 5's claims hold;
+                   torque at which Fig. 5's claims hold, with the paper's other limits and
+                   (``*_free``) with every other limit lifted;
 - ``trace``        experiments that remove a cause of a departure of the unsaturated reading
                    (``*_trace_*`` scenarios; see the report's chain of evidence).
 
@@ -38,13 +39,14 @@ PY = REPO / ".venv" / "bin" / "python"
 
 PAPER = ("fig4_mdes_1", "fig4_mdes_0p5", "fig4_mdes_0p2", "fig5_mdes_0p15", "fig5_mdes_1p0")
 #: Fig. 5 base torque sweep [N m] (each with both M_des of Fig. 5)
-SWEEP_TORQUES_NM = (50, 100, 200)
+SWEEP_TORQUES_NM = (50, 100, 200, 1000)
 
 SETS = {
     "verbatim": [("verbatim", c) for c in PAPER],
     "unsaturated": [("unsaturated", f"{c}_unsat") for c in PAPER],
     "governor": [("governor", f"{c}_gov") for c in PAPER] + [("governor", "fig4_mdes_1_unsat_gov")],
-    "sweep": [("sweep", f"fig5_mdes_{m}_tq{t}") for t in SWEEP_TORQUES_NM for m in ("0p15", "1p0")],
+    "sweep": [("sweep", f"fig5_mdes_{m}_tq{t}{free}") for free in ("", "_free") for t in SWEEP_TORQUES_NM
+              for m in ("0p15", "1p0")],
     "trace": [("trace", p.stem) for p in sorted((REPO / "scenarios").glob("*_trace_*.toml"))],
 }
 DEFAULT_SETS = "verbatim,unsaturated,governor,sweep,trace"

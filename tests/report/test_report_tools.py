@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from . import report_synth as rs
@@ -170,3 +171,61 @@ def test_a_trace_confirms_a_departure_only_for_its_own_case():
     assert pr.untraced(dep, res) == {ant: ["fig4_mdes_0p2"]}
     res["fig4_mdes_0p2_unsat_trace_antennastep"] = {ant: "PASS"}
     assert pr.untraced(dep, res) == {}
+
+
+def test_a_sweep_holds_from_a_torque_only_if_every_larger_one_holds():
+    """Sweep rule: the minimum base torque is the one from which the claims hold at every larger
+    torque of the sweep; a torque that holds but is followed by one that does not is no minimum,
+    and a case that never holds has none."""
+    sys.path.insert(0, str(REPO))
+    from tools import paper_report as pr
+    held = {50: {"a": False, "b": True, "c": False}, 100: {"a": True, "b": False, "c": False},
+            200: {"a": True, "b": True, "c": False}, 1000: {"a": True, "b": True, "c": True}}
+    every, per = pr.holding_torques(held)
+    assert per == {"a": 100, "b": 200, "c": 1000}
+    assert every == 1000
+    held[1000]["b"] = False
+    assert pr.holding_torques(held) == (None, {"a": 100, "b": None, "c": 1000})
+    assert pr.holding_torques({}) == (None, {})
+    assert pr.sweep_torque("fig5_mdes_1p0_tq50") == (50, "")
+    assert pr.sweep_torque("fig5_mdes_0p15_tq1000_free") == (1000, "_free")
+    assert pr.sweep_torque("fig5_mdes_0p15_unsat") is None
+
+
+def _fake_case(t, mode, sat, tau, dist_on_s):
+    """A Case-shaped record with only what the sweep helpers read."""
+    from types import SimpleNamespace
+    rd = SimpleNamespace(t=t, mode=mode, sat_ctrl=sat, cmd={"base_torque_Nm": tau},
+                         truth={"t": t, "disturbance_active": (t >= dist_on_s).astype(np.int8)})
+    return SimpleNamespace(rd=rd)
+
+
+def test_sweep_shares_count_only_run_cycles_after_the_disturbance_onset():
+    """Saturation-mask accounting: thrust = bits 0-1, base torque = bit 2, joints = bits 3+;
+    shares are over the cycles in RUN from the disturbance onset on (hold and safe command no
+    effort, so counting them would dilute the share); the torque demand is |tau| from the onset
+    on; the first cycle out of RUN is when the run left it."""
+    sys.path.insert(0, str(REPO))
+    from tools import paper_report as pr
+    from tools import run_analysis as ra
+    n = 1000
+    t = np.arange(n) * 1e-3
+    mode = np.full(n, ra.MODE_RUN, dtype=np.int8)
+    mode[800:] = ra.MODE_RUN + 2           # safe from 0.8 s on
+    sat = np.zeros(n, dtype=int)
+    sat[:200] = 0b100                      # before the onset (0.2 s): not counted
+    sat[200:350] = 0b100                   # base torque: 150 of the 600 run cycles after the onset
+    sat[350:410] = 0b01 | (1 << 4)         # thrust and a joint: 60 of 600
+    sat[800:] = 0b111                      # out of RUN: not counted
+    tau = np.where(t >= 0.2, 10.0 + 90.0 * (t - 0.2), 500.0)  # 10..99.91 N m after the onset
+    c = _fake_case(t, mode, sat, tau, 0.2)
+    assert pr.disturbance_onset(c) == pytest.approx(0.2)
+    assert pr.left_run_at(c) == pytest.approx(0.8)
+    thrust, torque, joints = pr._clipped_after_onset(c)
+    assert (thrust, torque, joints) == pytest.approx((60 / 600, 150 / 600, 60 / 600))
+    med, p95, mx = pr.torque_demand_after_onset(c)
+    ramp = 10.0 + 90.0 * (t[200:] - 0.2)
+    assert (med, p95, mx) == pytest.approx((np.median(ramp), np.percentile(ramp, 95), ramp.max()))
+    assert mx < 500.0                      # the pre-onset 500 N m is not the demand
+    c2 = _fake_case(t, np.full(n, ra.MODE_RUN, dtype=np.int8), sat, tau, 0.2)
+    assert pr.left_run_at(c2) is None
