@@ -262,6 +262,7 @@ def _write_extension(scn: Scenario, w) -> None:
         "base_dist_torque": _f(db.torque_Nm), "base_dist_trigger_x": _f(db.trigger_base_x_m),
         "arm_dist_enabled": "1" if da.enabled else "0", "arm_dist_force": _v(*da.force_N),
         "arm_dist_trigger_x": _f(da.trigger_base_x_m),
+        "wall_site": {"grasp2": "object_grasp2", "cm": "object_cm"}[ob.contact_point],
     }
     w('  <extension>')
     w(f'    <plugin plugin="{PLUGIN}">')

@@ -108,6 +108,8 @@ SCHEMA: dict[str, Any] = {
     "obstacle": _t(
         x_m=Key("float", rule="finite"),
         stiffness_N_per_m=Key("float", rule=">0"),
+        contact_point=Key("str", choices=("grasp2", "cm"),
+                          doc="the object point the wall acts on: grasp point 2 (its right edge), or its CM"),
     ),
     "disturbance": {
         "base": _t(
@@ -479,6 +481,7 @@ class Rcc:
 class Obstacle:
     x_m: float
     stiffness_N_per_m: float
+    contact_point: str
 
 
 @dataclass(frozen=True)

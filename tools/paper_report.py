@@ -140,6 +140,12 @@ def load_case(name: str, path: Path, scenario_name: str | None = None) -> Case:
     return case
 
 
+def wall_offset_m(scn) -> float:
+    """How far right of the object's CM the wall acts, on the object x axis: grasp point 2's
+    offset (the paper's case, obstacle.contact_point = "grasp2"), or 0 (contact at the CM)."""
+    return 0.0 if scn.obstacle.contact_point == "cm" else float(scn.object.grasp_offset_m[1])
+
+
 def _f(x, fmt=".4g"):
     return "-" if x is None else format(x, fmt)
 
@@ -240,8 +246,9 @@ def case_rows(c: Case) -> list[Row]:
     # 4-5. final x error vs distance to the obstacle, two readings
     tr = scn.trajectory
     x_des_inf = tr.object_start_m[0] + tr.object_travel_m[0]
+    edge = wall_offset_m(scn)
     fx = ra.final_x_error_vs_obstacle(rd.t, rd.obj_err[:, 0], rd.obj_des[:, 0], scn.obstacle.x_m,
-                                      scn.object.grasp_offset_m[1], ra.truth_on(rd, "contact_penetration_m"),
+                                      edge, ra.truth_on(rd, "contact_penetration_m"),
                                       x_des_final_m=x_des_inf)
     d = fx["final_error_m"] - fx["literal_expected_m"]
     ok = abs(d) <= TOL["final_x_m"]
@@ -250,13 +257,14 @@ def case_rows(c: Case) -> list[Row]:
                     f"x_des(end) - x_w = {fx['literal_expected_m']:.4f} m "
                     f"(t->inf: {fx['literal_expected_asymptote_m']:.4f} m)", ok,
                     tol=f"± {TOL['final_x_m']} m",
-                    why="" if ok else f"the wall is touched by the object's right grasp edge, "
-                    f"{scn.object.grasp_offset_m[1]} m right of the CM, not by the CM, so the CM stops that much short"))
+                    why="" if ok else (f"the wall is touched by the object's right grasp edge, "
+                    f"{edge} m right of the CM, not by the CM, so the CM stops that much short" if edge > 0
+                    else sat_why or "the object does not come to rest against the wall at the end of the run")))
     d = fx["final_error_m"] - fx["edge_expected_m"]
     ok = abs(d) <= TOL["final_x_m"]
     rows.append(Row(c.name, "final x error = final desired x - CM x at rest on the wall (edge reading)",
                     f"e_x = {fx['final_error_m']:.4f} m (penetration {fx['penetration_m'] * 1e3:.3f} mm)",
-                    f"x_des(end) - (x_w - {scn.object.grasp_offset_m[1]} + p) = {fx['edge_expected_m']:.4f} m", ok,
+                    f"x_des(end) - (x_w - {edge} + p) = {fx['edge_expected_m']:.4f} m", ok,
                     "" if ok else (sat_why or "the object does not come to rest against the wall at the end of the run"),
                     tol=f"± {TOL['final_x_m']} m", dev=abs(d)))
     # 6. steady contact force vs Kp e (Eq. 27 at rest)
@@ -741,8 +749,7 @@ def governor_metrics(c: Case) -> dict:
     psi = np.asarray(tr["q"])[:, 2]
     out = {"contact_s": tc, "in_contact_end": bool(tr["in_contact"][-1]),
            "max_attitude_rad": float(np.max(np.abs(psi)))}
-    edge = c.scn.object.grasp_offset_m[1]
-    rest_x = c.scn.obstacle.x_m - edge
+    rest_x = c.scn.obstacle.x_m - wall_offset_m(c.scn)
     po = np.asarray(tr["object_position_m"], float)
     if tc is not None:
         m = tr["t"] >= tc
@@ -993,11 +1000,14 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
                                    f"({'; '.join(passed) or '-'})" if v else "no departing claim of its case to trace")
                  + (": the cause is confirmed for those." if passed else ": the cause is not confirmed."))
     rest = untraced(dep, res)
+    n_rest = sum(len(cs) for cs in rest.values())
     if rest:
         L.append("- Not traced to a cause by an experiment that then passes: "
                  + "; ".join(f"{cl} ({', '.join(cs)})" for cl, cs in rest.items())
                  + " (see the departures of the unsaturated reading for the reading of each).")
-    res_all = {"experiments": res, "untraced": rest}
+    L.append(f"- Departures of the unsaturated reading traced (some experiment of the case, with its cause "
+             f"removed, passes the claim): **{len(dep) - n_rest} of {len(dep)}**.")
+    res_all = {"experiments": res, "untraced": rest, "departures": len(dep), "traced": len(dep) - n_rest}
     return L + [""], res_all
 
 
@@ -1014,9 +1024,11 @@ def untraced(dep: dict[tuple[str, str], Row], res: dict[str, dict[str, str]]) ->
 
 
 def write_report(root: Path, readings: dict[str, dict[str, Case]], missing: dict[str, list[str]],
-                 all_rows: dict[str, list[Row]], sections: list[list[str]]) -> Path:
+                 all_rows: dict[str, list[Row]], sections: list[list[str]], trace: dict | None = None) -> Path:
+    tr = (f"; unsaturated departures traced to their cause: {trace['traced']} of {trace['departures']}"
+          if trace and "departures" in trace else "")
     L = ["# Paper Sec. 4 reproduced: claims and measured figures, in both readings", "",
-         f"**Headline: {headline(all_rows)}** (n/a rows are figures without a verdict).", "",
+         f"**Headline: {headline(all_rows)}{tr}** (n/a rows are figures without a verdict).", "",
          f"Runs: `{root}`. Readings: " + "; ".join(
              f"**{r}** ({READING_STYLE.get(r, r)}): " + ", ".join(f"`{c.scenario}`" for n in CASES if (c := cs.get(n)))
              for r, cs in readings.items()) + ".", ""]
@@ -1080,7 +1092,7 @@ def run(root, animation_step_s: float = 0.25) -> dict:
     sections.append(fl)
     tl, results["trace"] = trace_section(root, all_rows.get("unsaturated", []))
     sections.append(tl)
-    rep = write_report(root, readings, missing, all_rows, sections)
+    rep = write_report(root, readings, missing, all_rows, sections, results["trace"])
     f4 = paper_figure(readings, FIG4, ("M_des = diag(1)", "M_des = diag(0.5)", "M_des = diag(0.2)"),
                       root / "fig4.png", "Fig. 4: no disturbance. Rows: a) object position error, b) error rates, "
                       "c) orientation error, d) base and end-effector errors; dotted: contact")
@@ -1116,7 +1128,9 @@ def main(argv=None) -> int:
     print(f"wrote {r['report']}")
     for f in r["figures"]:
         print(f"wrote {f}")
-    print("headline: " + "; ".join(f"{k}: PASS {v['PASS']}, DEPART {v['DEPART']}" for k, v in r["headline"].items()))
+    tr = r["results"].get("trace") or {}
+    print("headline: " + "; ".join(f"{k}: PASS {v['PASS']}, DEPART {v['DEPART']}" for k, v in r["headline"].items())
+          + (f"; unsaturated departures traced: {tr['traced']} of {tr['departures']}" if "departures" in tr else ""))
     miss = {k: v for k, v in r["missing"].items() if v}
     if miss:
         print("paper_report: missing runs: " + "; ".join(f"{k}: {', '.join(v)}" for k, v in miss.items()), file=sys.stderr)

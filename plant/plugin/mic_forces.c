@@ -8,7 +8,9 @@
  *  - RCC on end-effector 2: a linear spring-damper between the RCC centre (a site fixed to arm 2's
  *    last link) and the object's grasp point 2, stiffness and damping along the last link's axes;
  *    equal and opposite on the object and on the arm's last link, through grasp point 2;
- *  - the obstacle: a unilateral spring on x at grasp point 2 (frictionless point contact);
+ *  - the obstacle: a unilateral spring on x at one object site, `wall_site` (frictionless point
+ *    contact): grasp point 2, the object's right edge, in the paper's case; its CM in a trace
+ *    experiment (scenario key obstacle.contact_point);
  *  - disturbances: inertial-frame step wrenches on the base (at a body point) and at a joint of an
  *    arm, switched on (latched) once the base CM's x reaches a trigger, checked at the end of every
  *    physics step (the `advance` callback), so a step is integrated with one switch state.
@@ -36,6 +38,7 @@ static const char* const kAttributes[] = {
     "arm_dist_body",  "rcc_stiffness",     "rcc_damping",       "wall_x",
     "wall_stiffness", "base_dist_enabled", "base_dist_force",   "base_dist_torque",
     "base_dist_trigger_x", "arm_dist_enabled", "arm_dist_force", "arm_dist_trigger_x",
+    "wall_site",
 };
 #define N_ATTR ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
@@ -43,7 +46,7 @@ enum { kStateBaseOn = 0, kStateArmOn, kStateBaseSince, kStateArmSince, kStateCou
 enum { kSensorRcc = 3, kSensorDiag = 8 };
 
 typedef struct {
-  int s_rcc, s_g2, b_obj, b_arm, b_base, b_root, j_trig, s_bdist, s_adist, b_adist;
+  int s_rcc, s_g2, s_wall, b_obj, b_arm, b_base, b_root, j_trig, s_bdist, s_adist, b_adist;
   double kx, ky, bx, by, xw, kw;
   int db_on, da_on;
   double dbx, dby, dbn, db_trig, dax, day, da_trig;
@@ -89,6 +92,7 @@ static int parse(const mjModel* m, int instance, Forces* f) {
   int bad = 0;
   f->s_rcc = id_of(m, instance, mjOBJ_SITE, "rcc_site");
   f->s_g2 = id_of(m, instance, mjOBJ_SITE, "grasp_site");
+  f->s_wall = id_of(m, instance, mjOBJ_SITE, "wall_site");
   f->b_obj = id_of(m, instance, mjOBJ_BODY, "object_body");
   f->b_arm = id_of(m, instance, mjOBJ_BODY, "rcc_body");
   f->b_base = id_of(m, instance, mjOBJ_BODY, "base_body");
@@ -96,7 +100,7 @@ static int parse(const mjModel* m, int instance, Forces* f) {
   f->s_bdist = id_of(m, instance, mjOBJ_SITE, "base_dist_site");
   f->s_adist = id_of(m, instance, mjOBJ_SITE, "arm_dist_site");
   f->b_adist = id_of(m, instance, mjOBJ_BODY, "arm_dist_body");
-  bad |= f->s_rcc < 0 || f->s_g2 < 0 || f->b_obj < 0 || f->b_arm < 0 || f->b_base < 0 ||
+  bad |= f->s_rcc < 0 || f->s_g2 < 0 || f->s_wall < 0 || f->b_obj < 0 || f->b_arm < 0 || f->b_base < 0 ||
          f->j_trig < 0 || f->s_bdist < 0 || f->s_adist < 0 || f->b_adist < 0;
   if (!bad) f->b_root = m->body_rootid[f->b_base];
   double k[2], b[2], x[1], fb[2], tb[1], tr[1], fa[2], ta[1], eb[1], ea[1];
@@ -145,7 +149,7 @@ static void rcc_wall(const Forces* f, const mjData* d, double* out) {
   const double co = d->site_xmat[9 * f->s_rcc], si = d->site_xmat[9 * f->s_rcc + 3];
   const double flx = -(f->kx * (co * dx + si * dy) + f->bx * (co * vx + si * vy));
   const double fly = -(f->ky * (-si * dx + co * dy) + f->by * (-si * vx + co * vy));
-  const double pen = pgx - f->xw;
+  const double pen = sx[3 * f->s_wall] - f->xw;
   out[0] = dx;
   out[1] = dy;
   out[2] = vx;
@@ -166,12 +170,13 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   const double pgx = sx[3 * f->s_g2], pgy = sx[3 * f->s_g2 + 1];
   const double ox = xi[3 * f->b_obj], oy = xi[3 * f->b_obj + 1];
   const double ax = xi[3 * f->b_arm], ay = xi[3 * f->b_arm + 1];
-  /* wrenches about each body's CM (world axes): rows of xfrc_applied [f; torque] */
-  const double fox = fx + fw;
+  const double pwy = sx[3 * f->s_wall + 1];
+  /* wrenches about each body's CM (world axes): rows of xfrc_applied [f; torque]; the RCC acts
+   * at grasp point 2, the wall (x only) at the wall site */
   mjtNum* xo = xf + 6 * f->b_obj;
-  xo[0] = fox;
+  xo[0] = fx + fw;
   xo[1] = fy;
-  xo[5] = (pgx - ox) * fy - (pgy - oy) * fox;
+  xo[5] = (pgx - ox) * fy - (pgy - oy) * fx - (pwy - oy) * fw;
   double arm0 = -fx, arm1 = -fy, arm2 = -((pgx - ax) * fy - (pgy - ay) * fx);
   mjtNum* xb = xf + 6 * f->b_base;
   if (state[kStateBaseOn] != 0.0) {

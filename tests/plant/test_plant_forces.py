@@ -99,3 +99,37 @@ def test_ee_forces_balance_object_newton(make_plant):
     f = g["ee_force_on_object"][0][:2] + g["ee_force_on_object"][1][:2] + g["contact"]["force_on_object_N"]
     assert f == pytest.approx(p.scn.object.mass_kg * a, rel=1e-4, abs=1e-4)
     assert abs(g["ee_force_on_object"][0][2]) < 1e-9        # pivot: no torque on the object
+
+
+def _rotated(make_plant, over, dq=0.3):
+    """A plant with the object turned dq about its pivot (so grasp point 2 and the CM differ in
+    y as well as x), forward-evaluated; its object wrench row of xfrc_applied and site positions."""
+    p = make_plant(over)
+    j = mujoco.mj_name2id(p.model, mujoco.mjtObj.mjOBJ_JOINT, "object_pivot")
+    p.data.qpos[p.model.jnt_qposadr[j]] += dq
+    mujoco.mj_forward(p.model, p.data)
+    site = {n: p.data.site(n).xpos[:2].copy() for n in ("object_cm", "object_grasp2")}
+    return p, p.data.xfrc_applied[p.model.body("object").id].copy(), site, p.data.xipos[p.model.body("object").id][:2]
+
+
+@pytest.mark.parametrize("point,site", [("grasp2", "object_grasp2"), ("cm", "object_cm")])
+def test_obstacle_acts_at_its_contact_point(make_plant, point, site):
+    """obstacle.contact_point picks the object point the wall pushes on: the penetration is that
+    point's x past the wall, the force -k_w pen along x, and its moment about the object's CM
+    r x F = -(y_point - y_cm) F_x: zero at the CM, nonzero at grasp point 2 once the object is
+    turned. Measured as the change of the object's applied wrench against the wall far away
+    (same state, so the RCC part cancels)."""
+    pen, kw = 2e-3, 1e5
+    _, far, s, cm = _rotated(make_plant, {"obstacle": {"x_m": 50.0, "contact_point": point}})
+    p, near, s2, _ = _rotated(make_plant, {"obstacle": {"x_m": float(s[site][0]) - pen, "contact_point": point}})
+    assert s2[site] == pytest.approx(s[site], abs=1e-12)
+    assert p.ground_truth()["contact"]["penetration_m"] == pytest.approx(pen, rel=1e-6)
+    d = near - far
+    fw = -kw * pen
+    assert d[0] == pytest.approx(fw, rel=1e-6) and d[1] == pytest.approx(0.0, abs=1e-9)
+    moment = -(s[site][1] - cm[1]) * fw
+    assert d[5] == pytest.approx(moment, rel=1e-6, abs=1e-9)
+    if point == "grasp2":
+        assert abs(moment) > 1e-3 * abs(fw) * 0.2   # the turned object's edge is off the CM in y
+    else:
+        assert abs(d[5]) < 1e-9

@@ -4,10 +4,11 @@
 // the object as a free planar body, ideal force transmission, RK4 with 10
 // substeps, zero-order hold) and the scenario's wall ([obstacle] x_m,
 // stiffness_N_per_m: a unilateral spring on grasp point 2, the object's right
-// edge, as in plant_sim). The replay harness feeds these records to the controller on
+// edge, or on its CM, by contact_point, as in plant_sim). The replay harness feeds these records to the controller on
 // the host and on the target (format: harness/replay_format.hpp).
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 
 #define TOML_EXCEPTIONS 0
@@ -19,8 +20,11 @@
 
 namespace {
 
-/// [obstacle] of the scenario, following `extends` (the first file that sets it).
-bool read_obstacle(std::string path, double& x_m, double& k) {
+/// [obstacle] of the scenario, following `extends`: each key from the first file that sets it
+/// (x_m, stiffness_N_per_m, contact_point; the loader has checked the merged file already).
+bool read_obstacle(std::string path, double& x_m, double& k, bool& at_cm) {
+  std::optional<double> x, s;
+  std::optional<std::string> cp;
   for (int depth = 0; depth < 8; ++depth) {
     toml::parse_result r = toml::parse_file(path);
     if (!r) {
@@ -28,20 +32,29 @@ bool read_obstacle(std::string path, double& x_m, double& k) {
       return false;
     }
     const toml::table& t = r.table();
-    const auto x = t["obstacle"]["x_m"].value<double>();
-    const auto s = t["obstacle"]["stiffness_N_per_m"].value<double>();
-    if (x && s) {
-      x_m = *x;
-      k = *s;
-      return true;
-    }
+    if (!x) x = t["obstacle"]["x_m"].value<double>();
+    if (!s) s = t["obstacle"]["stiffness_N_per_m"].value<double>();
+    if (!cp) cp = t["obstacle"]["contact_point"].value<std::string>();
+    if (x && s && cp) break;
     const auto ext = t["extends"].value<std::string>();
     if (!ext) break;
     const std::size_t slash = path.find_last_of('/');
     path = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + *ext;
   }
-  std::fprintf(stderr, "%s: key 'obstacle.x_m' / 'obstacle.stiffness_N_per_m' not found\n", path.c_str());
-  return false;
+  if (!(x && s && cp)) {
+    std::fprintf(stderr, "%s: key 'obstacle.x_m' / 'obstacle.stiffness_N_per_m' / 'obstacle.contact_point' not found\n",
+                 path.c_str());
+    return false;
+  }
+  if (*cp != "grasp2" && *cp != "cm") {
+    std::fprintf(stderr, "%s: obstacle.contact_point: expected \"grasp2\" or \"cm\", got \"%s\"\n", path.c_str(),
+                 cp->c_str());
+    return false;
+  }
+  x_m = *x;
+  k = *s;
+  at_cm = *cp == "cm";
+  return true;
 }
 
 void put(FILE* f, double v) { std::fwrite(&v, sizeof v, 1, f); }
@@ -66,12 +79,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   double xw = 0, kw = 0;
-  if (!read_obstacle(argv[1], xw, kw)) return 1;
+  bool at_cm = false;
+  if (!read_obstacle(argv[1], xw, kw, at_cm)) return 1;
   const ControllerConfig& cfg = sc.config;
   TestPlant plant(cfg);
   PlantState s = plant.initial(cfg);
-  // The wall acts on grasp point 2, the object's right grasp edge (plant_sim/plant.py).
-  const Vec2<double> grasp = plant.obj.grasp[1];
+  // The wall acts on grasp point 2, the object's right grasp edge, or on the CM
+  // (obstacle.contact_point; the mic.forces plugin's wall_site).
+  const Vec2<double> grasp = at_cm ? Vec2<double>::Zero() : Vec2<double>(plant.obj.grasp[1]);
   plant.contact = [xw, kw, grasp](const PlantState& st) {
     const Vec2<double> edge = st.y.head<2>() + rot2(st.y(2)) * grasp;
     const double pen = edge.x() - xw;
