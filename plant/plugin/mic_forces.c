@@ -170,13 +170,16 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   const double pgx = sx[3 * f->s_g2], pgy = sx[3 * f->s_g2 + 1];
   const double ox = xi[3 * f->b_obj], oy = xi[3 * f->b_obj + 1];
   const double ax = xi[3 * f->b_arm], ay = xi[3 * f->b_arm + 1];
-  const double pwy = sx[3 * f->s_wall + 1];
   /* wrenches about each body's CM (world axes): rows of xfrc_applied [f; torque]; the RCC acts
-   * at grasp point 2, the wall (x only) at the wall site */
+   * at grasp point 2, the wall (x only) at the wall site. With the wall at grasp point 2 the two
+   * x forces share one lever, summed first (the same rounding as before wall_site existed). */
+  const int wall_at_g2 = f->s_wall == f->s_g2;
+  const double fox = fx + fw;
   mjtNum* xo = xf + 6 * f->b_obj;
-  xo[0] = fx + fw;
+  xo[0] = fox;
   xo[1] = fy;
-  xo[5] = (pgx - ox) * fy - (pgy - oy) * fx - (pwy - oy) * fw;
+  xo[5] = wall_at_g2 ? (pgx - ox) * fy - (pgy - oy) * fox
+                     : (pgx - ox) * fy - (pgy - oy) * fx - (sx[3 * f->s_wall + 1] - oy) * fw;
   double arm0 = -fx, arm1 = -fy, arm2 = -((pgx - ax) * fy - (pgy - ay) * fx);
   mjtNum* xb = xf + 6 * f->b_base;
   if (state[kStateBaseOn] != 0.0) {
