@@ -444,6 +444,13 @@ def inside(a) -> int:
         for n in group:
             if n in children:
                 children[n].wait(STOP_TIMEOUT_S)
+    # a logger stopped by SIGINT exits 0 once its file is complete; anything else (events not
+    # logged, a failed write, killed after the stop timeout) means the run's record is not whole
+    bad_loggers = [n for n in loggers if n in children and n != failed and children[n].rc != 0]
+    for n in bad_loggers:
+        c = children[n]
+        print(f"run_stack: {n} exited {c.rc} at the stop{' (killed after the timeout)' if c.killed else ''}: "
+              f"its log file may be incomplete; its log ({c.log_path}):\n{c.tail()}", file=sys.stderr)
     for c in children.values():
         c.log.close()
     plant_summary = None
@@ -487,7 +494,7 @@ def inside(a) -> int:
         print(f"run_stack: {line}", file=sys.stderr)
     if interrupted:
         return 130
-    if failed or any(c.rc not in (0,) for n, c in children.items() if n not in loggers):
+    if failed or bad_loggers or any(c.rc != 0 for n, c in children.items() if n not in loggers):
         return 1
     return 0
 
