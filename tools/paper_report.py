@@ -161,8 +161,8 @@ def _saturation_why(c: Case) -> str:
     if tc is None:
         return ""
     m = c.rd.t >= tc
-    share = float(np.mean((c.rd.sat_ctrl[m] & 0b100) != 0)) if m.any() else 0.0
-    jshare = float(np.mean((c.rd.sat_ctrl[m] >> 3) != 0)) if m.any() else 0.0
+    share = ra.clipped_share(c.rd.sat_ctrl, ra.SAT_BASE_TORQUE, m) or 0.0
+    jshare = ra.clipped_share(c.rd.sat_ctrl, ra.SAT_JOINTS, m) or 0.0
     if share <= 0.01 and jshare <= 0.01:
         return ""
     return (f"actuator limits bind after contact (base torque clipped in {100 * share:.0f} %, a joint in "
@@ -174,9 +174,9 @@ def _fit_candidates(fits: dict, names) -> list[tuple[str, dict]]:
             and fits[n]["rel_se_zeta"] is not None]
 
 
-def _best_fit(fits: dict, names) -> tuple[str, dict] | None:
-    """A subsystem's figure: its best-conditioned axis (smallest rel. s.e. sum), or None."""
-    cand = _fit_candidates(fits, names)
+def _best_fit(cand: list[tuple[str, dict]]) -> tuple[str, dict] | None:
+    """A subsystem's figure among its axes' fits (``_fit_candidates``): the best-conditioned
+    axis (smallest rel. s.e. sum), or None."""
     return min(cand, key=lambda nf: nf[1]["rel_se_omega"] + nf[1]["rel_se_zeta"]) if cand else None
 
 
@@ -292,17 +292,18 @@ def case_rows(c: Case) -> list[Row]:
     fits = ra.impedance_fits(rd)
     groups = {"base": ("x0", "y0", "psi0"), "end-effector 1": ("xE1", "yE1"), "end-effector 2": ("xE2", "yE2"),
               "antenna": ("phi3",), "object": ("object_x", "object_y")}
-    obj_best = _best_fit(fits, groups["object"])
+    obj_best = _best_fit(_fit_candidates(fits, groups["object"]))
     object_holds = obj_best is not None and _fit_holds(obj_best[1], des)
     for g, names in groups.items():
         cand = _fit_candidates(fits, names)
+        best = _best_fit(cand)
         exp = f"omega_n = {des['omega_n_rad_per_s']:.3f} rad/s, zeta = {des['zeta']:.3f}"
         itol = f"± {100 * TOL['impedance_rel']:.0f} %, fit s.e. <= {100 * TOL['impedance_rel_se']:.0f} %"
-        if not cand:
+        if best is None:
             rows.append(Row(c.name, f"designed impedance: {g}", "no free-response window (contact, saturation)",
                             exp, False, "no window without contact and saturation excites this subsystem", tol=itol))
             continue
-        n, f = _best_fit(fits, names)
+        n, f = best
         ew = f["omega_n_rad_per_s"] / des["omega_n_rad_per_s"] - 1
         ez = f["zeta"] / des["zeta"] - 1
         cond = max(f["rel_se_omega"], f["rel_se_zeta"]) <= TOL["impedance_rel_se"]
@@ -356,10 +357,9 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
         if n not in cases:
             continue
         c = cases[n]
-        on = np.flatnonzero(c.rd.truth["disturbance_active"])
-        if on.size == 0:
+        t_on = ra.disturbance_onset(c.rd)
+        if t_on is None:
             continue
-        t_on = float(c.rd.truth["t"][on[0]])
         tw = cases.get(TWIN.get(n, ""))
         de[n] = ra.disturbance_error(c.rd.t, c.rd.obj_err, t_on, c.contact["time_s"],
                                      t_ref=tw.rd.t if tw else None, e_ref=tw.rd.obj_err if tw else None)
@@ -664,9 +664,14 @@ def counts(rows: list[Row]) -> dict:
             "n/a": sum(r.ok is None for r in rows)}
 
 
-def headline(all_rows: dict[str, list[Row]]) -> str:
-    return "; ".join(f"{r}: PASS {c['PASS']}, DEPART {c['DEPART']}" for r, c in
-                     ((r, counts(rows)) for r, rows in all_rows.items()))
+def headline(all_rows: dict[str, list[Row]], trace: dict | None = None) -> str:
+    """PASS / DEPART per reading, and with the trace results how many unsaturated departures
+    an experiment traced."""
+    h = "; ".join(f"{r}: PASS {c['PASS']}, DEPART {c['DEPART']}" for r, c in
+                  ((r, counts(rows)) for r, rows in all_rows.items()))
+    if trace and "departures" in trace:
+        h += f"; unsaturated departures traced to their cause: {trace['traced']} of {trace['departures']}"
+    return h
 
 
 def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
@@ -730,13 +735,13 @@ def saturation_lines(readings: dict[str, dict[str, Case]]) -> list[str]:
             c = cases[n]
             rd, tc = c.rd, c.contact.get("time_s")
             sat = rd.sat_ctrl
-            tq, th, jt = (sat & 0b100) != 0, (sat & 0b011) != 0, (sat >> 3) != 0
-            after = rd.t >= tc if tc is not None else np.zeros_like(tq)
-            share_after = f"{100 * tq[after].mean():.1f} %" if after.any() else "no contact"
+            tq, th, jt = (ra.clipped_share(sat, b) for b in (ra.SAT_BASE_TORQUE, ra.SAT_THRUST, ra.SAT_JOINTS))
+            after = ra.clipped_share(sat, ra.SAT_BASE_TORQUE, rd.t >= tc) if tc is not None else None
+            share_after = f"{100 * after:.1f} %" if after is not None else "no contact"
             lim = (f"{c.scn.base.thrust_limit_N[0]:g} N / {c.scn.base.torque_limit_Nm:g} N m / "
                    f"{max(x for a in c.scn.appendages for x in a.joint_torque_limit_Nm):g} N m")
-            L.append(f"| {r} | {n} | {lim} | {100 * tq.mean():.1f} % | {share_after} | {100 * th.mean():.1f} % "
-                     f"| {100 * jt.mean():.1f} % |")
+            L.append(f"| {r} | {n} | {lim} | {100 * tq:.1f} % | {share_after} | {100 * th:.1f} % "
+                     f"| {100 * jt:.1f} % |")
     return L
 
 
@@ -757,10 +762,8 @@ def governor_metrics(c: Case) -> dict:
         out["max_off_wall_m"] = float(np.max(rest_x - po[m, 0]))
         out["max_abs_y_err_m"] = float(np.max(np.abs(po[m, 1] - y_des)))
         ma = rd.t >= tc
-        def share(bits):  # of the control cycles after contact with any of these mask bits set
-            return float(np.mean((rd.sat_ctrl[ma] & bits) != 0)) if ma.any() else None
-        out["torque_sat_share_after"] = share(0b100)
-        out["thrust_sat_share_after"] = share(0b011)
+        out["torque_sat_share_after"] = ra.clipped_share(rd.sat_ctrl, ra.SAT_BASE_TORQUE, ma)
+        out["thrust_sat_share_after"] = ra.clipped_share(rd.sat_ctrl, ra.SAT_THRUST, ma)
         fc = np.asarray(tr["contact_force_N"])[:, 0]
         fin = tr["t"] >= tr["t"][-1] - ra.FINAL_WINDOW_S
         out["final_force_N"] = float(np.mean(fc[fin]))
@@ -852,7 +855,7 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
         if c is None:
             continue
         tr = c.rd.truth
-        t_on = disturbance_onset(c)
+        t_on = ra.disturbance_onset(c.rd)
         if t_on is None:
             continue
         psi = np.abs(np.asarray(tr["q"])[:, 2])
@@ -873,9 +876,11 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
         tables = (("", "Base torque sweep (every other limit the paper's)"),
                   ("_free", "Base torque sweep with every other limit lifted (thrust, joints, bus range)"))
         for suffix, title in tables:
-            runs = {T: {base_case(s_): load_case(base_case(s_), d, s_) for s_, d in sweep.items()
-                        if sweep_torque(s_) == (T, suffix)}
-                    for T in sorted({sweep_torque(s_)[0] for s_ in sweep if sweep_torque(s_) and sweep_torque(s_)[1] == suffix})}
+            runs: dict[int, dict[str, Case]] = {}
+            for s_, d in sorted(sweep.items(), key=lambda sd: sweep_torque(sd[0]) or (0, "")):
+                tq = sweep_torque(s_)
+                if tq is not None and tq[1] == suffix:
+                    runs.setdefault(tq[0], {})[base_case(s_)] = load_case(base_case(s_), d, s_)
             if not runs:
                 continue
             L += ["", f"{title}. A Fig. 5 claim *holds at T* when it passes as it does in the unsaturated reading "
@@ -891,7 +896,7 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
                 miss = [f"{r.case}: {r.claim}" for r in asked if not r.ok]
                 held_by[T] = {n_: all(r.ok for r in asked if r.case == n_) for n_ in sorted({r.case for r in asked})}
                 clip = "; ".join(f"{n}: " + " / ".join(f"{_pct(x)} %" for x in _clipped_after_onset(c)) for n, c in cs.items())
-                left = "; ".join(f"{n}: " + ("stays in run" if left_run_at(c) is None else f"{left_run_at(c):.3f} s")
+                left = "; ".join(f"{n}: " + ("stays in run" if (t_l := left_run_at(c)) is None else f"{t_l:.3f} s")
                                  for n, c in cs.items())
                 res.setdefault(key, {})[T] = {"held": len(held), "asked": len(asked), "departing": miss}
                 L.append(f"| {T} N m | {len(held)} / {len(asked)} | {_esc('; '.join(miss)) or '-'} | {left} | {clip} |")
@@ -937,13 +942,6 @@ def sweep_torque(scenario: str) -> tuple[int, str] | None:
     return (int(m.group(1)), m.group(2) or "") if m else None
 
 
-def disturbance_onset(c: Case) -> float | None:
-    """Plant time [s] of the first truth row with a disturbance active; None without one."""
-    tr = c.rd.truth
-    on = np.flatnonzero(tr["disturbance_active"])
-    return float(tr["t"][on[0]]) if on.size else None
-
-
 def left_run_at(c: Case) -> float | None:
     """Plant time [s] of the first controller status row not in mode RUN (hold or safe); None
     when the run stays in RUN."""
@@ -955,17 +953,14 @@ def _clipped_after_onset(c: Case) -> tuple[float, float, float]:
     """Shares of the control cycles in mode RUN from the disturbance onset on with the thrust,
     the base torque, a joint clipped (controller saturation mask). Cycles out of RUN are left
     out: hold and safe command no effort, so they clip nothing."""
-    t_on = disturbance_onset(c) or 0.0
-    s = c.rd.sat_ctrl[(c.rd.t >= t_on) & (c.rd.mode == ra.MODE_RUN)]
-    if s.size == 0:
-        return (0.0, 0.0, 0.0)
-    return (float(np.mean((s & 0b11) != 0)), float(np.mean((s & 0b100) != 0)), float(np.mean((s >> 3) != 0)))
+    m = (c.rd.t >= (ra.disturbance_onset(c.rd) or 0.0)) & (c.rd.mode == ra.MODE_RUN)
+    return tuple(ra.clipped_share(c.rd.sat_ctrl, b, m) or 0.0 for b in (ra.SAT_THRUST, ra.SAT_BASE_TORQUE, ra.SAT_JOINTS))
 
 
 def torque_demand_after_onset(c: Case) -> tuple[float, float, float]:
     """(median, 95th percentile, max) of the commanded |base torque| [N m] from the disturbance
     onset on: in a run where no limit binds, what the base torque limit must hold."""
-    t_on = disturbance_onset(c) or 0.0
+    t_on = ra.disturbance_onset(c.rd) or 0.0
     tau = np.abs(np.asarray(c.rd.cmd["base_torque_Nm"], dtype=float).reshape(len(c.rd.t), -1)[:, 0])
     tau = tau[c.rd.t >= t_on]
     if tau.size == 0:
@@ -1025,10 +1020,8 @@ def untraced(dep: dict[tuple[str, str], Row], res: dict[str, dict[str, str]]) ->
 
 def write_report(root: Path, readings: dict[str, dict[str, Case]], missing: dict[str, list[str]],
                  all_rows: dict[str, list[Row]], sections: list[list[str]], trace: dict | None = None) -> Path:
-    tr = (f"; unsaturated departures traced to their cause: {trace['traced']} of {trace['departures']}"
-          if trace and "departures" in trace else "")
     L = ["# Paper Sec. 4 reproduced: claims and measured figures, in both readings", "",
-         f"**Headline: {headline(all_rows)}{tr}** (n/a rows are figures without a verdict).", "",
+         f"**Headline: {headline(all_rows, trace)}** (n/a rows are figures without a verdict).", "",
          f"Runs: `{root}`. Readings: " + "; ".join(
              f"**{r}** ({READING_STYLE.get(r, r)}): " + ", ".join(f"`{c.scenario}`" for n in CASES if (c := cs.get(n)))
              for r, cs in readings.items()) + ".", ""]
@@ -1128,9 +1121,7 @@ def main(argv=None) -> int:
     print(f"wrote {r['report']}")
     for f in r["figures"]:
         print(f"wrote {f}")
-    tr = r["results"].get("trace") or {}
-    print("headline: " + "; ".join(f"{k}: PASS {v['PASS']}, DEPART {v['DEPART']}" for k, v in r["headline"].items())
-          + (f"; unsaturated departures traced: {tr['traced']} of {tr['departures']}" if "departures" in tr else ""))
+    print("headline: " + headline(r["rows"], r["results"].get("trace")))
     miss = {k: v for k, v in r["missing"].items() if v}
     if miss:
         print("paper_report: missing runs: " + "; ".join(f"{k}: {', '.join(v)}" for k, v in miss.items()), file=sys.stderr)

@@ -87,8 +87,7 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
         d = rd.fc_est - fc_true
         s["contact_force_estimate_error_N"] = {"rms": np.sqrt(np.mean(d ** 2, axis=0)).tolist(),
                                                "max_abs": np.max(np.abs(d), axis=0).tolist()}
-        on = np.flatnonzero(rd.truth["disturbance_active"])
-        s["disturbance_onset_s"] = float(rd.truth["t"][on[0]]) if on.size else None
+        s["disturbance_onset_s"] = ra.disturbance_onset(rd)
     s["saturation_share"] = {n: float(np.mean((rd.sat_ctrl >> b) & 1))
                              for b, n in enumerate(("Fx", "Fy", "base_torque", "th11", "th12", "th21",
                                                     "th22", "th31"))}

@@ -102,6 +102,24 @@ def extract(log) -> RunData:
     return rd
 
 
+#: controller saturation-mask bits (controller_status_t.saturation_mask): thrust x, y; base
+#: torque; the joints from bit 3 on
+SAT_THRUST, SAT_BASE_TORQUE, SAT_JOINTS = 0b011, 0b100, ~0b111
+
+
+def clipped_share(sat: np.ndarray, bits: int, where: np.ndarray | None = None) -> float | None:
+    """Share of the status rows (those of ``where``, default all) with any of ``bits`` set in
+    the saturation mask; None when no row is selected."""
+    s = np.asarray(sat, dtype=int) if where is None else np.asarray(sat, dtype=int)[where]
+    return float(np.mean((s & bits) != 0)) if s.size else None
+
+
+def disturbance_onset(rd: RunData) -> float | None:
+    """Plant time [s] of the first truth row with a disturbance active; None without one."""
+    on = np.flatnonzero(rd.truth["disturbance_active"])
+    return float(rd.truth["t"][on[0]]) if on.size else None
+
+
 def truth_on(rd: RunData, name: str, t: np.ndarray | None = None) -> np.ndarray:
     """A plant-truth field sampled at times ``t`` (default: the status times),
     zero-order hold (the value of the last truth sample at or before t)."""

@@ -10,6 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tools import paper_report as pr
+from tools import run_analysis as ra
+
 from . import report_synth as rs
 
 REPO = Path(__file__).resolve().parents[2]
@@ -141,8 +144,6 @@ def test_claims_table_gives_each_reading_its_own_expected_value():
     When two readings expect different values (the final desired x of a run that went to safe
     early is not that of a run that ran to its end), both are shown, each named by its reading;
     when they agree it is stated once."""
-    sys.path.insert(0, str(REPO))
-    from tools import paper_report as pr
     claim = "final x error = final desired x - obstacle x (literal: CM at the wall)"
     rows = {"verbatim": [pr.Row("fig5_mdes_1p0", claim, "e_x = -0.0211 m", "x_des(end) - x_w = -1.2087 m", False),
                          pr.Row("fig5_mdes_1p0", "steady", "1", "same", True)],
@@ -160,8 +161,6 @@ def test_a_trace_confirms_a_departure_only_for_its_own_case():
     """Chain-of-evidence rule: an experiment removes a cause from one case, so a PASS there
     traces that (case, claim) only; the same claim departing in another case stays untraced
     until an experiment of that case passes it."""
-    sys.path.insert(0, str(REPO))
-    from tools import paper_report as pr
     ant = "designed impedance: antenna"
     dep = {("fig4_mdes_1", ant): pr.Row("fig4_mdes_1", ant, "-25 %", "0 %", False),
            ("fig4_mdes_0p2", ant): pr.Row("fig4_mdes_0p2", ant, "-30 %", "0 %", False)}
@@ -177,8 +176,6 @@ def test_a_sweep_holds_from_a_torque_only_if_every_larger_one_holds():
     """Sweep rule: the minimum base torque is the one from which the claims hold at every larger
     torque of the sweep; a torque that holds but is followed by one that does not is no minimum,
     and a case that never holds has none."""
-    sys.path.insert(0, str(REPO))
-    from tools import paper_report as pr
     held = {50: {"a": False, "b": True, "c": False}, 100: {"a": True, "b": False, "c": False},
             200: {"a": True, "b": True, "c": False}, 1000: {"a": True, "b": True, "c": True}}
     every, per = pr.holding_torques(held)
@@ -205,9 +202,6 @@ def test_sweep_shares_count_only_run_cycles_after_the_disturbance_onset():
     shares are over the cycles in RUN from the disturbance onset on (hold and safe command no
     effort, so counting them would dilute the share); the torque demand is |tau| from the onset
     on; the first cycle out of RUN is when the run left it."""
-    sys.path.insert(0, str(REPO))
-    from tools import paper_report as pr
-    from tools import run_analysis as ra
     n = 1000
     t = np.arange(n) * 1e-3
     mode = np.full(n, ra.MODE_RUN, dtype=np.int8)
@@ -219,7 +213,7 @@ def test_sweep_shares_count_only_run_cycles_after_the_disturbance_onset():
     sat[800:] = 0b111                      # out of RUN: not counted
     tau = np.where(t >= 0.2, 10.0 + 90.0 * (t - 0.2), 500.0)  # 10..99.91 N m after the onset
     c = _fake_case(t, mode, sat, tau, 0.2)
-    assert pr.disturbance_onset(c) == pytest.approx(0.2)
+    assert ra.disturbance_onset(c.rd) == pytest.approx(0.2)
     assert pr.left_run_at(c) == pytest.approx(0.8)
     thrust, torque, joints = pr._clipped_after_onset(c)
     assert (thrust, torque, joints) == pytest.approx((60 / 600, 150 / 600, 60 / 600))

@@ -21,7 +21,8 @@
 namespace {
 
 /// [obstacle] of the scenario, following `extends`: each key from the first file that sets it
-/// (x_m, stiffness_N_per_m, contact_point; the loader has checked the merged file already).
+/// (x_m, stiffness_N_per_m, contact_point; load_scenario has checked the merged file against the
+/// schema already, contact_point's choices included).
 bool read_obstacle(std::string path, double& x_m, double& k, bool& at_cm) {
   std::optional<double> x, s;
   std::optional<std::string> cp;
@@ -44,11 +45,6 @@ bool read_obstacle(std::string path, double& x_m, double& k, bool& at_cm) {
   if (!(x && s && cp)) {
     std::fprintf(stderr, "%s: key 'obstacle.x_m' / 'obstacle.stiffness_N_per_m' / 'obstacle.contact_point' not found\n",
                  path.c_str());
-    return false;
-  }
-  if (*cp != "grasp2" && *cp != "cm") {
-    std::fprintf(stderr, "%s: obstacle.contact_point: expected \"grasp2\" or \"cm\", got \"%s\"\n", path.c_str(),
-                 cp->c_str());
     return false;
   }
   x_m = *x;
