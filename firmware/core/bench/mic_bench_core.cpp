@@ -11,7 +11,7 @@
 // --arms N: the built-in tree of N two-joint pivot arms (copies of the
 // scenario's first appendage, mounted at 2 pi i / N, no antenna); without it
 // the scenario's own tree. JSON: {"scenario", "tree", "arms", "dof", "scalar",
-// "cycles", "per_cycle_ns": {"median", "p99", "p999", "max", "min", "count"}}.
+// "cycles", "per_cycle_ns": {"median", "p99", "p999", "max", "min", "count"}, "supervisor"}.
 // The timing uses the host's steady clock around each step (the core itself
 // reads no clock). Single thread; pin it (taskset -c 1) for stable figures.
 #include "mic/controller.hpp"
@@ -49,6 +49,20 @@ mic::ControllerConfig arms_config(const mic::ControllerConfig& base, int n_arms)
   return c;
 }
 
+/// The benchmark's input is not a maneuver (a slowly moving state, the object where it started),
+/// so the supervisor's loss-of-control bounds would end the run in safe, where a step costs less.
+/// Each bound that is on is lifted to 1e9: every check still runs on every step (its cost is in
+/// the figure) and none trips. The JSON says so ("supervisor": "bounds lifted").
+mic::ControllerConfig bench_config(mic::ControllerConfig c) {
+  for (double* b : {&c.supervisor_object_error_max_m, &c.supervisor_task_position_error_max_m,
+                    &c.supervisor_task_angle_error_max_rad, &c.supervisor_base_rate_max_rad_per_s}) {
+    if (*b > 0.0) *b = 1e9;
+  }
+  return c;
+}
+
+const char* supervisor_note(const mic::ControllerConfig& c) { return c.supervisor_enabled ? "bounds lifted" : "off"; }
+
 volatile double g_sink = 0.0;
 
 struct JsonOut {
@@ -66,7 +80,8 @@ const char* scalar_name() {
 }
 
 template <class S>
-bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, const JsonOut& json = JsonOut{}) {
+bool bench(const char* label, const mic::ControllerConfig& scenario_cfg, int cycles, const JsonOut& json = JsonOut{}) {
+  const mic::ControllerConfig cfg = bench_config(scenario_cfg);
   mic::Controller<S> ctl;
   if (const char* e = ctl.configure(cfg)) {
     std::fprintf(stderr, "mic_bench_core: %s: %s\n", label, e);
@@ -115,9 +130,9 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
   }
   if (json.on && !json.timing) {
     std::printf("{\"scenario\": \"%s\", \"tree\": \"%s\", \"arms\": %d, \"dof\": %d, \"scalar\": \"%s\", "
-                "\"cycles\": %d, \"fixed_saturations\": %u}\n",
+                "\"cycles\": %d, \"fixed_saturations\": %u, \"supervisor\": \"%s\"}\n",
                 json.scenario.c_str(), json.arms ? "builtin_arms" : "scenario", json.arms ? json.arms : cfg.n_appendages,
-                model.nq, scalar_name<S>(), cycles, static_cast<unsigned>(mic::fixed_saturations()));
+                model.nq, scalar_name<S>(), cycles, static_cast<unsigned>(mic::fixed_saturations()), supervisor_note(cfg));
     return true;
   }
   std::sort(ns.begin(), ns.end());
@@ -129,10 +144,10 @@ bool bench(const char* label, const mic::ControllerConfig& cfg, int cycles, cons
     };
     std::printf("{\"scenario\": \"%s\", \"tree\": \"%s\", \"arms\": %d, \"dof\": %d, \"scalar\": \"%s\", "
                 "\"cycles\": %d, \"per_cycle_ns\": {\"median\": %.0f, \"p99\": %.0f, \"p999\": %.0f, "
-                "\"max\": %.0f, \"min\": %.0f, \"count\": %zu}}\n",
+                "\"max\": %.0f, \"min\": %.0f, \"count\": %zu}, \"supervisor\": \"%s\"}\n",
                 json.scenario.c_str(), json.arms ? "builtin_arms" : "scenario", json.arms ? json.arms : cfg.n_appendages,
                 model.nq, scalar_name<S>(), cycles, q(0.5), q(0.99), q(0.999), ns.back(),
-                ns.front(), ns.size());
+                ns.front(), ns.size(), supervisor_note(cfg));
     return true;
   }
   const double med = ns[ns.size() / 2] * 1e-3;

@@ -373,9 +373,13 @@ int main(int argc, char** argv) {
   std::int64_t cpu_first_sync = -1, cpu_prev_sync = -1;
   std::int64_t deadline = wall0;
   mic::bus::Frame f;
+  std::uint64_t frame_wakes = 0, deadline_wakes = 0;
+  // event-driven (docs/cycle-contract.md): wait for the next frame until the node's next duty;
+  // the physics runs inside on_frame (a command's burst) and at those duties, never on a timer
   while (!g_stop.load(std::memory_order_relaxed) && !node->finished()) {
     const mic::bus::Status st = bus->receive(f, deadline);
     const std::int64_t now = mic::bus::monotonic_ns();
+    ++(st == mic::bus::Status::kOk ? frame_wakes : deadline_wakes);
     if (st == mic::bus::Status::kOk) {
       const std::uint64_t syncs = node->counters().syncs;
       const std::int64_t c0 = thread_cpu_ns();
@@ -391,7 +395,6 @@ int main(int argc, char** argv) {
       }
     }
     deadline = node->tick(mic::bus::monotonic_ns());
-    if (!o.lockstep) deadline = std::min(deadline, mic::bus::monotonic_ns() + 200'000);  // look at the bus often
   }
   const bool signalled = g_stop.load(std::memory_order_relaxed) && !node->finished();
   node->stop(mic::bus::monotonic_ns());
@@ -432,6 +435,8 @@ int main(int argc, char** argv) {
       "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
       "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
       "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, \"idle_steps\": %llu, "
+      "\"steps\": {\"arrival\": %llu, \"burst\": %llu, \"late_sync\": %llu, \"idle\": %llu, \"rolled_back\": %llu}, "
+      "\"rollbacks\": %llu, \"wakeups\": {\"frames\": %llu, \"deadlines\": %llu}, "
       "\"realtime_setup\": \"%s\", \"telemetry_published\": %llu, \"telemetry_dropped\": %llu, "
       "\"telemetry_errors\": %llu, \"secoc\": %s, \"driver\": \"%s\"}\n",
       esc(scenario).c_str(), esc(o.model).c_str(), o.lockstep ? "lockstep" : "realtime",
@@ -447,6 +452,10 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(c.sensor_saturated_frames), static_cast<unsigned long long>(c.physics_errors),
       sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
       o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(), static_cast<unsigned long long>(c.idle_steps),
+      static_cast<unsigned long long>(c.arrival_steps), static_cast<unsigned long long>(c.burst_steps),
+      static_cast<unsigned long long>(c.late_sync_steps), static_cast<unsigned long long>(c.idle_steps),
+      static_cast<unsigned long long>(c.rolled_back_steps), static_cast<unsigned long long>(c.rollbacks),
+      static_cast<unsigned long long>(frame_wakes), static_cast<unsigned long long>(deadline_wakes),
       esc(rt).c_str(), static_cast<unsigned long long>(telemetry->published()),
       static_cast<unsigned long long>(c.truth_dropped + c.health_dropped),
       static_cast<unsigned long long>(telemetry->errors()), bus_spec.find("+secoc=") != std::string::npos ? "true" : "false",

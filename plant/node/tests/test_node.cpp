@@ -185,4 +185,134 @@ TEST_F(Fixture, LateNotLostTheWallWatchdogIsUndoneByTheNextSync) {
   EXPECT_DOUBLE_EQ(sink.truth.back().base_force_applied_N[0], 30.0) << "the held command applies again";
 }
 
+// ---------------------------------------------------------------- real time, event-driven
+NodeConfig realtime(double duration = 10.0) {
+  NodeConfig c = lockstep(duration);
+  c.lockstep = false;
+  return c;
+}
+
+/// The reference: the same model stepped by hand, base thrust x held piecewise (ZOH), the steps
+/// counted from plant time 0 (0.1 ms each).
+struct Reference {
+  mjModel* m;
+  mjData* d;
+  int fx;
+  Reference(mjModel* model) : m(model), d(mj_makeData(model)), fx(mj_name2id(model, mjOBJ_ACTUATOR, "BaseFx_N")) {
+    mj_resetDataKeyframe(m, d, mj_name2id(m, mjOBJ_KEY, "t0"));
+    mj_forward(m, d);
+  }
+  ~Reference() { mj_deleteData(d); }
+  void hold(double force, int steps) {
+    d->ctrl[fx] = force;
+    m->opt.disableflags |= mjDSBL_SENSOR;
+    for (int i = 0; i < steps; ++i) mj_step(m, d);
+    m->opt.disableflags &= ~mjDSBL_SENSOR;
+  }
+};
+
+constexpr std::int64_t kUs = 1000;
+
+TEST_F(Fixture, RealTimeACommandRunsFromItsArrivalToTheNextSyncInOneBurst) {
+  // ZOH from the arrival: zero for 0.3 ms, 50 N from the first command, -20 N from the second
+  // (cycle 1, 0.2 ms after its SYNC); the SYNCs find the state ready, bit for bit the hand-stepped
+  // reference, and the node never stepped between frames
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(realtime(), 2), "");
+  const std::int64_t t0 = now;
+  n.on_frame(sync(0, 1e-3), t0);
+  n.on_frame(cmd(0, 50.0), t0 + 300 * kUs);
+  EXPECT_DOUBLE_EQ(n.t_s(), 1e-3) << "the burst ends at SYNC 1's scheduled time";
+  const std::int64_t wait = n.tick(t0 + 310 * kUs);
+  EXPECT_GE(wait - (t0 + 310 * kUs), 9'000 * kUs) << "no wake-up before a duty (10 ms without SYNC)";
+  n.on_frame(sync(1, 1e-3), t0 + 1000 * kUs);
+  n.on_frame(cmd(1, -20.0), t0 + 1200 * kUs);
+  n.on_frame(sync(2, 1e-3), t0 + 2000 * kUs);
+  Reference ref(m);
+  ref.hold(0.0, 3);
+  ref.hold(50.0, 9);
+  ref.hold(-20.0, 8);
+  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(d->qpos[i], ref.d->qpos[i]) << "qpos " << i;
+  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(d->qvel[i], ref.d->qvel[i]) << "qvel " << i;
+  const auto& c = n.counters();
+  EXPECT_EQ(c.arrival_steps, 3u + 2u) << "held: zero to 0.3 ms, 50 N from 1 ms to 1.2 ms";
+  EXPECT_EQ(c.burst_steps, 7u + 8u);
+  EXPECT_EQ(c.idle_steps + c.late_sync_steps + c.rollbacks, 0u);
+  mic_sensor_nav_t v{};
+  const auto nav = bus.of(db::sensor_nav::kId);
+  mic_sensor_nav_unpack(&v, nav.back().data.data(), nav.back().len);
+  EXPECT_EQ(v.sample_time_s, 2000u) << "SYNC 2 samples at 2 T";
+}
+
+TEST_F(Fixture, RealTimeASecondCommandInOnePeriodUndoesTheBurstOfTheFirst) {
+  // the first command's burst ran the physics to 1 ms; a second one of the same cycle at 0.6 ms
+  // restores the state of 0.3 ms and re-steps the first command to 0.6 ms: the physics never ran
+  // ahead under a command that was not in force (bit for bit the reference)
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(realtime(), 2), "");
+  const std::int64_t t0 = now;
+  n.on_frame(sync(0, 1e-3), t0);
+  n.on_frame(cmd(0, 50.0), t0 + 300 * kUs);
+  n.on_frame(cmd(0, -20.0), t0 + 600 * kUs);
+  n.on_frame(sync(1, 1e-3), t0 + 1000 * kUs);
+  Reference ref(m);
+  ref.hold(0.0, 3);
+  ref.hold(50.0, 3);
+  ref.hold(-20.0, 4);
+  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(d->qpos[i], ref.d->qpos[i]) << "qpos " << i;
+  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(d->qvel[i], ref.d->qvel[i]) << "qvel " << i;
+  EXPECT_EQ(n.counters().rollbacks, 1u);
+  EXPECT_EQ(n.counters().rolled_back_steps, 4u) << "0.6 ms .. 1 ms of the first burst undone";
+  EXPECT_DOUBLE_EQ(sink.truth.back().base_force_applied_N[0], -20.0);
+}
+
+TEST_F(Fixture, RealTimeALateSyncStepsTheRemainderToItsArrival) {
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(realtime(), 2), "");
+  const std::int64_t t0 = now;
+  n.on_frame(sync(0, 1e-3), t0);
+  n.on_frame(cmd(0, 50.0), t0 + 300 * kUs);
+  n.on_frame(sync(1, 1e-3), t0 + 1500 * kUs);  // 0.5 ms late
+  EXPECT_EQ(n.counters().late_sync_steps, 5u);
+  mic_sensor_nav_t v{};
+  const auto nav = bus.of(db::sensor_nav::kId);
+  mic_sensor_nav_unpack(&v, nav.back().data.data(), nav.back().len);
+  EXPECT_EQ(v.sample_time_s, 1500u) << "sampled at its arrival: plant time is never behind the wall";
+}
+
+TEST_F(Fixture, RealTimeAStalledControllerWakesTheNodeOnlyForItsDuties) {
+  // the controller stops after one command: the node sleeps to each deadline the node returns;
+  // the watchdog zeroes the actuators at its plant time, 20 ms after the command, and the truth
+  // every 10 ms of wall time follows the wall clock
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(realtime(), 2), "");
+  const std::int64_t t0 = now;
+  n.on_frame(sync(0, 1e-3), t0);
+  n.on_frame(cmd(0, 50.0), t0 + 300 * kUs);
+  std::int64_t t = n.tick(t0 + 310 * kUs);
+  int wakes = 0;
+  while (t < t0 + 60'000 * kUs) {
+    ++wakes;
+    const std::int64_t next = n.tick(t);
+    ASSERT_GT(next, t) << "a deadline in the future";
+    t = next;
+  }
+  EXPECT_LE(wakes, 8) << "60 ms stalled: the 10 ms truth, the watchdog and the 10 ms cap, not 600 steps";
+  EXPECT_TRUE(n.command_timeout());
+  ASSERT_GE(sink.truth.size(), 4u);
+  bool saw_tripped = false;
+  for (const auto& tr : sink.truth) {
+    if (tr.utime >= 1'000 && tr.utime < 20'300) {  // after SYNC 0's truth (t = 0, before the command)
+      EXPECT_DOUBLE_EQ(tr.base_force_applied_N[0], 50.0) << "t " << tr.utime;
+    }
+    if (tr.utime >= 20'400) {
+      EXPECT_DOUBLE_EQ(tr.base_force_applied_N[0], 0.0) << "t " << tr.utime;
+      saw_tripped = saw_tripped || tr.watchdog_tripped;
+    }
+  }
+  EXPECT_TRUE(saw_tripped);
+  const double lag_ms = static_cast<double>(t - t0) * 1e-6 - n.t_s() * 1e3;
+  EXPECT_LT(lag_ms, 10.5) << "the physics follows the wall clock at the duties";
+}
+
 }  // namespace

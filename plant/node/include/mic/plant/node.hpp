@@ -3,14 +3,25 @@
 // sensor sampler (plant/sampler). The Python reference plant (plant_sim/plant.py) runs the same
 // MJCF, plugin and sampler with the same stepping rules; tests/node checks the bus payloads agree.
 //
-//   SYNC (valid E2E)   lockstep: step to (SYNCs so far - 1) * Period_s; real time: answer from
-//                      the state the plant has (the idle loop keeps it within one physics step of
-//                      the wall clock since the first SYNC). Sample, send SENSOR_* (Cycle = the
-//                      SYNC's, SampleTime_s = plant time), HB_PLANT every round(100 ms / T) cycles
-//                      (Cycle % N == 0), then ground truth (every SYNC) and health.
-//   CMD_ACTUATORS      real time: step to the arrival time first; applied at once (ZOH).
+//   SYNC (valid E2E)   lockstep: step to (SYNCs so far - 1) * Period_s; real time: the state is
+//                      ready (the command's burst ran to this SYNC's scheduled time); only a
+//                      SYNC later than that steps the remainder, to its arrival. Sample, send
+//                      SENSOR_* (Cycle = the SYNC's, SampleTime_s = plant time), HB_PLANT every
+//                      round(100 ms / T) cycles (Cycle % N == 0), then ground truth (every SYNC)
+//                      and health.
+//   CMD_ACTUATORS      real time (event-driven): step the held command to the arrival time, apply
+//                      the new one (ZOH: from its arrival), then step it in one burst to the
+//                      scheduled time of the next SYNC, (Cycle + 1 - first Cycle) * T. A command
+//                      arriving while the physics stands past its arrival (a second command in one
+//                      period) first restores the state saved when the previous command was
+//                      applied and re-steps that command to the arrival: the physics never runs
+//                      ahead under a command that was not in force.
 //   HB_CONTROLLER      peer state.
 //   anything else      counted (E2E by kind; driver-level garbage in the driver's stats).
+//   deadlines          real time: the node wakes only for frames and for what is due (the
+//                      plant-time watchdog, the end of the run, SyncMissing heartbeats, the 10 ms
+//                      truth while no SYNC comes); at such a wake-up the physics follows the wall
+//                      clock. It never wakes just to advance physics (tick() returns the deadline).
 //   watchdogs          plant time since the last command (both modes, at step boundaries); in
 //                      lockstep also wall time since the last command or SYNC while no SYNC comes,
 //                      undone when the next SYNC continues the cycle sequence (late, not lost).
@@ -73,7 +84,14 @@ struct NodeCounters {
   std::uint64_t syncs = 0, frames_rx = 0, frames_tx = 0, tx_errors = 0;
   std::uint64_t commands_applied = 0, command_cycle_mismatch = 0;
   std::uint64_t wall_watchdog_trips = 0, wall_watchdog_resumed = 0, sync_missing_episodes = 0;
-  std::uint64_t sensor_saturated_frames = 0, physics_errors = 0, idle_steps = 0;
+  std::uint64_t sensor_saturated_frames = 0, physics_errors = 0;
+  // real time, event-driven: where the physics steps were taken
+  std::uint64_t idle_steps = 0;       ///< at deadline wake-ups (watchdog, end, a stalled controller)
+  std::uint64_t arrival_steps = 0;    ///< the held command up to a command's arrival
+  std::uint64_t burst_steps = 0;      ///< a new command up to the next SYNC's scheduled time
+  std::uint64_t late_sync_steps = 0;  ///< the remainder up to a SYNC that came after that time
+  std::uint64_t rollbacks = 0;        ///< second commands of a period: state restored, re-stepped
+  std::uint64_t rolled_back_steps = 0;  ///< burst steps undone by those restores
   std::uint64_t truth_published = 0, truth_dropped = 0, health_dropped = 0;
   std::uint64_t foreign_frames = 0;   ///< valid frames of IDs the plant does not take
   std::uint64_t stale_syncs = 0;      ///< SYNC not continuing the cycle sequence (replays), rejected
@@ -96,6 +114,7 @@ class PlantNode {
   static constexpr std::int64_t kEndGraceNs = 300'000'000;      ///< lockstep: final SYNC wait after the last command
   static constexpr std::int64_t kEndWaitNs = 2'000'000'000;     ///< ... and after the last SYNC
   static constexpr int kMaxSignals = MIC_SAMPLER_MAX_SIGNALS;
+  static constexpr int kMaxState = 1024;   ///< mjSTATE_INTEGRATION doubles kept for a restore
 
   PlantNode(mjModel* m, mjData* d, mic::bus::Driver& bus, TelemetrySink* sink)
       : m_(m), m_mut_(m), d_(d), bus_(bus), sink_(sink) {}
@@ -121,6 +140,9 @@ class PlantNode {
     }
     if (n_cmd_ != m_->nu) return "the model has actuators the command frame does not drive";
     for (int i = 0; i < m_->nu; ++i) limit_[static_cast<std::size_t>(i)] = m_->actuator_ctrlrange[2 * i + 1];
+    if (mj_stateSize(m_, kStateSig) > kMaxState)
+      return "the model's integration state (" + std::to_string(mj_stateSize(m_, kStateSig)) +
+             " numbers) exceeds the node's restore buffer (kMaxState = " + std::to_string(kMaxState) + ")";
     key_ = mj_name2id(m_, mjOBJ_KEY, "t0");
     if (key_ < 0) return "no keyframe t0 (the initial state)";
     // truth: q = the joints of the jointpos sensors, in DBC order (x0, y0, psi0, th11, ..., th31)
@@ -158,6 +180,7 @@ class PlantNode {
     std::fill(applied_.begin(), applied_.end(), 0.0);
     cmd_k_ = 0;
     tripped_ = false;
+    have_snap_ = false;
     mj_forward(m_, d_);
   }
 
@@ -240,11 +263,6 @@ class PlantNode {
         next_missing_hb_ns_ = now + kHbMissingNs;
       }
     }
-    if (!cfg_.lockstep && cfg_.telemetry && last_sync_ns_ != 0 && !ending && now - last_sync_ns_ >= kTruthIdleNs &&
-        now >= next_idle_truth_ns_) {
-      publish_truth();
-      next_idle_truth_ns_ = now + kTruthIdleNs;
-    }
     if (cfg_.lockstep && cmd_seen_ && !wall_watchdog_ && !ending &&
         now - std::max(last_cmd_ns_, last_sync_ns_) >= static_cast<std::int64_t>(cfg_.command_timeout_s * 1e9)) {
       wall_watchdog_ = true;
@@ -261,27 +279,12 @@ class PlantNode {
       finish(now);
       return now;
     }
-    if (!cfg_.lockstep && t0_ns_ != 0) {
-      const double wall_t = static_cast<double>(now - t0_ns_) * 1e-9;
-      if (wall_t >= cfg_.duration_s + 0.5 * period_s_) {
-        step_to(std::max(t_s(), cfg_.duration_s));
-        finish(now);
-        return now;
-      }
-      // the physics follows the wall clock one step at a time, looking at the bus between steps
-      const std::int64_t k_end = static_cast<std::int64_t>(std::llround(cfg_.duration_s / dt()));
-      if (k_ < k_end && wall_t >= (static_cast<double>(k_) + 0.5) * dt()) {
-        const double lag = wall_t - t_s();
-        if (lag > max_lag_s_) max_lag_s_ = lag;
-        advance(1);
-        ++c_.idle_steps;
-        return now;  // poll, then the next step
-      }
-      const double next_t = k_ < k_end ? (static_cast<double>(k_) + 0.5) * dt() : cfg_.duration_s + 0.5 * period_s_;
-      return t0_ns_ + static_cast<std::int64_t>(next_t * 1e9);
-    }
+    if (!cfg_.lockstep && t0_ns_ != 0) return realtime_duties(now, ending);
     return now + 10'000'000;
   }
+
+  /// Wall time (monotonic ns) of plant time t in real time (valid after the first SYNC).
+  std::int64_t wall_ns_of(double t) const noexcept { return t0_ns_ + static_cast<std::int64_t>(std::llround(t * 1e9)); }
 
   /// At the end of the run (finished, or stopped by a signal): STOPPED heartbeat.
   void stop(std::int64_t now) noexcept {
@@ -311,6 +314,92 @@ class PlantNode {
     return static_cast<std::int32_t>(cyc - cycle_) > 0;  // later, modulo 2^32
   }
 
+  // ------------------------------------------------------------------ real-time pacing
+  static constexpr int kStateSig = mjSTATE_INTEGRATION;   ///< all an exact re-step needs
+  static constexpr std::int64_t kMaxWaitNs = 10'000'000;  ///< longest wait (signals, SyncMissing)
+
+  double wall_s(std::int64_t now) const noexcept { return static_cast<double>(now - t0_ns_) * 1e-9; }
+
+  /// Plant time of the SYNC with Cycle cyc on the controller's grid: (cyc - first Cycle) T.
+  double sched_s(std::uint32_t cyc) const noexcept {
+    return static_cast<double>(static_cast<std::int32_t>(cyc - c0_)) * period_s_;
+  }
+
+  /// First physics step at which the plant-time watchdog zeroes the actuators (as advance()).
+  std::int64_t timeout_step() const noexcept {
+    return static_cast<std::int64_t>(
+        std::floor((static_cast<double>(cmd_k_) * dt() + cfg_.command_timeout_s) / dt() + 1e-9));
+  }
+
+  /// The physics to plant time t (at most the run's end), counted in `counter`.
+  void step_counted(double t, std::uint64_t& counter) noexcept {
+    const std::int64_t before = k_;
+    step_to(std::min(t, cfg_.duration_s));
+    counter += static_cast<std::uint64_t>(k_ - before);
+  }
+
+  /// Real time, between frames: what is due now, and the deadline of the next duty. The physics
+  /// follows the wall clock only at these wake-ups (never a wake-up of its own).
+  std::int64_t realtime_duties(std::int64_t now, bool ending) noexcept {
+    const double wall_t = wall_s(now);
+    const std::int64_t end_ns = wall_ns_of(cfg_.duration_s + 0.5 * period_s_);
+    if (now >= end_ns) {
+      step_to(std::max(t_s(), cfg_.duration_s));
+      finish(now);
+      return now;
+    }
+    std::int64_t next = std::min(end_ns, now + kMaxWaitNs);
+    // the plant-time watchdog: the wall time of the step after which it has zeroed the actuators
+    if (cmd_seen_ && !tripped_ && any_applied()) {
+      const std::int64_t wd_ns = wall_ns_of((static_cast<double>(timeout_step()) + 0.5) * dt());
+      if (now >= wd_ns) step_counted(wall_t, c_.idle_steps);
+      else next = std::min(next, wd_ns);
+    }
+    // a stalled controller (no SYNC for 10 ms): the physics follows the wall clock at each
+    // wake-up, ground truth every 10 ms (the SyncMissing heartbeats come from tick())
+    if (last_sync_ns_ != 0 && !ending) {
+      const std::int64_t idle_ns = last_sync_ns_ + kTruthIdleNs;
+      if (now >= idle_ns) {
+        step_counted(wall_t, c_.idle_steps);
+        if (cfg_.telemetry && now >= next_idle_truth_ns_) {
+          publish_truth();
+          next_idle_truth_ns_ = now + kTruthIdleNs;
+        }
+        next = std::min(next, cfg_.telemetry ? std::max(next_idle_truth_ns_, now + 1) : now + kMaxWaitNs);
+      } else {
+        next = std::min(next, idle_ns);
+      }
+      next = std::min(next, sync_missing_ ? std::max(next_missing_hb_ns_, now + 1) : last_sync_ns_ + kSyncMissingNs);
+    }
+    return next;
+  }
+
+  struct Snapshot {
+    std::array<mjtNum, kMaxState> state{};
+    std::array<double, 16> requested{}, applied{};
+    std::int64_t k = 0, cmd_k = 0;
+    bool tripped = false;
+  };
+
+  void save_snapshot() noexcept {
+    mj_getState(m_, d_, snap_.state.data(), kStateSig);
+    snap_.requested = requested_;
+    snap_.applied = applied_;
+    snap_.k = k_;
+    snap_.cmd_k = cmd_k_;
+    snap_.tripped = tripped_;
+    have_snap_ = true;
+  }
+
+  void restore_snapshot() noexcept {
+    mj_setState(m_, d_, snap_.state.data(), kStateSig);
+    requested_ = snap_.requested;
+    applied_ = snap_.applied;
+    k_ = snap_.k;
+    cmd_k_ = snap_.cmd_k;
+    tripped_ = snap_.tripped;
+  }
+
   // ------------------------------------------------------------------ physics
   void zero_actuators() noexcept {
     std::fill(applied_.begin(), applied_.end(), 0.0);
@@ -324,8 +413,7 @@ class PlantNode {
 
   /// n physics steps; the plant-time watchdog at step boundaries (as plant_sim/plant.py).
   void advance(std::int64_t n) noexcept {
-    const auto timeout_k = static_cast<std::int64_t>(
-        std::floor((static_cast<double>(cmd_k_) * dt() + cfg_.command_timeout_s) / dt() + 1e-9));
+    const std::int64_t timeout_k = timeout_step();
     while (n > 0) {
       if (!tripped_ && k_ >= timeout_k && any_applied()) {
         zero_actuators();
@@ -367,10 +455,15 @@ class PlantNode {
       step_to(std::min(static_cast<double>(c_.syncs - 1) * period_s_, cfg_.duration_s));
     } else if (t0_ns_ == 0) {
       t0_ns_ = rx_ns;
+      c0_ = cyc;
     } else {
-      const double lag = static_cast<double>(rx_ns - t0_ns_) * 1e-9 - t_s();
+      // the state is ready when the SYNC comes on time; a late one steps the remainder
+      const double wall_t = wall_s(rx_ns);
+      const double lag = wall_t - t_s();
       if (lag > max_lag_s_) max_lag_s_ = lag;
+      step_counted(wall_t, c_.late_sync_steps);
     }
+    cmds_this_cycle_ = 0;
     mj_forward(m_, d_);
     mic_sampler_sample(&sampler_, m_, d_, values_.data());
     const double t = t_s();
@@ -410,8 +503,20 @@ class PlantNode {
   }
 
   void on_cmd(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
-    if (!cfg_.lockstep && t0_ns_ != 0) {
-      step_to(std::max(t_s(), std::min(static_cast<double>(rx_ns - t0_ns_) * 1e-9, cfg_.duration_s)));
+    const bool paced = !cfg_.lockstep && t0_ns_ != 0;
+    if (paced) {
+      // the held command up to the arrival. A second command of this period finds the physics
+      // past its arrival (the first one's burst): back to the state saved when the first was
+      // applied, then that command again up to this arrival. A first command never goes back
+      // before its SYNC's sample (an early SYNC, answered from its scheduled time).
+      const double arrival = std::min(wall_s(rx_ns), cfg_.duration_s);
+      const auto k_arr = static_cast<std::int64_t>(std::llround(arrival / dt()));
+      if (cmds_this_cycle_ > 0 && have_snap_ && k_ > k_arr) {
+        c_.rolled_back_steps += static_cast<std::uint64_t>(k_ - std::max(snap_.k, k_arr));
+        restore_snapshot();
+        ++c_.rollbacks;
+      }
+      step_counted(arrival, c_.arrival_steps);
     }
     mic_cmd_actuators_t c{};
     mic_cmd_actuators_unpack(&c, f.data.data(), f.len);
@@ -434,6 +539,13 @@ class PlantNode {
     last_cmd_ns_ = rx_ns;
     if (c.cycle != cycle_) ++c_.command_cycle_mismatch;  // cannot happen: stale commands are rejected
     if (have_final_ && c.cycle == final_after_cmd_) final_wait_ns_ = std::min(final_wait_ns_, rx_ns + kEndGraceNs);
+    ++cmds_this_cycle_;
+    if (paced) {
+      // ZOH from the arrival: the new command in one burst up to the next SYNC's scheduled time,
+      // so that SYNC finds its state ready
+      save_snapshot();
+      step_counted(sched_s(cycle_ + 1u), c_.burst_steps);
+    }
   }
 
   void finish(std::int64_t now) noexcept {
@@ -664,6 +776,10 @@ class PlantNode {
   bool sync_missing_ = false, finished_ = false, have_final_ = false;
   bool e2e_flag_ = false, bus_flag_ = false, sat_flag_ = false;
   std::uint32_t cycle_ = 0, final_after_cmd_ = 0, hb_every_ = 0, health_bits_ = 0;
+  std::uint32_t c0_ = 0;               ///< real time: Cycle of the first SYNC (plant time 0)
+  std::uint32_t cmds_this_cycle_ = 0;  ///< commands applied since the last SYNC
+  Snapshot snap_{};                    ///< real time: the state when the last command was applied
+  bool have_snap_ = false;
   double period_s_ = 0.0, max_lag_s_ = 0.0;
   std::int64_t t0_ns_ = 0, last_sync_ns_ = 0, last_cmd_ns_ = 0, final_wait_ns_ = 0;
   std::int64_t next_missing_hb_ns_ = 0, next_idle_truth_ns_ = 0, peer_hb_ns_ = 0;
