@@ -39,3 +39,24 @@ def test_scenario_tree_is_the_paper_robot():
 def test_bad_arguments_exit_2_with_a_message(args):
     p = subprocess.run([str(EXE), *args, "--json"], capture_output=True, text=True, timeout=30)
     assert p.returncode == 2 and "mic_bench_core:" in p.stderr and p.stdout == ""
+
+
+@pytest.mark.parametrize("scalar", ["double", "float", "fixed"])
+def test_section_3_runs_measure_the_step_in_run(scalar):
+    """Section 3 with make bench's own call counts (tools/bench/run.py CALLS): the controller stays
+    in run for the whole benchmark, so the figure is a full MIC step, and the report cannot say
+    "not measured: controller left run" (the supervisor's bounds are lifted, its checks still run)."""
+    from tools.bench import run
+    r = scaling.bench_core(EXE, scaling.BASE, cycles=run.core_cycles(scalar), scalar=scalar)
+    assert r["measured"], r.get("reason")
+    assert r["per_cycle_ns"]["count"] == run.core_cycles(scalar) and r["supervisor"] == "bounds lifted"
+
+
+@pytest.mark.parametrize("arms", [1, 2, 4, 8])
+@pytest.mark.parametrize("scalar", ["double", "float"])
+def test_section_6_runs_measure_the_step_in_run(arms, scalar):
+    """Section 6 (tools/bench/scaling.py, --cycles CALLS): every built-in tree is measured."""
+    from tools.bench import run
+    r = scaling.bench_core(EXE, scaling.BASE, cycles=run.CALLS, scalar=scalar, arms=arms)
+    assert r["measured"], r.get("reason")
+    assert r["per_cycle_ns"]["count"] == run.CALLS

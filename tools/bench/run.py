@@ -35,6 +35,14 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 
 
+CALLS = 20000   # Controller::step calls per mic_bench_core run (sections 3 and 6); fixed: a tenth
+
+
+def core_cycles(scalar: str, calls: int = CALLS) -> int:
+    """Section 3's call count per scalar: fixed costs ~20x a step, so a tenth of the calls."""
+    return calls if scalar != "fixed" else max(1, calls // 10)
+
+
 def _write(out: Path, name: str, obj: dict) -> None:
     (out / name).write_text(json.dumps(obj, indent=2) + "\n")
 
@@ -66,7 +74,7 @@ def main(argv=None) -> int:
     ap.add_argument("--scenario", default="fig4_mdes_1")
     ap.add_argument("--priority", type=int, default=80)
     ap.add_argument("--period-us", type=int, default=1000)
-    ap.add_argument("--calls", type=int, default=20000)
+    ap.add_argument("--calls", type=int, default=CALLS)
     ap.add_argument("--vcan-host-rt", type=int, default=None,
                     help="section 7: run UML SCHED_FIFO PRIO on the host (default: SCHED_OTHER)")
     ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
@@ -152,8 +160,7 @@ def main(argv=None) -> int:
         from tools.bench.scaling import bench_core
         exe = a.build_dir / "core" / "mic_bench_core"
         scn = REPO / "scenarios" / "base.toml"
-        r = {s: bench_core(exe, scn, a.calls if s != "fixed" else max(1, a.calls // 10), s)
-             for s in ("double", "float", "fixed")}   # fixed: ~20x the time per step, a tenth of the calls
+        r = {s: bench_core(exe, scn, core_cycles(s, a.calls), s) for s in ("double", "float", "fixed")}
         if not any(v["measured"] for v in r.values()):
             _write(out, "core.json", _not(r["double"]["reason"]))
         else:

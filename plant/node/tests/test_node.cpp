@@ -266,18 +266,29 @@ TEST_F(Fixture, RealTimeASecondCommandInOnePeriodUndoesTheBurstOfTheFirst) {
   EXPECT_DOUBLE_EQ(sink.truth.back().base_force_applied_N[0], -20.0);
 }
 
-TEST_F(Fixture, RealTimeALateSyncStepsTheRemainderToItsArrival) {
+TEST_F(Fixture, RealTimeASyncIsAnsweredAtItsReleaseALaterReleaseStepsTheRemainder) {
+  // SYNC 1 wakes 0.3 ms late: answered at once from its release (1 ms), the held command runs
+  // from there at the next command's arrival; SYNC 2 comes in the 4 ms slot (the controller
+  // skipped releases): the physics steps up to that release first
   PlantNode n(m, d, bus, &sink);
   ASSERT_EQ(n.configure(realtime(), 2), "");
   const std::int64_t t0 = now;
   n.on_frame(sync(0, 1e-3), t0);
   n.on_frame(cmd(0, 50.0), t0 + 300 * kUs);
-  n.on_frame(sync(1, 1e-3), t0 + 1500 * kUs);  // 0.5 ms late
-  EXPECT_EQ(n.counters().late_sync_steps, 5u);
-  mic_sensor_nav_t v{};
+  n.on_frame(sync(1, 1e-3), t0 + 1300 * kUs);
+  EXPECT_EQ(n.counters().late_sync_steps, 0u);
+  n.on_frame(cmd(1, 20.0), t0 + 1500 * kUs);
+  EXPECT_EQ(n.counters().arrival_steps, 3u + 5u);
+  n.on_frame(sync(2, 1e-3), t0 + 4200 * kUs);
+  EXPECT_EQ(n.counters().late_sync_steps, 20u) << "2 ms (the burst's end) to the 4 ms release";
   const auto nav = bus.of(db::sensor_nav::kId);
-  mic_sensor_nav_unpack(&v, nav.back().data.data(), nav.back().len);
-  EXPECT_EQ(v.sample_time_s, 1500u) << "sampled at its arrival: plant time is never behind the wall";
+  ASSERT_EQ(nav.size(), 3u);
+  const std::uint32_t want[] = {0u, 1000u, 4000u};
+  for (std::size_t i = 0; i < 3; ++i) {
+    mic_sensor_nav_t v{};
+    mic_sensor_nav_unpack(&v, nav[i].data.data(), nav[i].len);
+    EXPECT_EQ(v.sample_time_s, want[i]) << "SYNC " << i << " sampled at its release (us)";
+  }
 }
 
 TEST_F(Fixture, RealTimeAStalledControllerWakesTheNodeOnlyForItsDuties) {

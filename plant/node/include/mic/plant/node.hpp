@@ -4,14 +4,15 @@
 // MJCF, plugin and sampler with the same stepping rules; tests/node checks the bus payloads agree.
 //
 //   SYNC (valid E2E)   lockstep: step to (SYNCs so far - 1) * Period_s; real time: the state is
-//                      ready (the command's burst ran to this SYNC's scheduled time); only a
-//                      SYNC later than that steps the remainder, to its arrival. Sample, send
+//                      ready (the command's burst ran to this SYNC's release on the grid); only
+//                      a SYNC of a later release steps the remainder, to that release. Sample, send
 //                      SENSOR_* (Cycle = the SYNC's, SampleTime_s = plant time), HB_PLANT every
 //                      round(100 ms / T) cycles (Cycle % N == 0), then ground truth (every SYNC)
 //                      and health.
 //   CMD_ACTUATORS      real time (event-driven): step the held command to the arrival time, apply
 //                      the new one (ZOH: from its arrival), then step it in one burst to the
-//                      scheduled time of the next SYNC, (Cycle + 1 - first Cycle) * T. A command
+//                      scheduled time of the next SYNC: the release after the current SYNC's on
+//                      the grid n T (the first SYNC's arrival at n = 0). A command
 //                      arriving while the physics stands past its arrival (a second command in one
 //                      period) first restores the state saved when the previous command was
 //                      applied and re-steps that command to the arrival: the physics never runs
@@ -320,10 +321,10 @@ class PlantNode {
 
   double wall_s(std::int64_t now) const noexcept { return static_cast<double>(now - t0_ns_) * 1e-9; }
 
-  /// Plant time of the SYNC with Cycle cyc on the controller's grid: (cyc - first Cycle) T.
-  double sched_s(std::uint32_t cyc) const noexcept {
-    return static_cast<double>(static_cast<std::int32_t>(cyc - c0_)) * period_s_;
-  }
+  /// The controller's release grid: plant time n T, the first SYNC's arrival at n = 0. A SYNC
+  /// belongs to the grid point nearest its arrival (its Cycle cannot say: the controller skips
+  /// the releases an overrun passed, and counts only the cycles it runs).
+  double grid_s(double wall_t) const noexcept { return std::round(wall_t / period_s_) * period_s_; }
 
   /// First physics step at which the plant-time watchdog zeroes the actuators (as advance()).
   std::int64_t timeout_step() const noexcept {
@@ -455,13 +456,17 @@ class PlantNode {
       step_to(std::min(static_cast<double>(c_.syncs - 1) * period_s_, cfg_.duration_s));
     } else if (t0_ns_ == 0) {
       t0_ns_ = rx_ns;
-      c0_ = cyc;
+      sync_grid_s_ = 0.0;
     } else {
-      // the state is ready when the SYNC comes on time; a late one steps the remainder
+      // the SYNC's release: the state is ready for it after the last command's burst (the
+      // controller's wake-up lateness is not plant time: the held command runs from the release
+      // to the next command's arrival then); a SYNC of a later release (skipped releases, or no
+      // command last cycle) first steps the remainder up to its own release
       const double wall_t = wall_s(rx_ns);
       const double lag = wall_t - t_s();
       if (lag > max_lag_s_) max_lag_s_ = lag;
-      step_counted(wall_t, c_.late_sync_steps);
+      sync_grid_s_ = grid_s(wall_t);
+      step_counted(sync_grid_s_, c_.late_sync_steps);
     }
     cmds_this_cycle_ = 0;
     mj_forward(m_, d_);
@@ -544,7 +549,7 @@ class PlantNode {
       // ZOH from the arrival: the new command in one burst up to the next SYNC's scheduled time,
       // so that SYNC finds its state ready
       save_snapshot();
-      step_counted(sched_s(cycle_ + 1u), c_.burst_steps);
+      step_counted(sync_grid_s_ + period_s_, c_.burst_steps);
     }
   }
 
@@ -776,7 +781,7 @@ class PlantNode {
   bool sync_missing_ = false, finished_ = false, have_final_ = false;
   bool e2e_flag_ = false, bus_flag_ = false, sat_flag_ = false;
   std::uint32_t cycle_ = 0, final_after_cmd_ = 0, hb_every_ = 0, health_bits_ = 0;
-  std::uint32_t c0_ = 0;               ///< real time: Cycle of the first SYNC (plant time 0)
+  double sync_grid_s_ = 0.0;           ///< real time: the last SYNC's release, plant time
   std::uint32_t cmds_this_cycle_ = 0;  ///< commands applied since the last SYNC
   Snapshot snap_{};                    ///< real time: the state when the last command was applied
   bool have_snap_ = false;
