@@ -55,3 +55,42 @@ def test_a_hold_in_the_real_time_run_fails_even_when_positions_agree():
 def test_no_contact_in_lockstep_is_no_verdict_of_agreement():
     r = pr.compare_runs(run(contact_from=10**6), run(), MODES)
     assert not r["ok"] and r["contact_mm"] is None and "contact" in r["why"]
+
+
+# ---- figures a and e against the baselines of issue 20 (synthetic section files)
+
+def test_plant_cpu_is_judged_against_the_same_physics_without_the_bus():
+    """Figure a: median <= 1.25x and p99 <= 2x mic_plant_bench's median and p99 at the same rate."""
+    bench = {"cpu_us": {"median": 100.0, "p99": 150.0}}
+    assert pr.plant_cpu_row("1000 Hz", {"p50": 125.0, "p99": 300.0}, bench)[4].startswith("PASS (1.25x, 2.00x)")
+    assert pr.plant_cpu_row("1000 Hz", {"p50": 126.0, "p99": 200.0}, bench)[4].startswith("MISS")
+    assert pr.plant_cpu_row("1000 Hz", {"p50": 110.0, "p99": 301.0}, bench)[4].startswith("MISS")
+    assert pr.plant_cpu_row("1000 Hz", {"p50": 110.0, "p99": 200.0}, {})[4] == "MISS", "no baseline, no pass"
+
+
+def test_lockstep_cycle_is_judged_against_physics_plus_step_plus_two_round_trips():
+    """Figure e: wall per cycle <= 1.2 (physics per cycle + Controller::step + 2 RTT)."""
+    bench = {"cpu_us": {"median": 100.0}}
+    core = {"double": {"per_cycle_ns": {"median": 10_000.0}}}     # 10 us
+    pp = {"rtt": {"median": 50.0}}                                # floor: 100 + 10 + 100 = 210 us
+    at = lambda us: {"cycles": 20000, "wall_s": 20000 * us * 1e-6, "real_time_factor": 1e3 / us}
+    row = pr.lockstep_row(at(252.0), bench, core, pp, {})
+    assert row[4].startswith("PASS (1.20x)") and "210.0" in row[2]
+    assert pr.lockstep_row(at(253.0), bench, core, pp, {})[4].startswith("MISS")
+
+
+def test_every_rate_gets_figures_a_b_and_d(tmp_path):
+    """Section 8 at 1, 2 and 4 kHz: one a, b and d row per rate, each against its own baseline."""
+    import json
+    rates = {}
+    for hz in (1000.0, 2000.0, 4000.0):
+        rates[f"{hz:g}"] = dict(rate_hz=hz, miss_share=0.001, cyclictest_late_share=0.0005, budget_us=0.6e6 / hz,
+                                holds=True, plant_cycle_cpu_us={"p50": 50.0, "p99": 80.0},
+                                controller_lateness_us={"p99": 30.0}, cyclictest={"p99": 20.0})
+    benches = {k: {"cpu_us": {"median": 45.0, "p99": 60.0}} for k in rates}
+    (tmp_path / "plant_rt.json").write_text(json.dumps({"rates": rates, "plant_bench_by_rate": benches}))
+    rows = pr.figures(tmp_path)["rows"]
+    for hz in ("1000 Hz", "2000 Hz", "4000 Hz"):
+        mine = [r for r in rows if hz in r[0]]
+        assert [r[0][:2] for r in mine] == ["a.", "b.", "d."], hz
+        assert mine[0][4].startswith("PASS") and mine[1][4] == "PASS" and mine[2][4].startswith("MISS (1.50x)")

@@ -4,13 +4,13 @@ native node, quoted: it no longer exists to be measured).
 
 | figure | measured | baseline (same run) | target |
 |---|---|---|---|
-| a. plant CPU per cycle at 1 kHz | mic_plant summary cycle_cpu_us of the real-time loop; mic_plant_bench (no bus); callgrind instructions per cycle | the Python node: ~750 us (quoted) | median <= 150 us, p99 <= 300 us |
-| b. share of cycles missing the sensor deadline | 1 - the controller's deadline_share_met | cyclictest's share of wake-ups later than the deadline budget (0.6 T), same priority and period | <= baseline + 0.1 point |
-| c. SYNC to last sensor frame, median | bus_latency.json | ping-pong round trip median | <= 3x |
-| d. controller wake-up lateness p99 | lateness.json | cyclictest p99 | <= 1.25x |
-| e. lockstep closed-loop speed | lockstep.json | physics alone (physics.json) | >= 0.7x |
+| a. plant CPU per cycle, at 1, 2 and 4 kHz | mic_plant summary cycle_cpu_us of each real-time loop; callgrind instructions per cycle at 1 kHz | mic_plant_bench on the run's MJCF at the same rate (the same physics, no bus) | median <= 1.25x, p99 <= 2x |
+| b. share of cycles missing the sensor deadline, at 1, 2 and 4 kHz | 1 - the controller's deadline_share_met | cyclictest's share of wake-ups later than the deadline budget (0.6 T), same priority and period | <= baseline + 0.1 point |
+| c. SYNC to last sensor frame, median | bus_latency.json | ping-pong round trip median | <= 1.5x |
+| d. controller wake-up lateness p99, at 1, 2 and 4 kHz | lateness.json (1 kHz), each loop's controller summary | cyclictest p99 at the same period | <= 1.25x |
+| e. lockstep wall time per cycle | lockstep.json | physics per cycle (mic_plant_bench median) + Controller::step (core.json, double median) + 2 ping-pong round trips (median) | <= 1.2x |
 | f. highest of 1, 2, 4 kHz where (b) holds | real-time loops at 2 and 4 kHz | cyclictest at each period | reported |
-| g. (b) with `stress-ng --cpu 1` loading the other core | the 1 kHz loop | cyclictest under the same load | reported, no gate |
+| g. (b) with `stress-ng --cpu 1` loading the other core | the 1 kHz loop | cyclictest under the same load | <= baseline + 0.1 point |
 | h. fig4_mdes_1, 20 s in real time | object position at contact and at the end; hold/safe cycles | the lockstep run of the same scenario, same seed | <= 5 mm at both, no hold or safe |
 """
 from __future__ import annotations
@@ -51,14 +51,19 @@ def rt_point(scenario: str, seconds: float, rate_hz: float, out: Path, priority:
         time.sleep(1.0)
     try:
         info = loop.run_stack("realtime", scenario, seconds, out, rate_hz=rate_hz)
-        cs = info.get("controller_summary") or {}
-        ps = info.get("plant_summary") or {}
-        period_us = int(round(1e6 / rate_hz))
-        cyc = ct.run(priority, period_us, seconds)
+        cyc = ct.run(priority, int(round(1e6 / rate_hz)), seconds)
     finally:
         if stress is not None:
             stress.terminate()
             stress.wait(10)
+    return dict(point(rate_hz, seconds, info, cyc), load="stress-ng --cpu 1" if load else None)
+
+
+def point(rate_hz: float, seconds: float, info: dict, cyc: dict) -> dict:
+    """One rate's figures from a real-time run (run_stack info) and cyclictest at its period."""
+    cs = info.get("controller_summary") or {}
+    ps = info.get("plant_summary") or {}
+    period_us = 1e6 / rate_hz
     share_met = cs.get("deadline_share_met")
     miss = None if share_met is None else 1.0 - float(share_met)
     base = late_share(cyc, DEADLINE_FRAC * period_us)
@@ -66,10 +71,10 @@ def rt_point(scenario: str, seconds: float, rate_hz: float, out: Path, priority:
                 cyclictest_late_share=base, budget_us=DEADLINE_FRAC * period_us,
                 holds=(miss is not None and base is not None and miss <= base + 0.001),
                 final_mode=cs.get("final_mode"), plant_cycle_cpu_us=ps.get("cycle_cpu_us"),
-                plant_sync_to_sensors_us=ps.get("sync_to_sensors_us"),
+                plant_sync_to_sensors_us=ps.get("sync_to_sensors_us"), plant_steps=ps.get("steps"),
+                plant_wakeups=ps.get("wakeups"),
                 controller_lateness_us=cs.get("lateness_us"), cyclictest=dict(
-                    (k, cyc.get("lateness", {}).get(k)) for k in ("median", "p99", "max")),
-                load="stress-ng --cpu 1" if load else None)
+                    (k, cyc.get("lateness", {}).get(k)) for k in ("median", "p99", "max")))
 
 
 AGREE_MM = 5.0                # figure h: real time within 5 mm of lockstep, at contact and at the end
@@ -127,16 +132,17 @@ def fig4_agreement(out: Path, seconds: float = 20.0, scenario: str = "fig4_mdes_
                 final_modes={m: r["summary"].get("final_mode") for m, r in runs.items()})
 
 
-def plant_bench(build: Path, run_dir: Path, cycles: int = 5000) -> dict:
-    """mic_plant_bench on the run's MJCF: CPU per cycle without the bus; callgrind instructions per
-    cycle (the difference of two runs, so start-up cancels) when valgrind exists."""
+def plant_bench(build: Path, run_dir: Path, cycles: int = 5000, rate_hz: float = 1000.0,
+                instructions: bool = True) -> dict:
+    """mic_plant_bench on the run's MJCF at rate_hz: CPU per cycle without the bus; callgrind
+    instructions per cycle (the difference of two runs, so start-up cancels) when valgrind exists."""
     exe, lib, model = build / "plant" / "mic_plant_bench", build / "plant" / "libmic_forces.so", run_dir / "plant.xml"
-    base = [str(exe), "--model", str(model), "--plugin", str(lib)]
+    base = [str(exe), "--model", str(model), "--plugin", str(lib), "--rate-hz", f"{rate_hz:g}"]
     r = json.loads(subprocess.run(base + ["--cycles", str(cycles)], capture_output=True, text=True,
                                   check=True, timeout=600).stdout)
     out = dict(command=" ".join(base + ["--cycles", str(cycles)]), cpu_us=r["cpu_us"])
     from tools.bench import instructions as ins
-    if ins.valgrind_missing() is None:
+    if instructions and ins.valgrind_missing() is None:
         try:
             out["instructions_per_cycle"] = ins.per_step(lambda n: base + ["--cycles", str(n)], 100, 300)["per_step"]
         except (ins.InstructionCountError, subprocess.TimeoutExpired) as e:
@@ -155,37 +161,29 @@ def figures(d: Path) -> dict:
     lat, cyc, bus, pp = load("lateness.json"), load("cyclictest.json"), load("bus_latency.json"), load("pingpong.json")
     ls, ph, pr = load("lockstep.json"), load("physics.json"), load("plant_rt.json") or {}
     rows = []
-    p1 = (pr.get("rates") or {}).get("1000") or {}
-    cc = p1.get("plant_cycle_cpu_us") or {}
-    pb = pr.get("plant_bench") or {}
-    a_ok = bool(cc) and cc.get("p50", 1e9) <= 150 and cc.get("p99", 1e9) <= 300
-    rows.append(("a. plant CPU per cycle, 1 kHz (us)",
-                 f"loop: median {cc.get('p50')}, p99 {cc.get('p99')}; no bus: median "
-                 f"{(pb.get('cpu_us') or {}).get('median')}, p99 {(pb.get('cpu_us') or {}).get('p99')}; "
-                 f"{pb.get('instructions_per_cycle', 0) / 1e6:.2f} M instructions/cycle",
-                 f"Python node ~{PYTHON_PLANT_CPU_US:g} (quoted)", "median <= 150, p99 <= 300",
-                 "PASS" if a_ok else "MISS"))
-    if p1:
-        rows.append(("b. cycles missing the sensor deadline, 1 kHz", _pct(p1.get("miss_share")),
-                     f"cyclictest later than {p1.get('budget_us'):g} us: {_pct(p1.get('cyclictest_late_share'))}",
-                     "<= baseline + 0.1 pt", "PASS" if p1.get("holds") else "MISS"))
+    rates = pr.get("rates") or {}
+    benches = pr.get("plant_bench_by_rate") or {}
+    if pr.get("plant_bench") and "1000" not in benches:
+        benches = dict(benches, **{"1000": pr["plant_bench"]})
+    for key, p in sorted(rates.items(), key=lambda kv: float(kv[0])):
+        if not isinstance(p, dict) or p.get("rate_hz") is None:
+            continue
+        hz = f"{float(key):g} Hz"
+        rows.append(plant_cpu_row(hz, p.get("plant_cycle_cpu_us") or {}, benches.get(key) or {}))
+        rows.append((f"b. cycles missing the sensor deadline, {hz}", _pct(p.get("miss_share")),
+                     f"cyclictest later than {p.get('budget_us'):g} us: {_pct(p.get('cyclictest_late_share'))}",
+                     "<= baseline + 0.1 pt", "PASS" if p.get("holds") else "MISS"))
+        l99 = (p.get("controller_lateness_us") or {}).get("p99")
+        c99 = (p.get("cyclictest") or {}).get("p99")
+        if key == "1000" and lat and cyc:   # section 1's telemetry and cyclictest at 1 kHz
+            l99, c99 = (lat.get("lateness") or {}).get("p99"), (cyc.get("lateness") or {}).get("p99")
+        rows.append(ratio_row(f"d. controller wake-up lateness p99, {hz} (us)", l99, c99, "cyclictest p99", 1.25))
     if bus and pp:
         s2s = (bus.get("sync_to_last_sensor") or {}).get("median")
         rtt = (pp.get("rtt") or {}).get("median")
-        ok = s2s is not None and rtt and s2s <= 3 * rtt
-        rows.append(("c. SYNC -> last sensor, median (us)", _n(s2s), f"ping-pong RTT median {_n(rtt)}",
-                     "<= 3x", ("PASS" if ok else "MISS") + (f" ({s2s / rtt:.2f}x)" if s2s and rtt else "")))
-    if lat and cyc:
-        l99, c99 = (lat.get("lateness") or {}).get("p99"), (cyc.get("lateness") or {}).get("p99")
-        ok = l99 is not None and c99 and l99 <= 1.25 * c99
-        rows.append(("d. controller wake-up lateness p99 (us)", _n(l99), f"cyclictest p99 {_n(c99)}", "<= 1.25x",
-                     ("PASS" if ok else "MISS") + (f" ({l99 / c99:.2f}x)" if l99 and c99 else "")))
-    if ls and ph:
-        a, b = ls.get("real_time_factor"), ph.get("real_time_factor")
-        ok = a is not None and b and a >= 0.7 * b
-        rows.append(("e. lockstep closed loop speed (x real time)", _n(a), f"physics alone {_n(b)}", ">= 0.7x",
-                     ("PASS" if ok else "MISS") + (f" ({a / b:.2f}x)" if a and b else "")))
-    rates = pr.get("rates") or {}
+        rows.append(ratio_row("c. SYNC -> last sensor, median (us)", s2s, rtt, "ping-pong RTT median", 1.5))
+    if ls:
+        rows.append(lockstep_row(ls, benches.get("1000") or {}, load("core.json") or {}, pp or {}, ph or {}))
     held = [int(float(k)) for k, v in rates.items() if isinstance(v, dict) and v.get("holds")]
     rows.append(("f. highest control rate where (b) holds (Hz)", str(max(held)) if held else "none",
                  ", ".join(f"{k} Hz: miss {_pct(v.get('miss_share'))} vs {_pct(v.get('cyclictest_late_share'))}"
@@ -203,8 +201,47 @@ def figures(d: Path) -> dict:
     st = pr.get("stress") or {}
     if st.get("rate_hz"):
         rows.append(("g. (b) under stress-ng --cpu 1, 1 kHz", _pct(st.get("miss_share")),
-                     f"cyclictest under the same load: {_pct(st.get('cyclictest_late_share'))}", "report", "-"))
+                     f"cyclictest under the same load later than {st.get('budget_us'):g} us: "
+                     f"{_pct(st.get('cyclictest_late_share'))}", "<= baseline + 0.1 pt",
+                     "PASS" if st.get("holds") else "MISS"))
+    elif st.get("measured") is False:
+        rows.append(("g. (b) under stress-ng --cpu 1, 1 kHz", f"not measured: {st.get('reason')}", "-", "-", "-"))
     return dict(rows=rows)
+
+
+def ratio_row(label: str, x, base, base_label: str, limit: float) -> tuple:
+    """A figure against its baseline: PASS when x <= limit * base, with the ratio."""
+    ok = x is not None and base and x <= limit * base
+    return (label, _n(x), f"{base_label} {_n(base)}", f"<= {limit:g}x",
+            ("PASS" if ok else "MISS") + (f" ({x / base:.2f}x)" if x is not None and base else ""))
+
+
+def plant_cpu_row(hz: str, loop_cpu: dict, bench: dict) -> tuple:
+    """Figure a at one rate: the loop's CPU per cycle against the same physics without the bus."""
+    b = bench.get("cpu_us") or {}
+    m, p99, bm, bp99 = loop_cpu.get("p50"), loop_cpu.get("p99"), b.get("median"), b.get("p99")
+    ok = None not in (m, p99) and bool(bm) and bool(bp99) and m <= 1.25 * bm and p99 <= 2.0 * bp99
+    ins = bench.get("instructions_per_cycle")
+    ratios = f" ({m / bm:.2f}x, {p99 / bp99:.2f}x)" if None not in (m, p99) and bm and bp99 else ""
+    return (f"a. plant CPU per cycle, {hz} (us)", f"loop: median {_n(m)}, p99 {_n(p99)}",
+            f"no bus: median {_n(bm)}, p99 {_n(bp99)}" + (f"; {ins / 1e6:.2f} M instructions/cycle" if ins else ""),
+            "median <= 1.25x, p99 <= 2x", ("PASS" if ok else "MISS") + ratios)
+
+
+def lockstep_row(ls: dict, bench: dict, core: dict, pp: dict, ph: dict) -> tuple:
+    """Figure e: lockstep wall time per cycle against what one cycle needs at least: the plant's
+    physics per cycle, one Controller::step and two bus round trips (SYNC -> sensors, command)."""
+    cycles = ls.get("cycles")
+    per = 1e6 * ls["wall_s"] / cycles if cycles and ls.get("wall_s") else None
+    phys = (bench.get("cpu_us") or {}).get("median")
+    step_ns = ((core.get("double") or {}).get("per_cycle_ns") or {}).get("median")
+    rtt = (pp.get("rtt") or {}).get("median")
+    floor = phys + step_ns * 1e-3 + 2 * rtt if None not in (phys, step_ns, rtt) else None
+    row = ratio_row("e. lockstep wall time per cycle (us)", per, floor, "physics + step + 2 RTT", 1.2)
+    rtf = ls.get("real_time_factor")
+    extra = f"; {_n(rtf)}x real time (physics alone {_n(ph.get('real_time_factor'))}x)" if rtf else ""
+    parts = f" = {_n(phys)} + {_n(None if step_ns is None else step_ns * 1e-3)} + 2 x {_n(rtt)}" if floor else ""
+    return (row[0], row[1] + extra, row[2] + parts, row[3], row[4])
 
 
 def _pct(x) -> str:

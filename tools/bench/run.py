@@ -234,20 +234,16 @@ def main(argv=None) -> int:
         res = {"rates": {}}
         if "info" in rt and (out / "cyclictest.json").exists():   # 1 kHz: section 1's run and cyclictest
             info, cyc = rt["info"], json.loads((out / "cyclictest.json").read_text())
-            cs, ps = info.get("controller_summary") or {}, info.get("plant_summary") or {}
-            miss = None if cs.get("deadline_share_met") is None else 1.0 - cs["deadline_share_met"]
-            base = pr.late_share(cyc, pr.DEADLINE_FRAC * a.period_us)
-            res["rates"]["1000"] = dict(rate_hz=1000.0, seconds=a.seconds, run_dir=info["run_dir"], miss_share=miss,
-                                        cyclictest_late_share=base, budget_us=pr.DEADLINE_FRAC * a.period_us,
-                                        holds=miss is not None and base is not None and miss <= base + 0.001,
-                                        final_mode=cs.get("final_mode"), plant_cycle_cpu_us=ps.get("cycle_cpu_us"),
-                                        plant_sync_to_sensors_us=ps.get("sync_to_sensors_us"))
+            res["rates"]["1000"] = pr.point(1000.0, a.seconds, info, cyc)
         for rate in (2000.0, 4000.0):
             res["rates"][f"{rate:g}"] = pr.rt_point(a.scenario, min(a.seconds, 10.0), rate,
                                                     out / f"loop_rt_{rate:g}", a.priority)
         res["stress"] = pr.rt_point(a.scenario, a.seconds, 1000.0, out / "loop_rt_stress", a.priority, load=True)
         run1 = Path(res["rates"].get("1000", {}).get("run_dir") or res["rates"]["2000"]["run_dir"])
         res["plant_bench"] = pr.plant_bench(a.build_dir, run1)
+        # the same physics without the bus at each loop's rate (figure a's baseline per rate)
+        res["plant_bench_by_rate"] = {"1000": res["plant_bench"], **{
+            f"{r:g}": pr.plant_bench(a.build_dir, run1, rate_hz=r, instructions=False) for r in (2000.0, 4000.0)}}
         res["fig4"] = pr.fig4_agreement(out / "fig4_agreement", 20.0)
         _write(out, "plant_rt.json", res)
         for row in pr.figures(out)["rows"]:
