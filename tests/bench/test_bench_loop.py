@@ -58,9 +58,25 @@ def test_bus_latencies_tie_answers_to_their_sync_by_cycle():
 
 
 def test_bus_latencies_reject_answer_before_question():
+    """A log whose answers mostly precede their questions is wrong (not a delivery-order effect)."""
     text = "\n".join([_frame(5.0, loop.ID_SYNC, 1), _frame(4.9, loop.ID_CMD, 1, 32)])
-    with pytest.raises(loop.LoopError, match="before their SYNC"):
+    with pytest.raises(loop.LoopError, match="1 of 1 answers logged before their SYNC"):
         loop.bus_latencies(*loop.parse_candump(text))
+
+
+def test_bus_latencies_count_and_leave_out_a_few_answers_logged_before_their_sync():
+    """Multicast loopback delivers to one socket after the other: up to 1 % of the cycles may have
+    their answer logged a little before the SYNC; they are counted and left out of the statistics."""
+    lines = []
+    for k in range(200):
+        t0 = 10.0 + k * 1e-3
+        dt = -3e-6 if k == 7 else 2e-4   # cycle 7: both answers reach the logger 3 us before SYNC 7
+        lines += [_frame(t0, loop.ID_SYNC, k), _frame(t0 + dt / 2, loop.ID_NAV, k, 48),
+                  _frame(t0 + dt, loop.ID_ARMS, k, 64), _frame(t0 + 3e-4, loop.ID_CMD, k, 32)]
+    lines.sort()
+    b = loop.bus_latencies(*loop.parse_candump("\n".join(lines)))
+    assert b["noncausal_sync_to_last_sensor"] == 1 and b["noncausal_sync_to_command"] == 0
+    assert len(b["sync_to_last_sensor"]) == 199 and (b["sync_to_last_sensor"] > 0).all()
 
 
 def test_analyse_timing_counts_overruns_missed_deadlines_and_sensor_share():

@@ -127,10 +127,17 @@ def parse_candump(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(t, dtype=np.int64), np.array(ids, dtype=np.int64), np.array(cyc, dtype=np.int64)
 
 
+NONCAUSAL_MAX = 0.01   # share of cycles whose answer may be logged before its SYNC (see bus_latencies)
+
+
 def bus_latencies(t_ns, ids, cycles) -> dict[str, np.ndarray]:
     """Per SYNC cycle: last sensor answer - SYNC and CMD_ACTUATORS - SYNC (ns), in one receiver's
     timestamps. A cycle counts when its SYNC and the answer(s) are in the log (first occurrence of
-    each (id, cycle)); a negative difference is an error (answer before the question)."""
+    each (id, cycle)). An answer logged before its question is left out and counted
+    (``noncausal_<key>``): on udp multicast loopback the kernel delivers a frame to each listening
+    socket in turn, so the plant can receive SYNC k and its answer can reach the logger's socket
+    before SYNC k does (seen on this VM: 2-6 of ~8000 cycles a run, by 2-5 us, once 494 us). More
+    than NONCAUSAL_MAX of the cycles so is an error: the log itself is wrong, not the delivery."""
     t_ns, ids, cycles = (np.asarray(x, dtype=np.int64) for x in (t_ns, ids, cycles))
 
     def first(fid):
@@ -143,8 +150,11 @@ def bus_latencies(t_ns, ids, cycles) -> dict[str, np.ndarray]:
     out = dict(sync_to_last_sensor=np.array(s2s, dtype=np.int64), sync_to_command=np.array(s2c, dtype=np.int64),
                syncs=len(sync), both_sensors=len(s2s), commands=len(s2c))
     for k in ("sync_to_last_sensor", "sync_to_command"):
-        if (out[k] < 0).any():
-            raise LoopError(f"bus.log: {k}: {int((out[k] < 0).sum())} answers logged before their SYNC")
+        neg = out[k] < 0
+        if neg.sum() > NONCAUSAL_MAX * max(1, len(out[k])):
+            raise LoopError(f"bus.log: {k}: {int(neg.sum())} of {len(out[k])} answers logged before their SYNC")
+        out[f"noncausal_{k}"] = int(neg.sum())
+        out[k] = out[k][~neg]
     return out
 
 
@@ -164,10 +174,12 @@ def bus_latency_result(series: dict[str, np.ndarray] | None, bus_log: Path | Non
         b = bus_latencies(*parse_candump(bus_log.read_text(errors="replace")))
         rows.append(dict(label="SYNC -> last sensor frame (bus.log, logger's kernel rx timestamps)",
                          key="bus_sync_to_last_sensor", source="bus.log", summary=jitter.summary(b["sync_to_last_sensor"]),
-                         syncs=b["syncs"], cycles_with_both_sensors=b["both_sensors"]))
+                         syncs=b["syncs"], cycles_with_both_sensors=b["both_sensors"],
+                         logged_before_sync=b["noncausal_sync_to_last_sensor"]))
         rows.append(dict(label="SYNC -> command frame (bus.log, logger's kernel rx timestamps)",
                          key="bus_sync_to_command", source="bus.log", summary=jitter.summary(b["sync_to_command"]),
-                         syncs=b["syncs"], cycles_with_command=b["commands"]))
+                         syncs=b["syncs"], cycles_with_command=b["commands"],
+                         logged_before_sync=b["noncausal_sync_to_command"]))
     if not rows:
         raise LoopError("neither telemetry nor bus.log available")
     res = dict(rows=rows)

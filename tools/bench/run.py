@@ -184,7 +184,7 @@ def main(argv=None) -> int:
         if res.get("measured") is False:
             raise RuntimeError(res["reason"])
         print("bench: instructions per step: " + ", ".join(
-            f"{k[len('controller_'):]} {res[k]['per_step']:.0f}" for k in res if k.startswith("controller_"))
+            f"{k[len('controller_'):]} {res[k]['per_step']:.0f}" for k in res if k.startswith("controller_") and isinstance(res[k], dict))
             + (f"; Pinocchio all {res['pinocchio_all']['per_step']:.0f}" if "pinocchio_all" in res else ""))
     failed["instructions"] = _step("9 instructions per step (callgrind)", instructions)
 
