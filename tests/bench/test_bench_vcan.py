@@ -39,3 +39,23 @@ def test_summary_reports_the_highest_rate_that_held_and_the_lockstep_ratio():
     assert s["lockstep"]["ratio_to_host_udp"] == pytest.approx(0.5)
     raw["realtime"] = [{"rate_hz": 1000.0, "holds": False}]
     assert vb.summarize(raw, None)["highest_rate_holding_hz"] is None
+
+
+def _walk(held_at: set) -> list:
+    """The rates the loop tries when exactly the rates in held_at hold."""
+    done, tried = [], []
+    for r in vb.rates_to_try(vb.DEFAULT_RATES, done):
+        tried.append(r)
+        done.append({"rate_hz": r, "holds": r in held_at})
+    return tried
+
+
+def test_rates_go_up_while_they_hold():
+    assert _walk({1000, 2000, 4000}) == [1000, 2000, 4000]
+    assert _walk({1000}) == [1000, 2000], "stops at the first rate that does not hold"
+
+
+def test_rates_go_down_when_the_first_does_not_hold_until_one_holds():
+    """A UML vCPU that cannot hold 1 kHz: the report still names the highest rate that holds."""
+    assert _walk({250, 100}) == [1000, 500, 250]
+    assert _walk(set()) == [1000, 500, 250, 100], "none down to 100 Hz: every rate tried"

@@ -46,6 +46,25 @@ from tools.bench import jitter
 REPO = Path(__file__).resolve().parents[2]
 PY = REPO / ".venv" / "bin" / "python"
 DEFAULT_RATES = (1000, 2000, 4000)
+DOWN_RATES = (500, 250, 100)   # tried when the first rate does not hold, until one does
+
+
+def rates_to_try(rates, done: list):
+    """The closed-loop rates in order: up through `rates` while each holds; when the first does not
+    hold, down through DOWN_RATES until one holds, so the report names the highest rate that holds
+    (or that none down to 100 Hz does). `done` is the list of results so far (``holds`` each),
+    appended to by the caller between two rates."""
+    for r in rates:
+        yield r
+        if not (done and done[-1].get("holds")):
+            break
+    if done and not any(x.get("holds") for x in done):
+        for r in DOWN_RATES:
+            if r >= min(rates):
+                continue
+            yield r
+            if done[-1].get("holds"):
+                break
 HOLD_MARGIN = 0.001          # 0.1 point (figure b)
 
 
@@ -210,7 +229,7 @@ def inside(a) -> int:
     step("python_can", lambda: _python_can(out, a.timed_count, a.timed_period_ms))
     step("pingpong", lambda: _pingpong(a.build_dir / "bus" / "mic_bus_pingpong", a.pingpong_count, a.priority))
     raw["realtime"] = []
-    for r in a.rates:
+    for r in rates_to_try(a.rates, raw["realtime"]):
         period_us = int(round(1e6 / r))
         cyc = raw["cyclictest"] if r == 1000 and "histogram_us" in raw["cyclictest"] else \
             step(f"cyclictest_{r:g}", lambda: _cyclictest(a.priority, period_us, a.seconds))
@@ -220,8 +239,6 @@ def inside(a) -> int:
             _stack("realtime", a.scenario, a.seconds, out / f"loop_realtime_{r:g}", r), cyc, r))
         raw["realtime"].append(res)
         save()
-        if not res.get("holds"):
-            break
     step("lockstep", lambda: _stack("lockstep", a.scenario, a.lockstep_seconds, out / "loop_lockstep"))
     return 0
 
