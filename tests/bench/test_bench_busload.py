@@ -238,3 +238,21 @@ def test_frame_without_cycle_time_names_the_frame(tmp_path):
 def test_cli_unknown_jitter_frame_fails(capsys):
     rc = bl.main(["--jitter-us", "NOPE=10"])
     assert rc == 2 and "NOPE" in capsys.readouterr().err
+
+
+def test_the_report_says_which_rates_the_physical_bus_cannot_carry():
+    """Section 5 at 2 and 4 kHz: the control frames' load is C/T summed, so doubling the rate
+    doubles it; above 100 % no WCRT exists and the report says the bus cannot carry that rate."""
+    from tools.bench import report
+    one = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6)
+    by = {}
+    for hz in (2000.0, 4000.0):
+        r = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6, rate_hz=hz)
+        by[f"{hz:g}"] = dict(bus_load_pct=r["bus_load_pct"], all_schedulable=r["all_schedulable"],
+                             control_cycle_bus_time_us=r["control_cycle_bus_time_us"],
+                             wcrt_us={f["name"]: f.get("R_us") for f in r["frames"]})
+    ctl = sum(f["load_pct"] for f in one["frames"] if f["T_ms"] == 1)
+    assert abs(by["4000"]["bus_load_pct"] - (one["bus_load_pct"] + 3 * ctl)) < 1e-6
+    text = "\n".join(report._rate_lines(bl._finite(dict(one, by_rate=by))))
+    assert "| 4000 Hz |" in text and "unbounded" in text
+    assert ("do not fit a physical CAN FD bus" in text) == (not by["2000"]["all_schedulable"])

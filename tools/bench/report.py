@@ -243,7 +243,29 @@ def section5(d: Path, out: Path) -> list[str]:
                 "conservative at the phase boundaries); WCRT by the revised analysis of Davis, Burns, Bril, "
                 "Lukkien 2007 (Tindell 1994 column for comparison); queuing jitter "
                 + (", ".join(f"{f['name']} {f['J_us']:g} us" for f in bl["frames"] if f["J_us"]) or "0 for every frame") + ".",
-                ""] + _secoc_lines(d)
+                ""] + _rate_lines(bl) + _secoc_lines(d)
+
+
+def _rate_lines(bl: dict) -> list[str]:
+    """The same analysis with the control frames at the other rates section 8 runs."""
+    by = bl.get("by_rate") or {}
+    if not by:
+        return []
+    L = ["| control rate | bus load | control cycle on the bus | all frames meet D = T | worst WCRT |", "|---|---|---|---|---|"]
+    for hz, r in sorted(by.items(), key=lambda kv: float(kv[0])):
+        w = {k: v for k, v in (r.get("wcrt_us") or {}).items() if v is not None}
+        worst = max(w.items(), key=lambda kv: kv[1]) if w else None
+        L.append(f"| {hz} Hz | {r['bus_load_pct']:.2f} % | {r['control_cycle_bus_time_us']:.1f} us | "
+                 f"{'yes' if r['all_schedulable'] else 'NO'} | "
+                 + (f"{worst[0]} {worst[1]:.1f} us" if worst else "unbounded (load > 100 %)"
+                    if r["bus_load_pct"] > 100 else "-") + " |")
+    over = [hz for hz, r in by.items() if not r["all_schedulable"]]
+    if over:
+        L += ["", f"At {', '.join(f'{h} Hz' for h in sorted(over, key=float))} the control frames do not fit a physical "
+              f"CAN FD bus at {bl['nominal_bps'] / 1e6:g}/{bl['data_bps'] / 1e6:g} Mbit/s (one control cycle needs "
+              f"{bl['control_cycle_bus_time_us']:.1f} us of it): udp multicast and vcan have no bit rate, so section "
+              "8's runs at those rates test the software, not a bus a robot could carry."]
+    return L + [""]
 
 
 def _secoc_lines(d: Path) -> list[str]:

@@ -90,6 +90,13 @@ def main(argv=None) -> int:
     def busload():
         from tools.bench import busload as bl
         res = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6)
+        # the control frames at 2 and 4 kHz (the rates section 8 runs): load, cycle time, WCRT <= T
+        res["by_rate"] = {}
+        for hz in (2000.0, 4000.0):
+            r = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6, rate_hz=hz)
+            res["by_rate"][f"{hz:g}"] = dict(bus_load_pct=r["bus_load_pct"], all_schedulable=r["all_schedulable"],
+                                             control_cycle_bus_time_us=r["control_cycle_bus_time_us"],
+                                             wcrt_us={f["name"]: f.get("R_us") for f in r["frames"]})
         _write(out, "busload.json", bl._finite(res))
         print(bl.markdown(res), end="")
     failed["busload"] = _step("5 bus load and WCRT (busload.py)", busload)
