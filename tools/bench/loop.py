@@ -287,6 +287,7 @@ def lockstep_result(info: dict) -> dict:
                 real_time_factor=cs.get("realtime_factor"), cycles=cs.get("cycles"),
                 cycles_per_s=cs.get("cycles_per_s"), final_mode=cs.get("final_mode"),
                 final_error_norm_m=cs.get("final_error_norm_m"), plant_wall_s=ps.get("wall_s"),
+                plant_cycle_cpu_us=ps.get("cycle_cpu_us"),
                 run_stack_wall_s=info.get("_wall_s"), exit_codes=info.get("exit_codes"),
                 command=info.get("_command"), run_dir=info.get("run_dir"),
                 source="controller summary line (controller_time_s / wall_s of its loop)")

@@ -178,6 +178,10 @@ def figures(d: Path) -> dict:
         if key == "1000" and lat and cyc:   # section 1's telemetry and cyclictest at 1 kHz
             l99, c99 = (lat.get("lateness") or {}).get("p99"), (cyc.get("lateness") or {}).get("p99")
         rows.append(ratio_row(f"d. controller wake-up lateness p99, {hz} (us)", l99, c99, "cyclictest p99", 1.25))
+    if ls and ls.get("plant_cycle_cpu_us"):
+        # the same node and per-cycle work (10 steps, forward, sampler, the same frames) without
+        # sleeping between events: what the real-time rows cost beyond it is the waking
+        rows.append(plant_cpu_row("lockstep", ls["plant_cycle_cpu_us"], benches.get("1000") or {}))
     if bus and pp:
         s2s = (bus.get("sync_to_last_sensor") or {}).get("median")
         rtt = (pp.get("rtt") or {}).get("median")

@@ -28,6 +28,7 @@
 #include "mic/app/options.hpp"
 #include "mic/app/status.hpp"
 #include "mic/bus/factory.hpp"
+#include "mic/rt/cpu_latency.hpp"
 #include "mic/scenario.hpp"
 #include "publisher.h"
 
@@ -68,18 +69,24 @@ int startup_error(const std::string& what) {
 struct RtState {
   bool fifo = false;
   bool mlocked = false;
+  bool idle_polling = false;  ///< cpu_dma_latency 0 held (real time only)
 };
 
 /// SCHED_FIFO for the calling (control) thread and mlockall, when permitted;
 /// one warning line on stderr naming what failed otherwise. Threads created
 /// before this call (telemetry, status) keep SCHED_OTHER.
-RtState setup_realtime(int priority) {
+RtState setup_realtime(int priority, mic::rt::CpuLatencyRequest* qos) {
   RtState r;
   std::string why;
+  if (qos != nullptr) {
+    const std::string note = qos->hold(0);
+    r.idle_polling = qos->held();
+    if (!r.idle_polling) why += note;
+  }
   if (::mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
     r.mlocked = true;
   } else {
-    why += std::string("mlockall: ") + std::strerror(errno);
+    why += std::string(why.empty() ? "" : "; ") + "mlockall: " + std::strerror(errno);
   }
   sched_param sp{};
   sp.sched_priority = priority;
@@ -188,7 +195,9 @@ int main(int argc, char** argv) {
     });
   }
 
-  const RtState rt = opt.rt ? setup_realtime(opt.priority) : RtState{};
+  // real time: idle CPUs poll while the task runs (mic/rt/cpu_latency.hpp: what cyclictest does)
+  mic::rt::CpuLatencyRequest qos;
+  const RtState rt = opt.rt ? setup_realtime(opt.priority, opt.lockstep ? nullptr : &qos) : RtState{};
 
   // ---- the periodic task (no heap, no exceptions from here) ---------------
   const auto n_releases = static_cast<std::uint64_t>(std::llround(duration_s * rate_hz));
@@ -258,6 +267,7 @@ int main(int argc, char** argv) {
   x.controller_s = t_reached;
   x.rt_active = rt.fifo;
   x.mlocked = rt.mlocked;
+  x.idle_polling = rt.idle_polling;
   x.telemetry_published = telemetry.published();
   x.telemetry_overflows = telemetry.overflows();
   x.scalar = kScalarName;

@@ -35,6 +35,7 @@
 
 #include "mic/bus/factory.hpp"
 #include "mic/plant/node.hpp"
+#include "mic/rt/cpu_latency.hpp"
 #include "mic_lcm_channels.h"
 #include "spsc_queue.h"
 
@@ -232,7 +233,7 @@ std::int64_t thread_cpu_ns() {
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
-std::string realtime_setup(int priority, int cpu) {
+std::string realtime_setup(int priority, int cpu, mic::rt::CpuLatencyRequest& qos) {
   std::string notes;
   auto add = [&](const std::string& s) { notes += (notes.empty() ? "" : ", ") + s; };
   if (cpu >= 0) {
@@ -255,6 +256,7 @@ std::string realtime_setup(int priority, int cpu) {
       std::fprintf(stderr, "mic_plant: warning: no SCHED_FIFO %d (%s; needs root or CAP_SYS_NICE)\n", priority,
                    std::strerror(e));
     }
+    add(qos.hold(0));
     volatile unsigned char stack[256 * 1024];  // pre-fault the stack the loop uses
     for (std::size_t i = 0; i < sizeof stack; i += 4096) stack[i] = 0;
   }
@@ -359,7 +361,8 @@ int main(int argc, char** argv) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  const std::string rt = o.lockstep ? std::string() : realtime_setup(o.rt_priority, o.cpu);
+  mic::rt::CpuLatencyRequest qos;  // held until exit
+  const std::string rt = o.lockstep ? std::string() : realtime_setup(o.rt_priority, o.cpu, qos);
   std::fprintf(stderr, "mic_plant: listening: model %s (scenario %s), %s, bus %s, duration %g s, telemetry %s\n",
                o.model.c_str(), scenario.c_str(), o.lockstep ? "lockstep" : "realtime", bus->name(), cfg.duration_s,
                o.telemetry ? "on" : "off");

@@ -35,6 +35,7 @@ struct SummaryExtra {
   double controller_s = 0.0;       ///< controller time reached
   bool rt_active = false;          ///< SCHED_FIFO in force
   bool mlocked = false;
+  bool idle_polling = false;       ///< cpu_dma_latency 0 held (mic/rt/cpu_latency.hpp)
   std::uint64_t telemetry_published = 0, telemetry_overflows = 0;
   const char* scalar = "double";    ///< the controller's scalar (double, float, fixed_q31_32)
   std::uint64_t fixed_saturations = 0;  ///< mic::Fixed operations clamped to the range (fixed only)
@@ -51,7 +52,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
   std::fprintf(out,
                "summary {\"end\": \"%s\", \"mode\": \"%s\", \"bus\": \"%s\", \"period_s\": %.9g, \"cycles\": %llu, "
                "\"controller_time_s\": %.6f, \"wall_s\": %.3f, \"cycles_per_s\": %.1f, \"realtime_factor\": %.3f, "
-               "\"sched_fifo\": %s, \"mlockall\": %s, "
+               "\"sched_fifo\": %s, \"mlockall\": %s, \"cpu_dma_latency_0\": %s, "
                "\"overruns\": %llu, \"skipped_releases\": %llu, \"sensor_timeouts\": %llu, \"stale_frames\": %llu, "
                "\"deadline_share_met\": %.6f, "
                "\"e2e\": {\"ok\": %llu, \"bad_crc\": %llu, \"repeated\": %llu, \"skipped\": %llu, \"wrong_length\": %llu, "
@@ -68,7 +69,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                x.end_reason, x.mode, x.bus, x.period_s, u(n.cycles), x.controller_s, x.wall_s,
                x.wall_s > 0 ? static_cast<double>(n.cycles) / x.wall_s : 0.0,
                x.wall_s > 0 ? x.controller_s / x.wall_s : 0.0, x.rt_active ? "true" : "false",
-               x.mlocked ? "true" : "false", u(n.overruns), u(n.skipped_releases), u(n.sensor_timeouts),
+               x.mlocked ? "true" : "false", x.idle_polling ? "true" : "false", u(n.overruns), u(n.skipped_releases), u(n.sensor_timeouts),
                u(n.stale_frames), met, u(c.e2e().total(E2EResult::kOk)), u(c.e2e().total(E2EResult::kBadCrc)),
                u(c.e2e().total(E2EResult::kRepeated)), u(c.e2e().total(E2EResult::kSkipped)),
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
