@@ -49,8 +49,10 @@ struct PublisherConfig {
   // LCM URL: default group/port of LCM with ttl=0 (never leaves the host).
   // "file:///path/x.lcmlog?mode=w" writes a log directly (tests).
   std::string lcm_url = mic_lcm::kDefaultUrl;   // lcm_types/channels.txt
-  // Sleep of the publishing thread when both queues are empty.
-  std::chrono::microseconds poll_period{500};
+  // Sleep of the publishing thread when both queues are empty: 2 ms holds 2 cycle records at
+  // 1 kHz (8 at 4 kHz) and wakes 500 times a second (500 us woke 2000: a cost on two host cores
+  // and in user-mode Linux's one vCPU, where each wake-up is a host context switch).
+  std::chrono::microseconds poll_period{2000};
   // Channel for node_health_t records (the plant uses MIC_HEALTH_PLANT).
   std::string health_channel = "MIC_HEALTH_CONTROLLER";
 };

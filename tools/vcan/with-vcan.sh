@@ -29,6 +29,12 @@ esac
 [ "$where" = host ] && exec "$@"
 
 export VCAN_TIMEOUT=${VCAN_TIMEOUT:-86400}
+# UML is a host process: hold the host's PM QoS request for zero idle exit latency while it runs
+# (firmware/bus/include/mic/rt/cpu_latency.hpp: what the nodes do on the host, and what cyclictest
+# does). The request lasts while fd 9 is open; a 32-bit 0 in binary.
+if [ -w /dev/cpu_dma_latency ] && exec 9>/dev/cpu_dma_latency 2>/dev/null; then
+  printf '\0\0\0\0' >&9 || echo "with-vcan: note: cpu_dma_latency request failed" >&2
+fi
 # tools/run_stack.py's plots (matplotlib) take minutes inside UML and seconds on the host: run the
 # stack with --no-plots in UML, then tools/plot_run.py here on the run folder it reports
 plots=0 py=

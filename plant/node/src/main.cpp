@@ -133,6 +133,11 @@ std::string custom_text(const mjModel* m, const char* name) {
   return id >= 0 ? std::string(m->text_data + m->text_adr[id]) : std::string("?");
 }
 
+/// The publishing thread's poll of empty queues: 2 ms holds 2 (4 kHz: 8) truth records of the
+/// queue's 2048 and wakes 500 times a second, where 300 us woke 3333 (a cost on two host cores, and
+/// in user-mode Linux's one vCPU, where each wake-up is a host context switch).
+constexpr auto kTelemetryPoll = std::chrono::milliseconds(2);
+
 /// Telemetry of the plant: lock-free queues filled by the node, drained by a SCHED_OTHER thread
 /// that publishes with liblcm.
 class Telemetry final : public mic::plant::TelemetrySink {
@@ -177,7 +182,7 @@ class Telemetry final : public mic::plant::TelemetrySink {
       if (!any) {
         // stop() comes after the node's last push: one more pass empties the queues
         if (stop_.load(std::memory_order_acquire)) last = true;
-        else std::this_thread::sleep_for(std::chrono::microseconds(300));
+        else std::this_thread::sleep_for(kTelemetryPoll);
       }
     }
   }
@@ -378,26 +383,31 @@ int main(int argc, char** argv) {
   mic::bus::Frame f;
   std::uint64_t frame_wakes = 0, deadline_wakes = 0;
   // event-driven (docs/cycle-contract.md): wait for the next frame until the node's next duty;
-  // the physics runs inside on_frame (a command's burst) and at those duties, never on a timer
+  // the physics runs inside on_frame (a command's burst) and at those duties, never on a timer.
+  // Between a SYNC's arrival and its answer the only clock read is the driver's receive time:
+  // the figures' clock reads come after the answer (each is a system call where the kernel has
+  // no vDSO: user-mode Linux, 100-200 us). sync_cpu: the thread's CPU from the end of the
+  // previous event's handling to the answer sent (the receive calls and the SYNC's handling).
+  std::int64_t cpu_mark = thread_cpu_ns();
   while (!g_stop.load(std::memory_order_relaxed) && !node->finished()) {
     const mic::bus::Status st = bus->receive(f, deadline);
-    const std::int64_t now = mic::bus::monotonic_ns();
     ++(st == mic::bus::Status::kOk ? frame_wakes : deadline_wakes);
     if (st == mic::bus::Status::kOk) {
       const std::uint64_t syncs = node->counters().syncs;
-      const std::int64_t c0 = thread_cpu_ns();
-      const std::int64_t rx = f.rx_time_ns != 0 ? f.rx_time_ns : now;
+      const std::int64_t rx = f.rx_time_ns != 0 ? f.rx_time_ns : mic::bus::monotonic_ns();
       node->on_frame(f, rx);
       if (node->counters().syncs != syncs) {
         const std::int64_t done = mic::bus::monotonic_ns();
+        const std::int64_t c1 = thread_cpu_ns();
         sync_to_sensors->add(done - rx);
-        sync_cpu->add(thread_cpu_ns() - c0);
-        if (cpu_first_sync < 0) cpu_first_sync = c0;
-        if (cpu_prev_sync >= 0) cycle_cpu->add(c0 - cpu_prev_sync);
-        cpu_prev_sync = c0;
+        sync_cpu->add(c1 - cpu_mark);
+        if (cpu_first_sync < 0) cpu_first_sync = cpu_mark;
+        if (cpu_prev_sync >= 0) cycle_cpu->add(c1 - cpu_prev_sync);
+        cpu_prev_sync = c1;
       }
     }
     deadline = node->tick(mic::bus::monotonic_ns());
+    cpu_mark = thread_cpu_ns();
   }
   const bool signalled = g_stop.load(std::memory_order_relaxed) && !node->finished();
   node->stop(mic::bus::monotonic_ns());
