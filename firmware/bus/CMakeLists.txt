@@ -35,7 +35,8 @@ add_executable(mic_bus_tests
   tests/test_factory.cpp
   tests/test_fault_driver.cpp
   tests/test_secoc.cpp
-  tests/test_udp_loopback.cpp)
+  tests/test_udp_loopback.cpp
+  tests/test_cpu_latency.cpp)
 target_link_libraries(mic_bus_tests PRIVATE mic_bus mic_alloc_counter mic_warnings GTest::gtest_main
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(mic_bus_tests PRIVATE
