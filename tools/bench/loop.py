@@ -208,7 +208,7 @@ def parse_pingpong(stdout: str) -> dict:
             raise LoopError(f"mic_bus_pingpong JSON: rtt_us has no {k!r} (keys: {', '.join(r)})")
     if not r["median"] <= r["p99"] <= r["max"]:
         raise LoopError(f"mic_bus_pingpong JSON: quantiles out of order: {r}")
-    return dict(transport=obj.get("transport"), lost=obj.get("lost"),
+    return dict(transport=obj.get("transport"), lost=obj.get("lost"), cpu_dma_latency_0=obj.get("cpu_dma_latency_0"),
                 rtt=dict(unit="us", median=r["median"], p99=r["p99"], p999=r.get("p999"), max=r["max"],
                          min=r.get("min"), count=obj.get("round_trips")))
 

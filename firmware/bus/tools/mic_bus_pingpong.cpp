@@ -6,6 +6,9 @@
 // ping sends SYNC (E2E-protected), waits for the echo, and prints the round
 // trip median / p99 / max in microseconds as JSON. The echo is a HB_PLANT-ID
 // frame carrying the same bytes (so neither side reads its own frames).
+// While it runs, ping holds the PM QoS request cpu_dma_latency = 0 (mic/rt/cpu_latency.hpp), as
+// both nodes do in real time: the baseline sees the same CPU idle states as the loop it is
+// compared with (the request is system-wide; "cpu_dma_latency_0" in the JSON says if it held).
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -14,6 +17,7 @@
 
 #include "mic/bus/codec.hpp"
 #include "mic/bus/factory.hpp"
+#include "mic/rt/cpu_latency.hpp"
 
 using namespace mic::bus;
 namespace db = mic::can::db;
@@ -47,6 +51,8 @@ int main(int argc, char** argv) {
     std::printf("{\"echoed\": %ld}\n", echoed);
     return 0;
   }
+  mic::rt::CpuLatencyRequest qos;
+  qos.hold(0);
   E2EProtector prot;
   std::vector<double> rtt_us;  // start-up allocation
   rtt_us.reserve(static_cast<std::size_t>(count));
@@ -72,7 +78,8 @@ int main(int argc, char** argv) {
   if (rtt_us.empty()) { std::fprintf(stderr, "mic_bus_pingpong: no echo (is pong running?)\n"); return 3; }
   std::sort(rtt_us.begin(), rtt_us.end());
   const auto q = [&](double p) { return rtt_us[std::min(rtt_us.size() - 1, static_cast<std::size_t>(p * static_cast<double>(rtt_us.size())))]; };
-  std::printf("{\"transport\": \"%s\", \"round_trips\": %zu, \"lost\": %ld, \"rtt_us\": {\"median\": %.1f, \"p99\": %.1f, \"p999\": %.1f, \"max\": %.1f, \"min\": %.1f}}\n",
-              d->name(), rtt_us.size(), lost, q(0.5), q(0.99), q(0.999), rtt_us.back(), rtt_us.front());
+  std::printf("{\"transport\": \"%s\", \"round_trips\": %zu, \"lost\": %ld, \"rtt_us\": {\"median\": %.1f, \"p99\": %.1f, \"p999\": %.1f, \"max\": %.1f, \"min\": %.1f}, \"cpu_dma_latency_0\": %s}\n",
+              d->name(), rtt_us.size(), lost, q(0.5), q(0.99), q(0.999), rtt_us.back(), rtt_us.front(),
+              qos.held() ? "true" : "false");
   return 0;
 }
