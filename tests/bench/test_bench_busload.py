@@ -245,12 +245,7 @@ def test_the_report_says_which_rates_the_physical_bus_cannot_carry():
     doubles it; above 100 % no WCRT exists and the report says the bus cannot carry that rate."""
     from tools.bench import report
     one = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6)
-    by = {}
-    for hz in (2000.0, 4000.0):
-        r = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6, rate_hz=hz)
-        by[f"{hz:g}"] = dict(bus_load_pct=r["bus_load_pct"], all_schedulable=r["all_schedulable"],
-                             control_cycle_bus_time_us=r["control_cycle_bus_time_us"],
-                             wcrt_us={f["name"]: f.get("R_us") for f in r["frames"]})
+    by = {f"{hz:g}": bl.rate_summary(bl.DEFAULT_DBC, 1e6, 5e6, hz) for hz in (2000.0, 4000.0)}
     ctl = sum(f["load_pct"] for f in one["frames"] if f["T_ms"] == 1)
     assert abs(by["4000"]["bus_load_pct"] - (one["bus_load_pct"] + 3 * ctl)) < 1e-6
     text = "\n".join(report._rate_lines(bl._finite(dict(one, by_rate=by))))

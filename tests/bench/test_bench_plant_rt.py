@@ -87,8 +87,9 @@ def test_every_rate_gets_figures_a_b_and_d(tmp_path):
         rates[f"{hz:g}"] = dict(rate_hz=hz, miss_share=0.001, cyclictest_late_share=0.0005, budget_us=0.6e6 / hz,
                                 holds=True, plant_cycle_cpu_us={"p50": 50.0, "p99": 80.0},
                                 controller_lateness_us={"p99": 30.0}, cyclictest={"p99": 20.0})
-    benches = {k: {"cpu_us": {"median": 45.0, "p99": 60.0}} for k in rates}
-    (tmp_path / "plant_rt.json").write_text(json.dumps({"rates": rates, "plant_bench_by_rate": benches}))
+    bench = {"cpu_us": {"median": 45.0, "p99": 60.0}}   # 1 kHz: plant_bench; the others: plant_bench_by_rate
+    (tmp_path / "plant_rt.json").write_text(json.dumps({"rates": rates, "plant_bench": bench,
+                                                        "plant_bench_by_rate": {"2000": bench, "4000": bench}}))
     rows = pr.figures(tmp_path)["rows"]
     for hz in ("1000 Hz", "2000 Hz", "4000 Hz"):
         mine = [r for r in rows if hz in r[0]]

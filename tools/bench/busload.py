@@ -305,6 +305,15 @@ def _attr(msg, name, default=None):
     return a.value if a is not None else default
 
 
+def rate_summary(dbc: Path, nominal_bps: float, data_bps: float, rate_hz: float) -> dict:
+    """analyse_dbc with the control frames at rate_hz, cut to what the report's rate table shows:
+    bus load, the control cycle's bus time, whether every frame meets D = T, the WCRT per frame."""
+    r = analyse_dbc(dbc, nominal_bps, data_bps, rate_hz=rate_hz)
+    return dict(bus_load_pct=r["bus_load_pct"], all_schedulable=r["all_schedulable"],
+                control_cycle_bus_time_us=r["control_cycle_bus_time_us"],
+                wcrt_us={f["name"]: f.get("R_us") for f in r["frames"]})
+
+
 def analyse_dbc(dbc: Path, nominal_bps: float = 1e6, data_bps: float = 5e6,
                 rate_hz: float | None = None, jitter_s: dict[str, float] | None = None) -> dict:
     import cantools

@@ -1,6 +1,5 @@
 """Section 8 of `make bench`: does real time hold with the native plant node? Figures a-h, each beside
-its baseline measured in the same `make bench` run (and the Python plant's figure from before the
-native node, quoted: it no longer exists to be measured).
+its baseline measured in the same `make bench` run.
 
 | figure | measured | baseline (same run) | target |
 |---|---|---|---|
@@ -25,7 +24,6 @@ from pathlib import Path
 from tools.bench import cyclictest as ct
 from tools.bench import loop
 
-PYTHON_PLANT_CPU_US = 750.0   # the Python node's CPU per 1 kHz cycle, measured before the native node
 DEADLINE_FRAC = 0.6           # mic_controller's default sensor deadline, a fraction of T
 
 
@@ -162,9 +160,9 @@ def figures(d: Path) -> dict:
     ls, ph, pr = load("lockstep.json"), load("physics.json"), load("plant_rt.json") or {}
     rows = []
     rates = pr.get("rates") or {}
-    benches = pr.get("plant_bench_by_rate") or {}
-    if pr.get("plant_bench") and "1000" not in benches:
-        benches = dict(benches, **{"1000": pr["plant_bench"]})
+    # the physics without the bus per rate: plant_bench at 1 kHz (with its instruction count), the
+    # other rates in plant_bench_by_rate
+    benches = {"1000": pr.get("plant_bench") or {}, **(pr.get("plant_bench_by_rate") or {})}
     for key, p in sorted(rates.items(), key=lambda kv: float(kv[0])):
         if not isinstance(p, dict) or p.get("rate_hz") is None:
             continue

@@ -91,12 +91,7 @@ def main(argv=None) -> int:
         from tools.bench import busload as bl
         res = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6)
         # the control frames at 2 and 4 kHz (the rates section 8 runs): load, cycle time, WCRT <= T
-        res["by_rate"] = {}
-        for hz in (2000.0, 4000.0):
-            r = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6, rate_hz=hz)
-            res["by_rate"][f"{hz:g}"] = dict(bus_load_pct=r["bus_load_pct"], all_schedulable=r["all_schedulable"],
-                                             control_cycle_bus_time_us=r["control_cycle_bus_time_us"],
-                                             wcrt_us={f["name"]: f.get("R_us") for f in r["frames"]})
+        res["by_rate"] = {f"{hz:g}": bl.rate_summary(bl.DEFAULT_DBC, 1e6, 5e6, hz) for hz in (2000.0, 4000.0)}
         _write(out, "busload.json", bl._finite(res))
         print(bl.markdown(res), end="")
     failed["busload"] = _step("5 bus load and WCRT (busload.py)", busload)
@@ -249,8 +244,8 @@ def main(argv=None) -> int:
         run1 = Path(res["rates"].get("1000", {}).get("run_dir") or res["rates"]["2000"]["run_dir"])
         res["plant_bench"] = pr.plant_bench(a.build_dir, run1)
         # the same physics without the bus at each loop's rate (figure a's baseline per rate)
-        res["plant_bench_by_rate"] = {"1000": res["plant_bench"], **{
-            f"{r:g}": pr.plant_bench(a.build_dir, run1, rate_hz=r, instructions=False) for r in (2000.0, 4000.0)}}
+        res["plant_bench_by_rate"] = {
+            f"{r:g}": pr.plant_bench(a.build_dir, run1, rate_hz=r, instructions=False) for r in (2000.0, 4000.0)}
         res["fig4"] = pr.fig4_agreement(out / "fig4_agreement", 20.0)
         _write(out, "plant_rt.json", res)
         for row in pr.figures(out)["rows"]:

@@ -447,7 +447,7 @@ int main(int argc, char** argv) {
       "\"own_frames_dropped\": %llu, \"watchdog_tripped\": %s, \"wall_watchdog_trips\": %llu, "
       "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
       "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
-      "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, \"idle_steps\": %llu, "
+      "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, "
       "\"steps\": {\"arrival\": %llu, \"burst\": %llu, \"late_sync\": %llu, \"idle\": %llu, \"rolled_back\": %llu}, "
       "\"rollbacks\": %llu, \"wakeups\": {\"frames\": %llu, \"deadlines\": %llu}, "
       "\"realtime_setup\": \"%s\", \"telemetry_published\": %llu, \"telemetry_dropped\": %llu, "
@@ -464,7 +464,7 @@ int main(int argc, char** argv) {
       static_cast<unsigned long long>(c.wall_watchdog_resumed), static_cast<unsigned long long>(c.sync_missing_episodes),
       static_cast<unsigned long long>(c.sensor_saturated_frames), static_cast<unsigned long long>(c.physics_errors),
       sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
-      o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(), static_cast<unsigned long long>(c.idle_steps),
+      o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(),
       static_cast<unsigned long long>(c.arrival_steps), static_cast<unsigned long long>(c.burst_steps),
       static_cast<unsigned long long>(c.late_sync_steps), static_cast<unsigned long long>(c.idle_steps),
       static_cast<unsigned long long>(c.rolled_back_steps), static_cast<unsigned long long>(c.rollbacks),

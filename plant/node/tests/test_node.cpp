@@ -203,6 +203,11 @@ struct Reference {
     mj_forward(m, d);
   }
   ~Reference() { mj_deleteData(d); }
+  /// Bit for bit: the node's qpos and qvel are the reference's.
+  void expect_same_state(const mjData* node) const {
+    for (int i = 0; i < m->nq; ++i) EXPECT_EQ(node->qpos[i], d->qpos[i]) << "qpos " << i;
+    for (int i = 0; i < m->nv; ++i) EXPECT_EQ(node->qvel[i], d->qvel[i]) << "qvel " << i;
+  }
   void hold(double force, int steps) {
     d->ctrl[fx] = force;
     m->opt.disableflags |= mjDSBL_SENSOR;
@@ -212,6 +217,13 @@ struct Reference {
 };
 
 constexpr std::int64_t kUs = 1000;
+
+/// SampleTime_s of a SENSOR_NAV frame, in wire units (1 us).
+std::uint32_t sample_time_us(const mic::bus::Frame& f) {
+  mic_sensor_nav_t v{};
+  mic_sensor_nav_unpack(&v, f.data.data(), f.len);
+  return v.sample_time_s;
+}
 
 TEST_F(Fixture, RealTimeACommandRunsFromItsArrivalToTheNextSyncInOneBurst) {
   // ZOH from the arrival: zero for 0.3 ms, 50 N from the first command, -20 N from the second
@@ -232,16 +244,12 @@ TEST_F(Fixture, RealTimeACommandRunsFromItsArrivalToTheNextSyncInOneBurst) {
   ref.hold(0.0, 3);
   ref.hold(50.0, 9);
   ref.hold(-20.0, 8);
-  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(d->qpos[i], ref.d->qpos[i]) << "qpos " << i;
-  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(d->qvel[i], ref.d->qvel[i]) << "qvel " << i;
+  ref.expect_same_state(d);
   const auto& c = n.counters();
   EXPECT_EQ(c.arrival_steps, 3u + 2u) << "held: zero to 0.3 ms, 50 N from 1 ms to 1.2 ms";
   EXPECT_EQ(c.burst_steps, 7u + 8u);
   EXPECT_EQ(c.idle_steps + c.late_sync_steps + c.rollbacks, 0u);
-  mic_sensor_nav_t v{};
-  const auto nav = bus.of(db::sensor_nav::kId);
-  mic_sensor_nav_unpack(&v, nav.back().data.data(), nav.back().len);
-  EXPECT_EQ(v.sample_time_s, 2000u) << "SYNC 2 samples at 2 T";
+  EXPECT_EQ(sample_time_us(bus.of(db::sensor_nav::kId).back()), 2000u) << "SYNC 2 samples at 2 T";
 }
 
 TEST_F(Fixture, RealTimeASecondCommandInOnePeriodUndoesTheBurstOfTheFirst) {
@@ -259,8 +267,7 @@ TEST_F(Fixture, RealTimeASecondCommandInOnePeriodUndoesTheBurstOfTheFirst) {
   ref.hold(0.0, 3);
   ref.hold(50.0, 3);
   ref.hold(-20.0, 4);
-  for (int i = 0; i < m->nq; ++i) EXPECT_EQ(d->qpos[i], ref.d->qpos[i]) << "qpos " << i;
-  for (int i = 0; i < m->nv; ++i) EXPECT_EQ(d->qvel[i], ref.d->qvel[i]) << "qvel " << i;
+  ref.expect_same_state(d);
   EXPECT_EQ(n.counters().rollbacks, 1u);
   EXPECT_EQ(n.counters().rolled_back_steps, 4u) << "0.6 ms .. 1 ms of the first burst undone";
   EXPECT_DOUBLE_EQ(sink.truth.back().base_force_applied_N[0], -20.0);
@@ -284,11 +291,8 @@ TEST_F(Fixture, RealTimeASyncIsAnsweredAtItsReleaseALaterReleaseStepsTheRemainde
   const auto nav = bus.of(db::sensor_nav::kId);
   ASSERT_EQ(nav.size(), 3u);
   const std::uint32_t want[] = {0u, 1000u, 4000u};
-  for (std::size_t i = 0; i < 3; ++i) {
-    mic_sensor_nav_t v{};
-    mic_sensor_nav_unpack(&v, nav[i].data.data(), nav[i].len);
-    EXPECT_EQ(v.sample_time_s, want[i]) << "SYNC " << i << " sampled at its release (us)";
-  }
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_EQ(sample_time_us(nav[i]), want[i]) << "SYNC " << i << " sampled at its release (us)";
 }
 
 TEST_F(Fixture, RealTimeAStalledControllerWakesTheNodeOnlyForItsDuties) {
