@@ -3,9 +3,11 @@
 The cantools C codec has the IDs, lengths and pack/unpack functions; this adds
 what it leaves out and the firmware needs: the E2E data ID and cycle time of
 every message, the sending node, and each signal's saturating range. It also
-checks the E2E layout every frame must have (DBC comment): E2eCrc at bit 0,
-16 bits, little endian; E2eCounter at bit 16, 8 bits. A DBC that breaks a rule
-stops the build with a message naming the frame.
+checks the layout every frame must have (DBC comment): E2eCrc at bit 0, 16 bits,
+little endian; E2eCounter at bit 16, 8 bits; one 32-bit freshness value (Cycle or
+Freshness), byte-aligned; SecOcMac, 64 bits, in the frame's last 8 bytes (the MAC
+covers every byte before it). A DBC that breaks a rule stops the build with a
+message naming the frame.
 
 usage: python gen_db_header.py mic.dbc out/mic_can_db.hpp
 """
@@ -44,7 +46,9 @@ def main(dbc_path: str, out_path: str) -> None:
         "  std::uint16_t cycle_time_ms;",
         "  Node sender;",
         "  const char* name;",
-        "  std::uint8_t mac_offset;   // byte offset of the SecOcMac field (8 bytes), 0: not secured",
+        "  std::uint8_t mac_offset;   // byte offset of the SecOcMac field (the last 8 bytes)",
+        "  std::uint8_t fresh_offset; // byte offset of the 32-bit freshness value (Cycle or Freshness, LE)",
+        "  bool fresh_counter;        // Freshness: +1 per transmission, written by E2EProtector (Cycle: by the node)",
         "};",
         "",
         "struct SignalRange { double min; double max; };",
@@ -74,12 +78,15 @@ def main(dbc_path: str, out_path: str) -> None:
             fail(f"{where}: GenMsgCycleTime missing")
         sender = "kController" if m.senders[0] == "CONTROLLER" else "kPlant"
         mac = sigs.get("SecOcMac")
-        mac_offset = 0
-        if mac is not None:
-            if mac.length != 64 or mac.start % 8 or mac.byte_order != "little_endian" or mac.is_signed \
-                    or mac.start // 8 + 8 > m.length:
-                fail(f"{where}: SecOcMac must be an unsigned, byte-aligned 64-bit little-endian signal inside the frame")
-            mac_offset = mac.start // 8
+        if mac is None or mac.length != 64 or mac.start % 8 or mac.byte_order != "little_endian" or mac.is_signed \
+                or mac.start // 8 + 8 != m.length:
+            fail(f"{where}: SecOcMac must be an unsigned 64-bit little-endian signal in the frame's last 8 bytes")
+        mac_offset = mac.start // 8
+        fresh = [sigs[n] for n in ("Cycle", "Freshness") if n in sigs]
+        if len(fresh) != 1 or fresh[0].length != 32 or fresh[0].start % 8 or fresh[0].is_signed \
+                or fresh[0].byte_order != "little_endian":
+            fail(f"{where}: exactly one freshness value, Cycle or Freshness, unsigned 32 bits, byte-aligned, little endian")
+        fresh_offset = fresh[0].start // 8
         ns = m.name.lower()
         if camel_to_snake_case(m.name) != ns:
             fail(f"{where}: message name must be upper snake case (cantools C name {camel_to_snake_case(m.name)})")
@@ -94,15 +101,15 @@ def main(dbc_path: str, out_path: str) -> None:
             lines.append(
                 f"inline constexpr SignalRange k{s.name}{{{cpp_double(s.minimum)}, {cpp_double(s.maximum)}}};")
         lines.append(f"}}  // namespace {ns}")
-        # X-macro of the data signals (E2E and SecOC fields left out): X(message, c_field, DbcName)
+        # X-macro of the data signals (E2E and SecOC fields, Freshness, left out): X(message, c_field, DbcName)
         # c_field is the member of cantools' struct mic_<message>_t, with
         # mic_<message>_<c_field>_encode()/_decode() for the scaling.
         xs = " ".join(f"X({ns}, {camel_to_snake_case(s.name)}, {s.name})"
-                      for s in m.signals if s.name not in ("E2eCrc", "E2eCounter", "SecOcMac"))
+                      for s in m.signals if s.name not in ("E2eCrc", "E2eCounter", "SecOcMac", "Freshness"))
         lines.append(f"#define MIC_CAN_SIGNALS_{m.name}(X) {xs}")
         lines.append("")
         table.append(f"    {{0x{m.frame_id:03X}u, {m.length}u, 0x{data_id:04X}u, {m.cycle_time}u, Node::{sender}, "
-                     f"\"{m.name}\", {mac_offset}u}},")
+                     f"\"{m.name}\", {mac_offset}u, {fresh_offset}u, {'true' if fresh[0].name == 'Freshness' else 'false'}}},")
     lines.append(f"inline constexpr std::size_t kMessageCount = {len(table)};")
     lines.append("inline constexpr MessageInfo kMessages[kMessageCount] = {")
     lines += table

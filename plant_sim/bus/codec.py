@@ -43,15 +43,18 @@ class Decoded:
 class Codec:
     """Frames of one DBC, one E2E protector (sender) and one monitor (receiver)."""
 
-    def __init__(self, database: Database | None = None, secoc_key: bytes | None = None):
-        """secoc_key: 16 bytes to sign SYNC / CMD_ACTUATORS and verify them on reception
-        (plant_sim/bus/secoc.py); None: frames carry a zero MAC and none is checked."""
+    def __init__(self, database: Database | None = None, secoc_key: bytes | None = None,
+                 node: str | None = None):
+        """secoc_key: 16 bytes to sign every frame and verify every received one
+        (plant_sim/bus/secoc.py); None: frames carry a zero MAC and none is checked.
+        node: the node this codec receives for (its own messages are NOT_RECEIVER); None: an
+        observer."""
         self.database = database or load_database()
         from .secoc import SecOc
         self.secoc = SecOc(self.database, secoc_key) if secoc_key is not None else None
         self.auth_failed = 0
         self.protector = E2EProtector(self.database)
-        self.monitor = E2EMonitor(self.database)
+        self.monitor = E2EMonitor(self.database, node)
         self._raw_ranges = {}
         for spec in self.database.specs:
             for s in spec.message.signals:
@@ -71,7 +74,8 @@ class Codec:
         raw = {}
         saturated = False
         for s in spec.message.signals:
-            if s.name in E2E_SIGNALS or s.name == "SecOcMac" or (s.name == "Saturated" and s.name not in values):
+            if s.name in E2E_SIGNALS or s.name == "SecOcMac" or (s.name == "Saturated" and s.name not in values) \
+                    or (s.name == "Freshness" and spec.fresh_counter):
                 continue
             if s.name not in values:
                 raise KeyError(f"{self.database.path}: {name} (0x{spec.frame_id:03X}): no value for signal {s.name}")
@@ -91,12 +95,15 @@ class Codec:
             raw["Saturated"] = 1 if saturated else 0
         raw["E2eCrc"] = 0
         raw["E2eCounter"] = 0
-        if any(s.name == "SecOcMac" for s in spec.message.signals):
-            raw["SecOcMac"] = 0          # E2E protects the frame with the MAC field 0 (secoc.py)
+        raw["SecOcMac"] = 0              # E2E protects the frame with the MAC field 0 (secoc.py)
+        if spec.fresh_counter:
+            raw["Freshness"] = 0         # written by the protector
         data = bytearray(self.database.db.encode_message(spec.frame_id, raw, scaling=False,
                                                          padding=False, strict=True))
         if counter is not None:
             self.protector.counters[spec.frame_id] = counter & 0xFF
+        if spec.fresh_counter and "Freshness" in values:   # an explicit freshness value (tests, rogues)
+            self.protector.freshness[spec.frame_id] = int(values["Freshness"]) & 0xFFFFFFFF
         data = self.protector.protect(spec.frame_id, data)
         return self.secoc.sign(spec.frame_id, data) if self.secoc else data
 
@@ -107,8 +114,9 @@ class Codec:
                            bitrate_switch=True, data=self.encode_payload(name, values, counter))
 
     # ---- receiver --------------------------------------------------------
-    def check(self, msg: can.Message) -> Decoded:
-        """E2E-check a received message and decode it when it passes (counts every outcome)."""
+    def check(self, msg: can.Message, fresh=None) -> Decoded:
+        """The receiver's checks (MAC, then E2EMonitor's, with the freshness rule `fresh`) and the
+        decoded values when the message passes (counts every outcome)."""
         data = bytes(msg.data)
         if self.secoc is not None and not msg.is_extended_id:
             stripped = self.secoc.verify_and_strip(msg.arbitration_id, data)
@@ -117,7 +125,7 @@ class Codec:
                 spec = self.database.by_id.get(msg.arbitration_id)
                 return Decoded(spec.name, msg.arbitration_id, E2EResult.AUTH_FAILED, None)
             data = stripped
-        result = self.monitor.check(msg.arbitration_id, data, msg.is_fd, msg.is_extended_id)
+        result = self.monitor.check(msg.arbitration_id, data, msg.is_fd, msg.is_extended_id, fresh)
         spec = None if msg.is_extended_id else self.database.by_id.get(msg.arbitration_id)
         name = spec.name if spec else f"0x{msg.arbitration_id:X}"
         if result != E2EResult.OK:

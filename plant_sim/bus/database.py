@@ -1,8 +1,9 @@
 """The message database: firmware/can/mic.dbc, loaded once with cantools.
 
 Everything about the bus (IDs, lengths, scaling, ranges, senders, E2E data
-IDs) comes from the DBC; this module only checks the E2E layout every frame
-must have and exposes it as MessageSpec records.
+IDs) comes from the DBC; this module only checks the layout every frame must
+have (E2E fields, one freshness value, SecOcMac last; as gen_db_header.py) and
+exposes it as MessageSpec records.
 """
 from __future__ import annotations
 
@@ -25,6 +26,9 @@ class MessageSpec:
     cycle_time_ms: int
     sender: str           # "CONTROLLER" or "PLANT"
     message: cantools.database.can.Message
+    fresh_offset: int = 4       # byte offset of the 32-bit freshness value (Cycle or Freshness)
+    fresh_counter: bool = False  # Freshness: +1 per transmission, written by the E2E protector
+    mac_offset: int = 0         # byte offset of SecOcMac (the frame's last 8 bytes)
 
 
 class DatabaseError(ValueError):
@@ -46,8 +50,17 @@ def _spec(path: Path, m) -> MessageSpec:
         raise DatabaseError(f"{where}: no E2EDataID attribute")
     if len(m.senders) != 1:
         raise DatabaseError(f"{where}: exactly one sender expected")
+    fresh = [sigs[n] for n in ("Cycle", "Freshness") if n in sigs]
+    if len(fresh) != 1 or fresh[0].length != 32 or fresh[0].start % 8 or fresh[0].is_signed \
+            or fresh[0].byte_order != "little_endian":
+        raise DatabaseError(f"{where}: exactly one freshness value, Cycle or Freshness, unsigned 32 bits, "
+                            "byte-aligned, little endian")
+    mac = sigs.get("SecOcMac")
+    if mac is None or mac.length != 64 or mac.start % 8 or mac.start // 8 + 8 != m.length:
+        raise DatabaseError(f"{where}: SecOcMac must be 64 bits in the frame's last 8 bytes")
     return MessageSpec(m.name, m.frame_id, m.length, int(attrs["E2EDataID"].value),
-                       int(m.cycle_time or 0), m.senders[0], m)
+                       int(m.cycle_time or 0), m.senders[0], m, fresh[0].start // 8,
+                       fresh[0].name == "Freshness", mac.start // 8)
 
 
 class Database:

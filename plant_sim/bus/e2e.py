@@ -1,9 +1,13 @@
-"""E2E protection of mic.dbc frames, AUTOSAR profile 5 (same rules as firmware/bus/e2e.hpp).
+"""E2E protection of mic.dbc frames, AUTOSAR profile 5, and the receiver's checks (the same
+rules and order as firmware/bus/include/mic/bus/e2e.hpp).
 
 Bytes 0-1 E2eCrc (little endian) = CRC-16/CCITT-FALSE over bytes 2..len-1
 followed by the 16-bit data ID, low byte first; byte 2 E2eCounter, +1 per
-transmission. The receiver accepts only counter delta 1; the first frame and
-the first after a skip resynchronise.
+transmission; a 32-bit freshness value (Cycle, written by the node, or Freshness,
++1 per transmission, written by the protector). The receiver checks: known ID,
+addressed to it, length, CRC, freshness (the node's rule; default: later than the
+last accepted value), counter (a repeat is rejected, a gap accepted and counted).
+A rejected frame changes nothing but the counts.
 """
 from __future__ import annotations
 
@@ -21,13 +25,13 @@ class E2EResult(enum.IntEnum):
     WRONG_LENGTH = 2
     BAD_CRC = 3
     REPEATED = 4
-    SKIPPED = 5
+    STALE = 5
+    NOT_RECEIVER = 6
     # Python side only: a datagram python-can could not unpack (firmware counts
     # these in DriverStats::rx_malformed).
-    MALFORMED = 6
-    # a secured frame (SYNC, CMD_ACTUATORS) whose SecOC MAC is wrong (secoc.py; firmware:
-    # DriverStats::rx_auth_failed)
-    AUTH_FAILED = 7
+    MALFORMED = 7
+    # a frame whose SecOC MAC is wrong (secoc.py; firmware: DriverStats::rx_auth_failed)
+    AUTH_FAILED = 8
 
 
 def crc16_ccitt_false(data: bytes, crc: int = 0xFFFF) -> int:
@@ -45,45 +49,70 @@ class E2EProtector:
     def __init__(self, database: Database):
         self.database = database
         self.counters = {s.frame_id: 0 for s in database.specs}
+        self.freshness = {s.frame_id: 0 for s in database.specs}
 
     def protect(self, frame_id: int, data: bytearray) -> bytearray:
-        """Write the next counter and the CRC into `data` (the DBC length) in place."""
+        """Write the next counter (and Freshness) and the CRC into `data` (the DBC length) in place."""
         spec = self.database.by_id[frame_id]
         if len(data) != spec.length:
             raise ValueError(f"frame 0x{frame_id:03X} ({spec.name}): {len(data)} bytes, DBC says {spec.length}")
         data[2] = self.counters[frame_id]
         self.counters[frame_id] = (self.counters[frame_id] + 1) & 0xFF
+        if spec.fresh_counter:
+            o = spec.fresh_offset
+            data[o:o + 4] = self.freshness[frame_id].to_bytes(4, "little")
+            self.freshness[frame_id] = (self.freshness[frame_id] + 1) & 0xFFFFFFFF
         data[0:2] = e2e_crc(data, spec.data_id).to_bytes(2, "little")
         return data
 
 
-class E2EMonitor:
-    """Checks and counts received frames: stats[(message name or None, E2EResult)]."""
+def freshness_value(spec, data: bytes) -> int:
+    return int.from_bytes(data[spec.fresh_offset:spec.fresh_offset + 4], "little")
 
-    def __init__(self, database: Database):
+
+def later(value: int, last: int | None) -> bool:
+    """The default freshness rule: later than the last accepted value (modulo 2**32, less than
+    2**31 ahead), or any value as the first of a sequence."""
+    return last is None or 0 < ((value - last) & 0xFFFFFFFF) < 0x80000000
+
+
+class E2EMonitor:
+    """Checks and counts received frames: stats[(message name or None, E2EResult)].
+
+    node: "CONTROLLER" or "PLANT" (messages it sends itself are NOT_RECEIVER); None: an observer.
+    """
+
+    def __init__(self, database: Database, node: str | None = None):
         self.database = database
-        self.last: dict[int, int] = {}
+        self.node = node
+        self.last: dict[int, tuple[int, int]] = {}   # frame ID -> (counter, freshness value)
+        self.gap: Counter = Counter()                # message name -> frames missing before accepted ones
         self.stats: Counter = Counter()
 
     def check(self, frame_id: int, data: bytes, is_fd: bool = True,
-              is_extended_id: bool = False) -> E2EResult:
+              is_extended_id: bool = False, fresh=None) -> E2EResult:
+        """fresh(spec, value, last) -> bool: the node's freshness rule (default: later())."""
         spec = None if is_extended_id else self.database.by_id.get(frame_id)
         if spec is None:
             return self._count(None, E2EResult.UNKNOWN_ID)
+        if self.node is not None and spec.sender == self.node:
+            return self._count(spec.name, E2EResult.NOT_RECEIVER)
         if len(data) != spec.length or not is_fd:
             return self._count(spec.name, E2EResult.WRONG_LENGTH)
         if int.from_bytes(data[0:2], "little") != e2e_crc(data, spec.data_id):
             return self._count(spec.name, E2EResult.BAD_CRC)
-        counter = data[2]
-        last = self.last.get(frame_id)
-        if last is None:
-            self.last[frame_id] = counter
-            return self._count(spec.name, E2EResult.OK)
-        delta = (counter - last) & 0xFF
-        if delta == 0:
-            return self._count(spec.name, E2EResult.REPEATED)
-        self.last[frame_id] = counter
-        return self._count(spec.name, E2EResult.OK if delta == 1 else E2EResult.SKIPPED)
+        counter, value = data[2], freshness_value(spec, data)
+        prev = self.last.get(frame_id)
+        last_value = prev[1] if prev else None
+        if not (fresh(spec, value, last_value) if fresh else later(value, last_value)):
+            return self._count(spec.name, E2EResult.STALE)
+        if prev is not None:
+            delta = (counter - prev[0]) & 0xFF
+            if delta == 0:
+                return self._count(spec.name, E2EResult.REPEATED)
+            self.gap[spec.name] += delta - 1
+        self.last[frame_id] = (counter, value)
+        return self._count(spec.name, E2EResult.OK)
 
     def count_malformed(self) -> None:
         self._count(None, E2EResult.MALFORMED)

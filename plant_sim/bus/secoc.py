@@ -1,6 +1,8 @@
 """SecOC on the Python side: the same MAC as firmware/bus/src/secoc.cpp (the first 8 bytes of
-AES-128-CMAC over data ID (2 bytes LE) | CAN ID (4 bytes LE) | the payload before the SecOcMac
-field), through the system's OpenSSL 3 libcrypto (``EVP_Q_mac``, ctypes): no extra package.
+AES-128-CMAC under the sender's direction key over data ID (2 bytes LE) | CAN ID (4 bytes LE) |
+the payload before the SecOcMac field, the frame's last 8 bytes), through the system's OpenSSL 3
+libcrypto (``EVP_Q_mac``, ctypes): no extra package. Direction keys: NIST SP 800-108r1 counter
+mode with AES-128-CMAC as PRF, K_sender = CMAC(K, [1]_32 | "MIC SecOC" | 0x00 | sender | [128]_32).
 
 Used by the Python tools that speak for a node (the stand-in controller, test rogues with or
 without the key) and by the tests that check the C++ MAC byte for byte.
@@ -85,23 +87,32 @@ def write_key_file(path: str | os.PathLike, key: bytes | None = None) -> Path:
     return p
 
 
+KDF_LABEL = b"MIC SecOC"
+
+
+def direction_key(key: bytes, sender: str) -> bytes:
+    """The key of the frames `sender` ("CONTROLLER" or "PLANT") signs (SP 800-108r1, counter mode)."""
+    return cmac_aes128(key, (1).to_bytes(4, "big") + KDF_LABEL + b"\0" + sender.encode() + (128).to_bytes(4, "big"))
+
+
 class SecOc:
-    """MAC of the secured frames of a database (plant_sim.bus.Database)."""
+    """MAC of every frame of a database (plant_sim.bus.Database), per direction."""
 
     def __init__(self, database, key: bytes):
         if len(key) != 16:
             raise SecOcError("the SecOC key has 16 bytes")
         self.key = key
+        keys = {n: direction_key(key, n) for n in ("CONTROLLER", "PLANT")}
         self.offsets = {}
         for spec in database.specs:
             sig = next((s for s in spec.message.signals if s.name == MAC_SIGNAL), None)
             if sig is not None:
-                self.offsets[spec.frame_id] = (sig.start // 8, spec.data_id, spec.length)
+                self.offsets[spec.frame_id] = (sig.start // 8, spec.data_id, spec.length, keys[spec.sender])
 
     def mac(self, frame_id: int, data: bytes) -> bytes:
-        off, data_id, _ = self.offsets[frame_id]
+        off, data_id, _, key = self.offsets[frame_id]
         head = data_id.to_bytes(2, "little") + frame_id.to_bytes(4, "little")
-        return cmac_aes128(self.key, head + bytes(data[:off]))[:MAC_BYTES]
+        return cmac_aes128(key, head + bytes(data[:off]))[:MAC_BYTES]
 
     def sign(self, frame_id: int, data: bytearray) -> bytearray:
         """Writes the MAC into a secured frame's field (E2E already applied); others unchanged."""
@@ -115,7 +126,7 @@ class SecOc:
         sender protected); None when it is wrong. Unsecured IDs: unchanged."""
         if frame_id not in self.offsets:
             return bytes(data)
-        off, _, length = self.offsets[frame_id]
+        off, _, length, _ = self.offsets[frame_id]
         if len(data) != length or not hmac.compare_digest(self.mac(frame_id, data), bytes(data[off:off + MAC_BYTES])):
             return None
         out = bytearray(data)

@@ -33,7 +33,7 @@ CASES = [
                         "ObjX_m": 3.1, "ObjY_m": 0.399999, "ObjTheta_rad": -3.14159265,
                         "ObjVx_m_per_s": -20.0, "ObjVy_m_per_s": 1e-7, "ObjOmega_rad_per_s": -0.25},
      "BaseX_m 10 m and ObjVx -20 m/s saturate at +-8.388607/-8.388608 (Saturated=1)"),
-    ("SENSOR_ARMS", 1, {"Cycle": 2, "SampleTime_s": 0.002,
+    ("SENSOR_ARMS", 1, {"Cycle": 2,
                         "Th11_rad": 2.7, "Th12_rad": -2.7, "Th21_rad": 1.0, "Th22_rad": 2.5, "Th31_rad": 0.0,
                         "DTh11_rad_per_s": 0.001, "DTh12_rad_per_s": -0.002, "DTh21_rad_per_s": 0.5,
                         "DTh22_rad_per_s": -1.5, "DTh31_rad_per_s": 0.0,
@@ -46,10 +46,10 @@ CASES = [
      "commands at the scenario's actuator limits"),
     ("HB_CONTROLLER", 9, {"State": 1, "SensorMissing": 0, "SensorStale": 1, "E2eError": 1, "Overrun": 0,
                           "CommandLimited": 1, "BusError": 0, "ConfigError": 0, "TelemetryDropped": 0,
-                          "E2eRejects": 3}, "RUN with stale/E2E/limited bits"),
+                          "E2eRejects": 3, "Freshness": 41}, "RUN with stale/E2E/limited bits, 42nd heartbeat"),
     ("HB_PLANT", 200, {"State": 3, "CommandTimeout": 1, "E2eError": 0, "BusError": 0, "SensorSaturated": 0,
-                       "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 1, "E2eRejects": 65535},
-     "SAFE after a command timeout"),
+                       "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 1, "E2eRejects": 65535,
+                       "Freshness": 4294967295}, "SAFE after a command timeout, Freshness at its 32-bit maximum"),
 ]
 
 

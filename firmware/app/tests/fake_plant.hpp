@@ -134,7 +134,7 @@ class FakePlant final : public mic::bus::Driver {
   mic::bus::Frame arms(std::uint32_t cycle, double t) noexcept {
     mic_sensor_arms_t m{};
     m.cycle = cycle;
-    m.sample_time_s = mic_sensor_arms_sample_time_s_encode(t);
+    (void)t;  // the sample time travels in SENSOR_NAV only
     const auto& s = state_;
     m.th11_rad = mic_sensor_arms_th11_rad_encode(s.joint_angle[0]);
     m.th12_rad = mic_sensor_arms_th12_rad_encode(s.joint_angle[1]);

@@ -166,10 +166,11 @@ TEST(Cycle, StaleFramesAreCountedAndNotUsed) {
   EXPECT_EQ(r.rec.status.mode, controller_status_t::MODE_RUN);
   EXPECT_EQ(r.rec.status.mode_reason, controller_status_t::REASON_RECOVERED);
   EXPECT_EQ(r.cycle->counters().sensor_timeouts, 2u);
-  EXPECT_EQ(r.cycle->e2e().total_rejected(), 0u) << "stale frames pass E2E: they are a freshness failure";
+  EXPECT_EQ(r.cycle->e2e().total(mic::bus::E2EResult::kStale), 4u);
+  EXPECT_EQ(r.cycle->e2e().total_rejected(), 4u) << "stale frames fail the freshness check only";
 }
 
-TEST(Cycle, BadCrcIsRejectedCountedAndTheNextFrameOfThatMessageResynchronises) {
+TEST(Cycle, BadCrcIsRejectedCountedAndTheNextFrameOfThatMessageIsAcceptedWithTheGapCounted) {
   Rig r;
   r.plant->script = [](std::uint32_t k) { return k == 3 ? Answer::kBadCrcNav : Answer::kFresh; };
   for (int i = 0; i < 3; ++i) r.step();
@@ -178,15 +179,16 @@ TEST(Cycle, BadCrcIsRejectedCountedAndTheNextFrameOfThatMessageResynchronises) {
   EXPECT_EQ(r.rec.timing.sensor_frames_received, 1);
   EXPECT_EQ(r.rec.status.mode, controller_status_t::MODE_HOLD);
   EXPECT_EQ(r.rec.status.mode_reason, controller_status_t::REASON_E2E);
-  r.step();  // k = 4: NAV counter jumped by 2 -> rejected as skipped, resynchronised
-  EXPECT_EQ(r.rec.timing.e2e_counter_skipped_total, 1);
-  EXPECT_EQ(r.rec.status.mode, controller_status_t::MODE_HOLD);
-  r.step();  // k = 5: in sequence again
+  r.step();  // k = 4: NAV counter jumped by 2 -> accepted, the gap of one counted: one lost frame costs one cycle
+  EXPECT_EQ(r.rec.timing.e2e_counter_gap_total, 1);
+  EXPECT_EQ(r.rec.timing.sensor_frames_received, 2);
+  EXPECT_EQ(r.rec.status.mode, controller_status_t::MODE_RUN);
+  r.step();
   EXPECT_EQ(r.rec.status.mode, controller_status_t::MODE_RUN);
   EXPECT_EQ(r.rec.timing.e2e_crc_errors_total, 1);
-  EXPECT_EQ(r.rec.timing.e2e_counter_skipped_total, 1);
+  EXPECT_EQ(r.rec.timing.e2e_counter_gap_total, 1);
   EXPECT_EQ(r.rec.timing.e2e_counter_repeated_total, 0);
-  EXPECT_EQ(r.cycle->e2e().total_rejected(), 2u);
+  EXPECT_EQ(r.cycle->e2e().total_rejected(), 1u);
 }
 
 TEST(Cycle, HeartbeatEvery100CyclesWithLatchedFaultBitsAndPeerLoss) {

@@ -18,13 +18,25 @@ namespace db = mic::can::db;
 
 struct SecOc::Impl {
   EVP_MAC* mac = nullptr;
-  EVP_MAC_CTX* ctx = nullptr;
+  EVP_MAC_CTX* ctx[2] = {nullptr, nullptr};  ///< index = db::Node of the sender: its direction key
   bool keyed = false;
   ~Impl() {
-    EVP_MAC_CTX_free(ctx);
+    EVP_MAC_CTX_free(ctx[0]);
+    EVP_MAC_CTX_free(ctx[1]);
     EVP_MAC_free(mac);
   }
 };
+
+namespace {
+
+bool init_cmac(EVP_MAC_CTX* ctx, const std::uint8_t* key) {
+  char cipher[] = "AES-128-CBC";
+  const OSSL_PARAM params[] = {OSSL_PARAM_construct_utf8_string(OSSL_MAC_PARAM_CIPHER, cipher, 0),
+                               OSSL_PARAM_construct_end()};
+  return EVP_MAC_init(ctx, key, 16, params) == 1;
+}
+
+}  // namespace
 
 SecOc::SecOc() : impl_(std::make_unique<Impl>()) {}
 SecOc::~SecOc() = default;
@@ -36,15 +48,37 @@ int SecOc::mac_offset(std::uint32_t id) noexcept {
   return off > 0 ? off : -1;
 }
 
+const char* SecOc::direction_label(db::Node sender) noexcept {
+  return sender == db::Node::kController ? "CONTROLLER" : "PLANT";
+}
+
 std::string SecOc::set_key(const std::array<std::uint8_t, 16>& key) {
   if (!impl_->mac) impl_->mac = EVP_MAC_fetch(nullptr, "CMAC", nullptr);
   if (!impl_->mac) return "OpenSSL has no CMAC (EVP_MAC_fetch failed)";
-  if (!impl_->ctx) impl_->ctx = EVP_MAC_CTX_new(impl_->mac);
-  if (!impl_->ctx) return "EVP_MAC_CTX_new failed";
-  char cipher[] = "AES-128-CBC";
-  const OSSL_PARAM params[] = {OSSL_PARAM_construct_utf8_string(OSSL_MAC_PARAM_CIPHER, cipher, 0),
-                               OSSL_PARAM_construct_end()};
-  if (EVP_MAC_init(impl_->ctx, key.data(), key.size(), params) != 1) return "EVP_MAC_init (AES-128 CMAC) failed";
+  for (auto*& c : impl_->ctx) {
+    if (!c) c = EVP_MAC_CTX_new(impl_->mac);
+    if (!c) return "EVP_MAC_CTX_new failed";
+  }
+  // The direction keys: NIST SP 800-108r1 KDF in counter mode, PRF = AES-128-CMAC under the
+  // key file's key, one 128-bit block: [1]_32 || "MIC SecOC" || 0x00 || sender || [128]_32.
+  for (int n = 0; n < 2; ++n) {
+    const char* sender = direction_label(static_cast<db::Node>(n));
+    std::uint8_t in[64];
+    std::size_t len = 0;
+    const std::uint8_t one[4] = {0, 0, 0, 1}, bits[4] = {0, 0, 0, 128};
+    std::memcpy(in + len, one, 4), len += 4;
+    std::memcpy(in + len, kKdfLabel, std::strlen(kKdfLabel)), len += std::strlen(kKdfLabel);
+    in[len++] = 0;
+    std::memcpy(in + len, sender, std::strlen(sender)), len += std::strlen(sender);
+    std::memcpy(in + len, bits, 4), len += 4;
+    std::uint8_t derived[16];
+    std::size_t out = 0;
+    const bool ok = init_cmac(impl_->ctx[n], key.data()) && EVP_MAC_update(impl_->ctx[n], in, len) == 1 &&
+                    EVP_MAC_final(impl_->ctx[n], derived, &out, sizeof derived) == 1 && out == sizeof derived &&
+                    init_cmac(impl_->ctx[n], derived);
+    OPENSSL_cleanse(derived, sizeof derived);
+    if (!ok) return "EVP_MAC_init (AES-128 CMAC) failed";
+  }
   impl_->keyed = true;
   return "";
 }
@@ -92,7 +126,9 @@ std::string SecOc::load_key_file(const std::string& path) {
 bool SecOc::mac(const Frame& f, int offset, std::uint8_t* out) noexcept {
   if (!impl_->keyed) return false;
   const int i = db::message_index(f.id);
-  const std::uint16_t data_id = db::kMessages[static_cast<std::size_t>(i)].data_id;
+  const auto& m = db::kMessages[static_cast<std::size_t>(i)];
+  const std::uint16_t data_id = m.data_id;
+  EVP_MAC_CTX* ctx = impl_->ctx[static_cast<int>(m.sender)];
   const std::uint8_t head[6] = {static_cast<std::uint8_t>(data_id & 0xffu), static_cast<std::uint8_t>(data_id >> 8),
                                 static_cast<std::uint8_t>(f.id & 0xffu), static_cast<std::uint8_t>((f.id >> 8) & 0xffu),
                                 static_cast<std::uint8_t>((f.id >> 16) & 0xffu),
@@ -100,9 +136,9 @@ bool SecOc::mac(const Frame& f, int offset, std::uint8_t* out) noexcept {
   std::uint8_t full[16];
   std::size_t len = 0;
   // a NULL key re-initialises the context with the key set at start-up (no allocation)
-  if (EVP_MAC_init(impl_->ctx, nullptr, 0, nullptr) != 1 || EVP_MAC_update(impl_->ctx, head, sizeof head) != 1 ||
-      EVP_MAC_update(impl_->ctx, f.data.data(), static_cast<std::size_t>(offset)) != 1 ||
-      EVP_MAC_final(impl_->ctx, full, &len, sizeof full) != 1 || len != sizeof full)
+  if (EVP_MAC_init(ctx, nullptr, 0, nullptr) != 1 || EVP_MAC_update(ctx, head, sizeof head) != 1 ||
+      EVP_MAC_update(ctx, f.data.data(), static_cast<std::size_t>(offset)) != 1 ||
+      EVP_MAC_final(ctx, full, &len, sizeof full) != 1 || len != sizeof full)
     return false;
   std::memcpy(out, full, kSecOcMacBytes);
   return true;

@@ -61,7 +61,9 @@ void set_saturated(M&, bool, long) {}
     set_saturated(m, sat, 0);                                                               \
     Frame f;                                                                                \
     E2EProtector p;                                                                         \
-    p.set_next_counter(static_cast<std::size_t>(can::db::message_index(can::db::msg::kId)), counter); \
+    const auto i = static_cast<std::size_t>(can::db::message_index(can::db::msg::kId));          \
+    p.set_next_counter(i, counter);                                                         \
+    if (v.contains("Freshness")) p.set_next_freshness(i, v.at("Freshness").get<std::uint32_t>()); \
     EXPECT_TRUE(pack_frame(f, can::db::msg::kId, m, mic_##msg##_pack, p));                  \
     return hex(f);                                                                          \
   }                                                                                         \
@@ -106,6 +108,13 @@ TEST(Golden, FrozenBytesPassE2EAndDecodeToTheFrozenValues) {
     E2EMonitor mon;
     EXPECT_EQ(mon.check(f), E2EResult::kOk) << name;
     const json& d = fr.at("decoded");
+    const auto i = static_cast<std::size_t>(can::db::message_index(f.id));
+    if (d.contains("Freshness")) {
+      EXPECT_EQ(freshness_value(f, i), d.at("Freshness").get<std::uint32_t>()) << name;
+    }
+    if (d.contains("Cycle")) {
+      EXPECT_EQ(freshness_value(f, i), d.at("Cycle").get<std::uint32_t>()) << name;
+    }
     if (name == "SYNC") decode_sync(f, d, name);
     else if (name == "CMD_ACTUATORS") decode_cmd_actuators(f, d, name);
     else if (name == "SENSOR_NAV") decode_sensor_nav(f, d, name);

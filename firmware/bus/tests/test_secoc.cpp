@@ -1,7 +1,9 @@
 // SecOc / SecOcDriver (secoc.hpp). Properties:
 // - the MAC is AES-128-CMAC (RFC 4493 test vector through the same OpenSSL call path);
-// - a frame signed with the key verifies; any change of any covered byte, of the CAN ID, of
-//   the length, or another key makes it fail; unsecured IDs are passed through unchanged;
+// - every frame of the DBC is secured, its MAC in its last 8 bytes;
+// - the MAC is computed under the sender's direction key (SP 800-108r1 counter-mode KDF, CMAC);
+// - a frame signed with the key verifies; any change of any byte, of the CAN ID, of the
+//   length, another key or the other direction's key makes it fail;
 // - the decorator returns verified frames with the MAC field zeroed (what E2E protected) and
 //   counts and drops every frame that fails;
 // - the key file must be a regular 0600 file of 32 hex digits; errors name the file, never
@@ -22,6 +24,7 @@
 #include <deque>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "mic/bus/e2e.hpp"
 #include "mic/bus/factory.hpp"
@@ -40,7 +43,7 @@ Frame cmd_frame(std::uint32_t cycle) {
   f.id = db::cmd_actuators::kId;
   f.len = db::cmd_actuators::kLength;
   f.flags = kFlagFd | kFlagBrs;
-  for (std::size_t i = 3; i < 32; ++i) f.data[i] = static_cast<std::uint8_t>(i * 7 + cycle);
+  for (std::size_t i = 3; i < 40; ++i) f.data[i] = static_cast<std::uint8_t>(i * 7 + cycle);
   f.data[4] = static_cast<std::uint8_t>(cycle);
   return f;
 }
@@ -51,51 +54,74 @@ std::unique_ptr<SecOc> keyed(const std::array<std::uint8_t, 16>& k = kKey) {
   return s;
 }
 
-TEST(SecOc, DbcSecuresSyncAndCommandOnly) {
-  EXPECT_EQ(SecOc::mac_offset(db::sync::kId), 12);
-  EXPECT_EQ(SecOc::mac_offset(db::cmd_actuators::kId), 32);
-  EXPECT_EQ(SecOc::mac_offset(db::sensor_nav::kId), -1);
-  EXPECT_EQ(SecOc::mac_offset(db::hb_plant::kId), -1);
+TEST(SecOc, DbcSecuresEveryFrameInItsLast8Bytes) {
+  for (const auto& m : db::kMessages) EXPECT_EQ(SecOc::mac_offset(m.id), m.length - 8) << m.name;
   EXPECT_EQ(SecOc::mac_offset(0x7ff), -1);
 }
 
-TEST(SecOc, CmacIsRfc4493) {
+/// AES-128-CMAC through OpenSSL's one-shot call (independent of SecOc's context handling).
+std::array<std::uint8_t, 16> cmac(const std::uint8_t* key, const std::uint8_t* msg, std::size_t n) {
+  std::array<std::uint8_t, 16> out{};
+  std::size_t len = 0;
+  EXPECT_NE(EVP_Q_mac(nullptr, "CMAC", nullptr, "AES-128-CBC", nullptr, key, 16, msg, n, out.data(), out.size(), &len),
+            nullptr);
+  EXPECT_EQ(len, 16u);
+  return out;
+}
+
+/// The direction key of `sender` by NIST SP 800-108r1, counter mode, written out from the standard.
+std::array<std::uint8_t, 16> direction_key(const char* sender) {
+  std::vector<std::uint8_t> in = {0, 0, 0, 1};
+  for (const char* c = "MIC SecOC"; *c; ++c) in.push_back(static_cast<std::uint8_t>(*c));
+  in.push_back(0);
+  for (const char* c = sender; *c; ++c) in.push_back(static_cast<std::uint8_t>(*c));
+  for (int b : {0, 0, 0, 128}) in.push_back(static_cast<std::uint8_t>(b));
+  return cmac(kKey.data(), in.data(), in.size());
+}
+
+/// The MAC of a frame under `key`: CMAC over data ID | CAN ID | the bytes before the field.
+std::array<std::uint8_t, 16> frame_mac(const Frame& f, std::uint16_t data_id, const std::array<std::uint8_t, 16>& key) {
+  std::vector<std::uint8_t> buf = {static_cast<std::uint8_t>(data_id & 0xff), static_cast<std::uint8_t>(data_id >> 8),
+                                   static_cast<std::uint8_t>(f.id & 0xff), static_cast<std::uint8_t>(f.id >> 8), 0, 0};
+  buf.insert(buf.end(), f.data.begin(), f.data.begin() + (f.len - 8));
+  return cmac(key.data(), buf.data(), buf.size());
+}
+
+TEST(SecOc, CmacIsRfc4493AndTheMacIsUnderTheSendersDirectionKey) {
   // RFC 4493 example 2 (16-byte message): 070a16b4 6b4d4144 f79bdd9d d04a287c
   const std::uint8_t msg[16] = {0x6b, 0xc1, 0xbe, 0xe2, 0x2e, 0x40, 0x9f, 0x96,
                                 0xe9, 0x3d, 0x7e, 0x11, 0x73, 0x93, 0x17, 0x2a};
   const std::uint8_t want[16] = {0x07, 0x0a, 0x16, 0xb4, 0x6b, 0x4d, 0x41, 0x44,
                                  0xf7, 0x9b, 0xdd, 0x9d, 0xd0, 0x4a, 0x28, 0x7c};
-  unsigned char out[16];
-  std::size_t n = 0;
-  ASSERT_NE(EVP_Q_mac(nullptr, "CMAC", nullptr, "AES-128-CBC", nullptr, kKey.data(), kKey.size(), msg, sizeof msg,
-                      out, sizeof out, &n),
-            nullptr);
-  ASSERT_EQ(n, 16u);
-  EXPECT_EQ(0, std::memcmp(out, want, 16));
-  // the class's MAC is that function over data ID | CAN ID | payload before the field
-  Frame f = cmd_frame(5);
+  EXPECT_EQ(0, std::memcmp(cmac(kKey.data(), msg, sizeof msg).data(), want, 16));
   auto s = keyed();
-  ASSERT_TRUE(s->sign(f));
-  std::uint8_t buf[6 + 32];
-  const std::uint16_t did = db::cmd_actuators::kDataId;
-  buf[0] = static_cast<std::uint8_t>(did & 0xff);
-  buf[1] = static_cast<std::uint8_t>(did >> 8);
-  buf[2] = static_cast<std::uint8_t>(f.id & 0xff);
-  buf[3] = static_cast<std::uint8_t>(f.id >> 8);
-  buf[4] = buf[5] = 0;
-  std::memcpy(buf + 6, f.data.data(), 32);
-  ASSERT_NE(EVP_Q_mac(nullptr, "CMAC", nullptr, "AES-128-CBC", nullptr, kKey.data(), kKey.size(), buf, sizeof buf,
-                      out, sizeof out, &n),
-            nullptr);
-  EXPECT_EQ(0, std::memcmp(out, f.data.data() + 32, kSecOcMacBytes));
+  Frame c = cmd_frame(5);  // sent by the controller
+  ASSERT_TRUE(s->sign(c));
+  EXPECT_EQ(0, std::memcmp(frame_mac(c, db::cmd_actuators::kDataId, direction_key("CONTROLLER")).data(),
+                           c.data.data() + 40, kSecOcMacBytes));
+  Frame nav;  // sent by the plant
+  nav.id = db::sensor_nav::kId;
+  nav.len = db::sensor_nav::kLength;
+  nav.flags = kFlagFd | kFlagBrs;
+  for (std::size_t i = 0; i < 56; ++i) nav.data[i] = static_cast<std::uint8_t>(3 * i + 1);
+  ASSERT_TRUE(s->sign(nav));
+  EXPECT_EQ(0, std::memcmp(frame_mac(nav, db::sensor_nav::kDataId, direction_key("PLANT")).data(),
+                           nav.data.data() + 56, kSecOcMacBytes));
+  // a MAC made under the other direction's key does not verify
+  Frame swapped = c;
+  std::memcpy(swapped.data.data() + 40, frame_mac(c, db::cmd_actuators::kDataId, direction_key("PLANT")).data(), 8);
+  EXPECT_FALSE(s->verify(swapped));
+  // nor one under the key file's key itself
+  std::memcpy(swapped.data.data() + 40, frame_mac(c, db::cmd_actuators::kDataId, kKey).data(), 8);
+  EXPECT_FALSE(s->verify(swapped));
 }
 
-TEST(SecOc, EveryCoveredByteIdAndKeyMatter) {
+TEST(SecOc, EveryByteIdAndKeyMatter) {
   auto s = keyed();
   Frame f = cmd_frame(9);
   ASSERT_TRUE(s->sign(f));
   ASSERT_TRUE(s->verify(f));
-  for (std::size_t i = 0; i < 40; ++i) {  // payload and MAC bytes
+  for (std::size_t i = 0; i < f.len; ++i) {  // payload, padding and MAC bytes: all covered
     for (int bit = 0; bit < 8; bit += 3) {
       Frame g = f;
       g.data[i] = static_cast<std::uint8_t>(g.data[i] ^ (1u << bit));
@@ -112,10 +138,6 @@ TEST(SecOc, EveryCoveredByteIdAndKeyMatter) {
   std::array<std::uint8_t, 16> k2 = kKey;
   k2[15] ^= 1;
   EXPECT_FALSE(keyed(k2)->verify(f));
-  // padding after the MAC (bytes 40..47) is not covered: it carries nothing
-  Frame pad = f;
-  pad.data[45] ^= 0xff;
-  EXPECT_TRUE(s->verify(pad));
 }
 
 class Script final : public Driver {
@@ -148,18 +170,17 @@ TEST(SecOcDriver, SignsOnSendVerifiesZeroesAndCountsOnReceive) {
   SecOcDriver tx(std::move(tx_inner), keyed());
   E2EProtector prot;
   Frame c = cmd_frame(3);
-  std::memset(c.data.data() + 32, 0, 8);
+  std::memset(c.data.data() + 40, 0, 8);
   prot.protect(c);
   const Frame protected_frame = c;
   ASSERT_EQ(tx.send(c), Status::kOk);
   Frame hb;
-  hb.id = db::hb_controller::kId;
-  hb.len = db::hb_controller::kLength;
-  hb.flags = kFlagFd;
+  ASSERT_TRUE(E2EProtector::prepare(hb, db::hb_controller::kId));
+  prot.protect(hb);
   ASSERT_EQ(tx.send(hb), Status::kOk);
   ASSERT_EQ(tx_wire->sent.size(), 2u);
-  EXPECT_NE(0, std::memcmp(tx_wire->sent[0].data.data() + 32, protected_frame.data.data() + 32, 8));
-  EXPECT_EQ(0, std::memcmp(tx_wire->sent[1].data.data(), hb.data.data(), hb.len));  // unsecured: unchanged
+  EXPECT_NE(0, std::memcmp(tx_wire->sent[0].data.data() + 40, protected_frame.data.data() + 40, 8));
+  EXPECT_NE(0, std::memcmp(tx_wire->sent[1].data.data() + 12, hb.data.data() + 12, 8));  // heartbeats too
 
   // receiver: the signed frame, a forged copy, a truncated copy, the heartbeat
   auto rx_inner = std::make_unique<Script>();
@@ -167,7 +188,9 @@ TEST(SecOcDriver, SignsOnSendVerifiesZeroesAndCountsOnReceive) {
   forged.data[10] ^= 0x40;
   Frame truncated = tx_wire->sent[0];
   truncated.len = 32;
-  rx_inner->in = {forged, tx_wire->sent[0], truncated, tx_wire->sent[1]};
+  Frame unknown = tx_wire->sent[1];
+  unknown.id = 0x123;  // not in the DBC: passed up, for the E2E check to reject
+  rx_inner->in = {forged, tx_wire->sent[0], truncated, tx_wire->sent[1], unknown};
   SecOcDriver rx(std::move(rx_inner), keyed());
   Frame got;
   ASSERT_EQ(rx.receive(got, kPoll), Status::kOk);  // the forged one is skipped
@@ -177,9 +200,13 @@ TEST(SecOcDriver, SignsOnSendVerifiesZeroesAndCountsOnReceive) {
   EXPECT_EQ(mon.check(got), E2EResult::kOk);  // E2E sees what the sender protected
   ASSERT_EQ(rx.receive(got, kPoll), Status::kOk);  // truncated skipped, the heartbeat passes
   EXPECT_EQ(got.id, db::hb_controller::kId);
+  EXPECT_EQ(0, std::memcmp(got.data.data(), hb.data.data(), hb.len));
+  ASSERT_EQ(rx.receive(got, kPoll), Status::kOk);
+  EXPECT_EQ(got.id, 0x123u);
+  EXPECT_EQ(mon.check(got), E2EResult::kUnknownId);
   EXPECT_EQ(rx.receive(got, kPoll), Status::kTimeout);
   EXPECT_EQ(rx.stats().rx_auth_failed, 2u);
-  EXPECT_EQ(rx.stats().rx_frames, 2u);
+  EXPECT_EQ(rx.stats().rx_frames, 3u);
 }
 
 std::string write_key(const std::string& text, mode_t mode) {

@@ -275,7 +275,8 @@ const char* kind_name(mic::bus::E2EResult r) {
     case mic::bus::E2EResult::kWrongLength: return "WRONG_LENGTH";
     case mic::bus::E2EResult::kBadCrc: return "BAD_CRC";
     case mic::bus::E2EResult::kRepeated: return "REPEATED";
-    case mic::bus::E2EResult::kSkipped: return "SKIPPED";
+    case mic::bus::E2EResult::kStale: return "STALE";
+    case mic::bus::E2EResult::kNotReceiver: return "NOT_RECEIVER";
     default: return "OK";
   }
 }
@@ -428,9 +429,6 @@ int main(int argc, char** argv) {
   }
   const std::uint64_t unknown = node->monitor().total(mic::bus::E2EResult::kUnknownId);
   if (unknown) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:UNKNOWN_ID\": " + std::to_string(unknown);
-  if (c.stale_syncs) kinds += std::string(kinds.empty() ? "" : ", ") + "\"SYNC:STALE_CYCLE\": " + std::to_string(c.stale_syncs);
-  if (c.stale_commands)
-    kinds += std::string(kinds.empty() ? "" : ", ") + "\"CMD_ACTUATORS:STALE_CYCLE\": " + std::to_string(c.stale_commands);
   if (ds.rx_malformed) kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:MALFORMED\": " + std::to_string(ds.rx_malformed);
   if (ds.rx_auth_failed)
     kinds += std::string(kinds.empty() ? "" : ", ") + "\"?:AUTH_FAILED\": " + std::to_string(ds.rx_auth_failed);
@@ -443,7 +441,7 @@ int main(int argc, char** argv) {
       "\"mode\": \"%s\", \"bus\": \"%s\", \"forces\": \"mic.forces plugin\", \"finished\": %s, \"plant_time_s\": %.6f, "
       "\"wall_s\": %.3f, \"syncs\": %llu, \"last_cycle\": %lld, \"commands_applied\": %llu, "
       "\"command_cycle_mismatch\": %llu, \"frames_rx\": %llu, \"frames_tx\": %llu, \"tx_errors\": %llu, "
-      "\"rejected\": %llu, \"rejected_by_kind\": {%s}, \"foreign_frames\": %llu, \"rx_malformed\": %llu, "
+      "\"rejected\": %llu, \"rejected_by_kind\": {%s}, \"counter_gap\": %llu, \"rx_malformed\": %llu, "
       "\"own_frames_dropped\": %llu, \"watchdog_tripped\": %s, \"wall_watchdog_trips\": %llu, "
       "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
       "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
@@ -458,7 +456,7 @@ int main(int argc, char** argv) {
       c.syncs ? static_cast<long long>(node->last_cycle()) : -1LL, static_cast<unsigned long long>(c.commands_applied),
       static_cast<unsigned long long>(c.command_cycle_mismatch), static_cast<unsigned long long>(c.frames_rx),
       static_cast<unsigned long long>(c.frames_tx), static_cast<unsigned long long>(c.tx_errors),
-      static_cast<unsigned long long>(node->rejected()), kinds.c_str(), static_cast<unsigned long long>(c.foreign_frames),
+      static_cast<unsigned long long>(node->rejected()), kinds.c_str(), static_cast<unsigned long long>(node->monitor().total_gap()),
       static_cast<unsigned long long>(ds.rx_malformed), static_cast<unsigned long long>(ds.rx_own),
       node->command_timeout() ? "true" : "false", static_cast<unsigned long long>(c.wall_watchdog_trips),
       static_cast<unsigned long long>(c.wall_watchdog_resumed), static_cast<unsigned long long>(c.sync_missing_episodes),

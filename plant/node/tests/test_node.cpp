@@ -144,7 +144,7 @@ TEST_F(Fixture, BadCrcAndRepeatedCounterAreRejectedAndCounted) {
   EXPECT_EQ(n.rejected(), 2u);
 }
 
-TEST_F(Fixture, StaleCyclesAreRejectedBeforeTheE2ECheck) {
+TEST_F(Fixture, StaleCyclesAreRejectedAndChangeNothing) {
   PlantNode n(m, d, bus, &sink);
   ASSERT_EQ(n.configure(lockstep(), 2), "");
   feed(n, sync(0, 1e-3));
@@ -152,9 +152,13 @@ TEST_F(Fixture, StaleCyclesAreRejectedBeforeTheE2ECheck) {
   feed(n, sync(5, 1e-3, &rogue));  // does not continue the sequence (lockstep: next cycle only)
   feed(n, cmd(0, 10.0, &rogue));   // not the current cycle (1)
   feed(n, sync(2, 1e-3));          // the real sender goes on: accepted (E2E state untouched)
-  EXPECT_EQ(n.counters().stale_syncs, 1u);
-  EXPECT_EQ(n.counters().stale_commands, 1u);
+  const auto stale = [&n](std::uint32_t id) {
+    return n.monitor().stats(static_cast<std::size_t>(db::message_index(id))).by_result[static_cast<std::size_t>(mic::bus::E2EResult::kStale)];
+  };
+  EXPECT_EQ(stale(db::sync::kId), 1u);
+  EXPECT_EQ(stale(db::cmd_actuators::kId), 1u);
   EXPECT_EQ(n.counters().syncs, 3u);
+  EXPECT_EQ(n.monitor().total_gap(), 0u) << "the rogue's frames moved no counter state";
   EXPECT_EQ(n.last_cycle(), 2u);
 }
 

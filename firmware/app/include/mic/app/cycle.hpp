@@ -4,9 +4,9 @@
 //   1. send SYNC {Cycle = k mod 2^32, Mode, Lockstep, Period_s}
 //   2. drain frames until SENSOR_NAV and SENSOR_ARMS of cycle k arrived or the
 //      deadline passed (real-time: scheduled wake + frac * T; lockstep: SYNC +
-//      the wall timeout); every frame through E2EMonitor (counted by kind); a
-//      valid sensor frame of another cycle is stale (counted, not used); the
-//      plant heartbeat is tracked
+//      the wall timeout); every frame through E2EMonitor's checks (counted by
+//      kind; a rejected frame changes nothing), a sensor frame of another cycle
+//      is stale; the plant heartbeat is tracked
 //   3. Controller::step(measurements, t_k, dt, out) (hold / safe inside the core);
 //      a controller that went safe because of sensor loss is reset when a
 //      complete fresh set returns (recovery, counted)
@@ -77,9 +77,7 @@ struct CycleCounters {
   std::uint64_t overruns = 0;
   std::uint64_t skipped_releases = 0;  ///< maintained by the loop
   std::uint64_t sensor_timeouts = 0;   ///< cycles whose drain ended with the set incomplete
-  std::uint64_t stale_frames = 0;
   std::uint64_t saturated_frames = 0;  ///< sensor frames with the Saturated bit (used, counted)
-  std::uint64_t foreign_frames = 0;    ///< valid frames not for the controller (another sender of ours)
   std::uint64_t tx_errors = 0;
   std::uint64_t rx_errors = 0;
   std::uint64_t recoveries = 0;        ///< safe (sensor loss) -> reset -> run
@@ -102,6 +100,14 @@ struct StatusSnapshot {
 };
 
 using MonotonicClock = std::int64_t (*)();
+
+/// The messages addressed to the controller: what the drain dispatches (the sensor frames, HB_PLANT).
+constexpr int plant_messages() {
+  int n = 0;
+  for (const auto& m : db::kMessages) n += m.sender == db::Node::kPlant ? 1 : 0;
+  return n;
+}
+static_assert(plant_messages() == 3, "mic.dbc: the drain handles SENSOR_NAV, SENSOR_ARMS and HB_PLANT only");
 
 template <class S = double>
 class ControlCycle {
@@ -154,7 +160,20 @@ class ControlCycle {
       }
       ++frames;
       const bool sensor_id = f.id == db::sensor_nav::kId || f.id == db::sensor_arms::kId;
-      if (rx_.check(f) != mic::bus::E2EResult::kOk) {
+      // the receiver's checks (e2e.hpp), with the controller's freshness rule: a sensor frame
+      // must answer this cycle's SYNC, a plant heartbeat carry a later Freshness (any, as a new
+      // sequence, once the plant was lost). A rejected frame changes nothing.
+      const mic::bus::E2EResult r = rx_.check(f, [cyc32](const mic::bus::FreshnessQuery& q) {
+        const std::uint32_t id = db::kMessages[q.index].id;
+        if (id == db::sensor_nav::kId || id == db::sensor_arms::kId) return q.value == cyc32;
+        return q.later();
+      });
+      if (r == mic::bus::E2EResult::kStale && sensor_id) {
+        faults_ |= kFaultSensorStale;  // late, or a replay of an earlier cycle's
+        stale_seen = true;
+        continue;
+      }
+      if (r != mic::bus::E2EResult::kOk) {
         faults_ |= kFaultE2eError;
         e2e_seen = e2e_seen || sensor_id;
         continue;
@@ -163,9 +182,7 @@ class ControlCycle {
       if (f.id == db::sensor_nav::kId) {
         mic_sensor_nav_t n{};
         mic_sensor_nav_unpack(&n, f.data.data(), f.len);
-        if (n.cycle != cyc32) {
-          stale_frame(stale_seen);
-        } else if (!nav) {
+        if (!nav) {  // a second one of this cycle needs a new counter and the key: the first counts
           apply_nav(n, meas_);
           unwrap_object_angle();
           nav = true;
@@ -177,24 +194,20 @@ class ControlCycle {
       } else if (f.id == db::sensor_arms::kId) {
         mic_sensor_arms_t a{};
         mic_sensor_arms_unpack(&a, f.data.data(), f.len);
-        if (a.cycle != cyc32) {
-          stale_frame(stale_seen);
-        } else if (!arms) {
+        if (!arms) {
           apply_arms(a, meas_);
           arms = true;
           ++received;
           last_sensor_ns = std::max(last_sensor_ns, rx_ns);
           if (a.saturated != 0) ++counters_.saturated_frames;
         }
-      } else if (f.id == db::hb_plant::kId) {
+      } else {  // HB_PLANT: the only other message addressed to the controller
         mic_hb_plant_t h{};
         mic_hb_plant_unpack(&h, f.data.data(), f.len);
         have_peer_ = true;
         peer_state_ = static_cast<std::int8_t>(h.state);
         last_peer_t_s_ = in.t_s;
         ++counters_.plant_heartbeats;
-      } else {
-        ++counters_.foreign_frames;
       }
     }
     res.complete = nav && arms;
@@ -203,6 +216,8 @@ class ControlCycle {
       faults_ |= kFaultSensorMissing;
     }
     const bool lost = peer_lost(in.t_s);
+    if (lost && !was_lost_) rx_.resync_sender(db::Node::kPlant);  // a restarted plant starts new sequences
+    was_lost_ = lost;
     LossCause cause = LossCause::kNone;
     if (!res.complete) {
       cause = lost ? LossCause::kPeerLost
@@ -265,7 +280,7 @@ class ControlCycle {
       s.overruns = counters_.overruns;
       s.sensor_timeouts = counters_.sensor_timeouts;
       s.e2e_rejected = rx_.total_rejected();
-      s.stale = counters_.stale_frames;
+      s.stale = rx_.total(mic::bus::E2EResult::kStale);
       s.node_state = static_cast<std::uint8_t>(state);
       s.peer_lost = lost ? 1u : 0u;
       s.peer_state = peer_state_;
@@ -310,12 +325,6 @@ class ControlCycle {
     have_object_angle_ = true;
   }
 
-  void stale_frame(bool& seen) noexcept {
-    ++counters_.stale_frames;
-    faults_ |= kFaultSensorStale;
-    seen = true;
-  }
-
   void fill_health(const CycleInput& in, NodeState state, std::uint32_t faults, bool lost,
                    mic_lcm::node_health_t& h) const noexcept {
     const auto& ds = bus_.stats();
@@ -326,7 +335,7 @@ class ControlCycle {
     h.fault_bits = static_cast<std::int32_t>(faults);
     h.frames_tx = static_cast<std::int64_t>(ds.tx_frames);
     h.frames_rx = static_cast<std::int64_t>(ds.rx_frames);
-    h.frames_rejected = static_cast<std::int64_t>(rx_.total_rejected() + counters_.stale_frames);
+    h.frames_rejected = static_cast<std::int64_t>(rx_.total_rejected());
     h.tx_errors = static_cast<std::int64_t>(ds.tx_errors);
     // No heartbeat within the timeout: peer state reported as none (-1) with the age kept.
     h.peer_state = (have_peer_ && !lost) ? peer_state_ : std::int8_t{-1};
@@ -400,10 +409,11 @@ class ControlCycle {
     tt.overrun = res.overrun;
     tt.overruns_total = static_cast<std::int64_t>(counters_.overruns);
     tt.sensor_timeouts_total = static_cast<std::int64_t>(counters_.sensor_timeouts);
-    tt.stale_frames_total = static_cast<std::int64_t>(counters_.stale_frames);
+    tt.stale_frames_total = static_cast<std::int64_t>(rx_.total(E2EResult::kStale));
     tt.e2e_crc_errors_total = static_cast<std::int64_t>(rx_.total(E2EResult::kBadCrc));
     tt.e2e_counter_repeated_total = static_cast<std::int64_t>(rx_.total(E2EResult::kRepeated));
-    tt.e2e_counter_skipped_total = static_cast<std::int64_t>(rx_.total(E2EResult::kSkipped));
+    tt.e2e_counter_gap_total = static_cast<std::int64_t>(rx_.total_gap());
+    tt.not_receiver_total = static_cast<std::int64_t>(rx_.total(E2EResult::kNotReceiver));
     tt.e2e_length_errors_total = static_cast<std::int64_t>(rx_.total(E2EResult::kWrongLength));
     tt.unknown_id_total = static_cast<std::int64_t>(rx_.total(E2EResult::kUnknownId));
     tt.bus_malformed_total = static_cast<std::int64_t>(bus_.stats().rx_malformed);
@@ -420,7 +430,7 @@ class ControlCycle {
   std::int64_t period_ns_ = 0, deadline_ns_ = 0, lockstep_timeout_ns_ = 0;
 
   mic::bus::E2EProtector tx_;
-  mic::bus::E2EMonitor rx_;
+  mic::bus::E2EMonitor rx_{db::Node::kController};
   Measurements<S> meas_{};
   Output<S> out_{};
   std::int8_t lcm_reason_ = mic_lcm::controller_status_t::REASON_STARTUP;
@@ -430,6 +440,7 @@ class ControlCycle {
   std::uint32_t faults_ = 0;
   std::uint64_t last_overflows_ = 0;
   bool have_peer_ = false;
+  bool was_lost_ = false;
   std::int8_t peer_state_ = -1;
   double last_peer_t_s_ = 0.0;
   CycleCounters counters_{};

@@ -55,11 +55,11 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                "\"sched_fifo\": %s, \"mlockall\": %s, \"cpu_dma_latency_0\": %s, "
                "\"overruns\": %llu, \"skipped_releases\": %llu, \"sensor_timeouts\": %llu, \"stale_frames\": %llu, "
                "\"deadline_share_met\": %.6f, "
-               "\"e2e\": {\"ok\": %llu, \"bad_crc\": %llu, \"repeated\": %llu, \"skipped\": %llu, \"wrong_length\": %llu, "
-               "\"unknown_id\": %llu}, "
+               "\"e2e\": {\"ok\": %llu, \"bad_crc\": %llu, \"repeated\": %llu, \"stale\": %llu, \"wrong_length\": %llu, "
+               "\"unknown_id\": %llu, \"not_receiver\": %llu, \"counter_gap\": %llu}, "
                "\"garbage\": {\"bad_envelope\": %llu, \"unsupported\": %llu, \"wrong_length\": %llu, \"unknown_id\": %llu, "
                "\"auth_failed\": %llu}, "
-               "\"saturated_sensor_frames\": %llu, \"foreign_frames\": %llu, \"tx_errors\": %llu, \"rx_errors\": %llu, "
+               "\"saturated_sensor_frames\": %llu, \"tx_errors\": %llu, \"rx_errors\": %llu, "
                "\"recoveries\": %llu, \"heartbeats_sent\": %llu, \"plant_heartbeats\": %llu, \"plant_lost\": %s, "
                "\"final_mode\": \"%s\", \"final_reason\": \"%s\", \"final_error_m\": [%.6g, %.6g], \"final_error_norm_m\": %.6g, "
                "\"lateness_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
@@ -70,12 +70,13 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                x.wall_s > 0 ? static_cast<double>(n.cycles) / x.wall_s : 0.0,
                x.wall_s > 0 ? x.controller_s / x.wall_s : 0.0, x.rt_active ? "true" : "false",
                x.mlocked ? "true" : "false", x.idle_polling ? "true" : "false", u(n.overruns), u(n.skipped_releases), u(n.sensor_timeouts),
-               u(n.stale_frames), met, u(c.e2e().total(E2EResult::kOk)), u(c.e2e().total(E2EResult::kBadCrc)),
-               u(c.e2e().total(E2EResult::kRepeated)), u(c.e2e().total(E2EResult::kSkipped)),
+               u(c.e2e().total(E2EResult::kStale)), met, u(c.e2e().total(E2EResult::kOk)), u(c.e2e().total(E2EResult::kBadCrc)),
+               u(c.e2e().total(E2EResult::kRepeated)), u(c.e2e().total(E2EResult::kStale)),
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
+               u(c.e2e().total(E2EResult::kNotReceiver)), u(c.e2e().total_gap()),
                u(c.bus_stats().rx_malformed), u(c.bus_stats().rx_unsupported),
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
-               u(c.bus_stats().rx_auth_failed), u(n.saturated_frames), u(n.foreign_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries),
+               u(c.bus_stats().rx_auth_failed), u(n.saturated_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries),
                u(n.heartbeats_sent), u(n.plant_heartbeats), c.peer_lost(final_t_s) ? "true" : "false",
                to_string(o.mode), to_string(o.mode_reason), ex, ey, std::hypot(ex, ey),
                c.lateness().quantile_us(0.5), c.lateness().quantile_us(0.99), static_cast<double>(c.lateness().max_ns()) / 1e3,

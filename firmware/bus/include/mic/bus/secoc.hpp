@@ -1,17 +1,23 @@
-// mic::bus::SecOc / SecOcDriver: AUTOSAR-SecOC-style authentication of the frames the DBC
-// marks with a SecOcMac signal (SYNC and CMD_ACTUATORS), behind the Driver seam.
+// mic::bus::SecOc / SecOcDriver: AUTOSAR-SecOC-style authentication of every frame of the DBC
+// (each ends in its SecOcMac signal), behind the Driver seam.
 //
-// MAC = the first 8 bytes of AES-128-CMAC (OpenSSL 3, EVP_MAC "CMAC") over
+// MAC = the first 8 bytes of AES-128-CMAC (OpenSSL 3, EVP_MAC "CMAC") under the sender's
+// direction key over
 //   data ID (2 bytes, little endian: the E2E data ID of the DBC) | CAN ID (4 bytes, LE) |
-//   the payload before the SecOcMac field (with the E2E CRC and counter already in it).
-// The freshness value is the payload's Cycle (covered by the MAC; each node's freshness rule
-// accepts only the cycle it expects next), so a captured frame cannot be replayed and a node
-// that knows the DBC but not the key cannot forge one.
+//   the payload before the SecOcMac field, i.e. every other byte (E2E CRC and counter in it).
+// Keys per direction: the key file holds one 128-bit key K; each sending node's frames are
+// signed with K_sender = AES-128-CMAC(K, [1]_32 | "MIC SecOC" | 0x00 | sender | [128]_32)
+// (NIST SP 800-108r1, counter mode, sender = "CONTROLLER" or "PLANT"), so a MAC made in one
+// direction never verifies in the other, whatever IDs a DBC reuses.
+// The freshness value is the payload's Cycle or Freshness (covered by the MAC; each node's
+// freshness rule accepts only the value it expects, e2e.hpp), so a captured frame cannot be
+// replayed and a node that knows the DBC but not the key cannot forge one.
 //
 // Layering: E2E protects the frame with SecOcMac = 0, then send() writes the MAC; receive()
 // verifies it, zeroes the field again and hands the frame up, where the E2E check sees exactly
 // what the sender protected. A secured frame with a wrong MAC or a wrong length is counted
-// (DriverStats::rx_auth_failed) and never returned. Unsecured IDs pass through unchanged.
+// (DriverStats::rx_auth_failed) and never returned. IDs not in the DBC pass through unchanged
+// (the E2E check rejects them as unknown).
 //
 // The key: a file of 32 hexadecimal digits (16 bytes; whitespace around them ignored), a
 // regular file, mode 0600 or stricter (no group/other bits), checked at start-up; errors name
@@ -26,6 +32,7 @@
 #include <string>
 
 #include "mic/bus/driver.hpp"
+#include "mic_can_db.hpp"  // generated from mic.dbc
 
 namespace mic::bus {
 
@@ -43,6 +50,10 @@ class SecOc {
   std::string load_key_file(const std::string& path);
   /// The same from 16 key bytes (tests, benches).
   std::string set_key(const std::array<std::uint8_t, 16>& key);
+
+  /// The KDF's context string of a sender's direction key ("CONTROLLER", "PLANT").
+  static const char* direction_label(can::db::Node sender) noexcept;
+  static constexpr const char* kKdfLabel = "MIC SecOC";
 
   /// Byte offset of the MAC in frames of `id`, or -1 when the DBC does not secure them.
   static int mac_offset(std::uint32_t id) noexcept;

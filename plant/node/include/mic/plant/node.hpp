@@ -3,7 +3,7 @@
 // sensor sampler (plant/sampler). The Python reference plant (plant_sim/plant.py) runs the same
 // MJCF, plugin and sampler with the same stepping rules; tests/node checks the bus payloads agree.
 //
-//   SYNC (valid E2E)   lockstep: step to (SYNCs so far - 1) * Period_s; real time: the state is
+//   SYNC (accepted)    lockstep: step to (SYNCs so far - 1) * Period_s; real time: the state is
 //                      ready (the command's burst ran to this SYNC's release on the grid); only
 //                      a SYNC of a later release steps the remainder, to that release. Sample, send
 //                      SENSOR_* (Cycle = the SYNC's, SampleTime_s = plant time), HB_PLANT every
@@ -18,7 +18,8 @@
 //                      applied and re-steps that command to the arrival: the physics never runs
 //                      ahead under a command that was not in force.
 //   HB_CONTROLLER      peer state.
-//   anything else      counted (E2E by kind; driver-level garbage in the driver's stats).
+//   anything else      counted (the receiver's checks by kind, e2e.hpp; driver-level garbage and
+//                      wrong MACs in the driver's stats); a rejected frame changes nothing.
 //   deadlines          real time: the node wakes only for frames and for what is due (the
 //                      plant-time watchdog, the end of the run, SyncMissing heartbeats, the 10 ms
 //                      truth while no SYNC comes); at such a wake-up the physics follows the wall
@@ -71,6 +72,14 @@ inline constexpr const char* kAllSensorSignals[] = {
 inline constexpr const char* kCommandSignals[] = {MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_NAME)};
 #undef MIC_PLANT_NAME
 
+/// The messages addressed to the plant: what on_frame() dispatches (SYNC, CMD_ACTUATORS, HB_CONTROLLER).
+constexpr int controller_messages() {
+  int n = 0;
+  for (const auto& m : db::kMessages) n += m.sender == db::Node::kController ? 1 : 0;
+  return n;
+}
+static_assert(controller_messages() == 3, "mic.dbc: on_frame() handles SYNC, CMD_ACTUATORS and HB_CONTROLLER only");
+
 struct NodeConfig {
   bool lockstep = true;
   double duration_s = 20.0;
@@ -94,9 +103,6 @@ struct NodeCounters {
   std::uint64_t rollbacks = 0;        ///< second commands of a period: state restored, re-stepped
   std::uint64_t rolled_back_steps = 0;  ///< burst steps undone by those restores
   std::uint64_t truth_published = 0, truth_dropped = 0, health_dropped = 0;
-  std::uint64_t foreign_frames = 0;   ///< valid frames of IDs the plant does not take
-  std::uint64_t stale_syncs = 0;      ///< SYNC not continuing the cycle sequence (replays), rejected
-  std::uint64_t stale_commands = 0;   ///< CMD_ACTUATORS of another cycle than the current one, rejected
 };
 
 /// Telemetry sink (a lock-free queue in the node binary, a vector in tests).
@@ -201,27 +207,18 @@ class PlantNode {
   /// Handle one received frame (rx_ns: its reception time).
   void on_frame(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
     ++c_.frames_rx;
-    // Freshness by Cycle, before the E2E counter check (so a replayed frame cannot move the alive
-    // counter's state either): a SYNC must continue the cycle sequence (lockstep: the next
-    // cycle; real time: a later one), a CMD_ACTUATORS must carry the current cycle. A new
-    // sequence starts after SyncMissing (a restarted controller) or at the first SYNC. Only
-    // frames whose CRC is right are judged here; the others go to the E2E check as they are.
-    if ((f.id == db::sync::kId || f.id == db::cmd_actuators::kId) && crc_ok(f)) {
-      const std::uint32_t cyc = static_cast<std::uint32_t>(f.data[4]) | (static_cast<std::uint32_t>(f.data[5]) << 8) |
-                                (static_cast<std::uint32_t>(f.data[6]) << 16) | (static_cast<std::uint32_t>(f.data[7]) << 24);
-      if (f.id == db::sync::kId && !sync_fresh(cyc)) {
-        ++c_.stale_syncs;
-        e2e_flag_ = true;
-        return;
-      }
-      if (f.id == db::cmd_actuators::kId && (c_.syncs == 0 || cyc != cycle_)) {
-        ++c_.stale_commands;
-        e2e_flag_ = true;
-        return;
-      }
-    }
+    // The receiver's checks (e2e.hpp, docs/cycle-contract.md), with the plant's freshness rule:
+    // a SYNC must continue the cycle sequence (lockstep: the next cycle; real time: a later one;
+    // any at the first SYNC or after SyncMissing, a restarted controller), a CMD_ACTUATORS must
+    // carry the last SYNC's cycle, a heartbeat a later Freshness. A rejected frame (a replay,
+    // a forgery that passed the MAC, a repeat) changes nothing.
     int idx = -1;
-    const mic::bus::E2EResult r = monitor_.check(f, &idx);
+    const mic::bus::E2EResult r = monitor_.check(f, [this](const mic::bus::FreshnessQuery& q) {
+      const std::uint32_t id = db::kMessages[q.index].id;
+      if (id == db::sync::kId) return sync_fresh(q.value);
+      if (id == db::cmd_actuators::kId) return c_.syncs != 0 && q.value == cycle_;
+      return q.later();
+    }, &idx);
     if (r != mic::bus::E2EResult::kOk) {
       e2e_flag_ = true;
       return;
@@ -232,13 +229,11 @@ class PlantNode {
       on_sync(s.cycle, mic_sync_period_s_decode(s.period_s), rx_ns);
     } else if (f.id == db::cmd_actuators::kId) {
       on_cmd(f, rx_ns);
-    } else if (f.id == db::hb_controller::kId) {
+    } else {  // HB_CONTROLLER: the only other message addressed to the plant
       mic_hb_controller_t h{};
       mic_hb_controller_unpack(&h, f.data.data(), f.len);
       peer_state_ = static_cast<std::int8_t>(h.state);
       peer_hb_ns_ = rx_ns;
-    } else {
-      ++c_.foreign_frames;
     }
   }
 
@@ -255,9 +250,7 @@ class PlantNode {
         sync_missing_ = true;
         ++c_.sync_missing_episodes;
         next_missing_hb_ns_ = now;
-        for (std::size_t i = 0; i < db::kMessageCount; ++i) {  // a restarted controller resynchronises
-          if (db::kMessages[i].sender == db::Node::kController) monitor_.resync(i);
-        }
+        monitor_.resync_sender(db::Node::kController);  // a restarted controller starts new sequences
       }
       if (now >= next_missing_hb_ns_) {
         heartbeat(now, true);
@@ -295,20 +288,13 @@ class PlantNode {
     }
   }
 
-  /// Everything rejected: E2E checks by kind, stale cycles, and what the driver could not decode.
+  /// Everything rejected: the receiver's checks by kind (stale freshness among them), and what
+  /// the driver dropped (undecodable, or a wrong MAC).
   std::uint64_t rejected() const noexcept {
-    return monitor_.total_rejected() + bus_.stats().rx_malformed + bus_.stats().rx_auth_failed + c_.stale_syncs +
-           c_.stale_commands;
+    return monitor_.total_rejected() + bus_.stats().rx_malformed + bus_.stats().rx_auth_failed;
   }
 
  private:
-  bool crc_ok(const mic::bus::Frame& f) const noexcept {
-    const int i = db::message_index(f.id);
-    if (i < 0 || f.len != db::kMessages[static_cast<std::size_t>(i)].length) return false;
-    const auto crc = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
-    return crc == mic::bus::e2e_crc(f.data.data(), f.len, db::kMessages[static_cast<std::size_t>(i)].data_id);
-  }
-
   bool sync_fresh(std::uint32_t cyc) const noexcept {
     if (c_.syncs == 0 || sync_missing_) return true;
     if (cfg_.lockstep) return cyc == cycle_ + 1u;
@@ -583,20 +569,22 @@ class PlantNode {
     msg.field = mic_##msg##_##field##_encode(                                                    \
         mic::bus::saturate(values_[static_cast<std::size_t>(i++)], db::msg::k##Name, sat));      \
   }
-    // one frame: its sampler-filled signals (saturated to the DBC range), cycle, sample time
-#define MIC_PLANT_SENSOR_FRAME(msg, SIGNALS)                                                      \
+    // one frame: its sampler-filled signals (saturated to the DBC range), cycle (and, in
+    // SENSOR_NAV, the sample time of both)
+#define MIC_PLANT_SENSOR_FRAME(msg, SIGNALS, EXTRA)                                               \
   {                                                                                              \
     mic_##msg##_t msg{};                                                                         \
     bool sat = false;                                                                            \
     SIGNALS(MIC_PLANT_FILL)                                                                      \
     msg.cycle = cyc;                                                                             \
-    msg.sample_time_s = mic_##msg##_sample_time_s_encode(std::fmod(t, 4294.967296));             \
+    EXTRA                                                                                        \
     msg.saturated = sat ? 1u : 0u;                                                               \
     sat_any = sat_any || sat;                                                                    \
     send(db::msg::kId, msg, mic_##msg##_pack);                                                   \
   }
-    MIC_PLANT_SENSOR_FRAME(sensor_nav, MIC_CAN_SIGNALS_SENSOR_NAV)
-    MIC_PLANT_SENSOR_FRAME(sensor_arms, MIC_CAN_SIGNALS_SENSOR_ARMS)
+    MIC_PLANT_SENSOR_FRAME(sensor_nav, MIC_CAN_SIGNALS_SENSOR_NAV,
+                           sensor_nav.sample_time_s = mic_sensor_nav_sample_time_s_encode(std::fmod(t, 4294.967296));)
+    MIC_PLANT_SENSOR_FRAME(sensor_arms, MIC_CAN_SIGNALS_SENSOR_ARMS, )
 #undef MIC_PLANT_SENSOR_FRAME
 #undef MIC_PLANT_FILL
     if (sat_any) {
@@ -771,7 +759,7 @@ class PlantNode {
   double dist_[5] = {0, 0, 0, 0, 0};
   double ls_ = 0.0;
   bool dist_read_ = false;
-  mic::bus::E2EMonitor monitor_;
+  mic::bus::E2EMonitor monitor_{db::Node::kPlant};
   mic::bus::E2EProtector protector_;
   mic_lcm::plant_truth_t truth_{};
   mic_lcm::node_health_t health_{};
