@@ -42,14 +42,14 @@ if os.environ.get("MIC_MJ_TIMERS") == "0":
     mujoco.set_mjcb_time(lambda: 0.0)
 
 # Signals of a sensor frame that the node fills, not the sensors.
-FRAME_SIGNALS = ("E2eCrc", "E2eCounter", "Saturated", "Cycle", "SampleTime_s")
+FRAME_SIGNALS = ("E2eCrc", "E2eCounter", "Saturated", "Cycle", "SampleTime_s", "SecOcMac")
 
 
 def sensor_frames(db=None) -> list[str]:
-    """The DBC's sensor frames: PLANT-sent messages that carry a SampleTime_s, by frame ID."""
+    """The DBC's sensor frames: PLANT-sent messages that answer a SYNC (carry its Cycle), by frame ID."""
     db = db or load_database()
     return [s.name for s in db.specs
-            if s.sender == "PLANT" and any(g.name == "SampleTime_s" for g in s.message.signals)]
+            if s.sender == "PLANT" and any(g.name == "Cycle" for g in s.message.signals)]
 
 
 def sensor_signals(db=None) -> list[str]:

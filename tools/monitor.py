@@ -102,7 +102,7 @@ class Monitor:
                        f"  SYNC->last sensor {us(self.win_sync)} us   period {t.period_ns / 1e3:.0f} us")
             out.append(f"counters    overruns {t.overruns_total}  timeouts {t.sensor_timeouts_total}  stale {t.stale_frames_total}"
                        f"  E2E crc {t.e2e_crc_errors_total} repeat {t.e2e_counter_repeated_total}"
-                       f" skip {t.e2e_counter_skipped_total} length {t.e2e_length_errors_total}"
+                       f" gap {t.e2e_counter_gap_total} length {t.e2e_length_errors_total}"
                        f"  unknown id {t.unknown_id_total}  telemetry overflows {t.telemetry_overflows_total}")
         for ch, who in (("MIC_HEALTH_CONTROLLER", "controller"), ("MIC_HEALTH_PLANT", "plant")):
             h = self.latest.get(ch)

@@ -600,8 +600,8 @@ def timing_stats(rd: RunData) -> dict:
 
     n = len(tm["cycle"])
     last = lambda k: int(tm[k][-1]) if n else 0  # noqa: E731
-    e2e_kinds = ("e2e_crc_errors_total", "e2e_counter_repeated_total", "e2e_counter_skipped_total",
-                 "e2e_length_errors_total")
+    e2e_kinds = ("e2e_crc_errors_total", "e2e_counter_repeated_total", "e2e_length_errors_total",
+                 "not_receiver_total")
     period = np.asarray(tm["period_ns"], float)
     share = np.asarray(tm["execution_ns"], float) / np.where(period > 0, period, np.nan)
     over = np.asarray(tm["overrun"], bool)
@@ -612,6 +612,7 @@ def timing_stats(rd: RunData) -> dict:
             "sensor_timeouts": last("sensor_timeouts_total"), "stale_frames": last("stale_frames_total"),
             "e2e_failures": int(sum(last(k) for k in e2e_kinds)),
             "e2e_by_kind": {k: last(k) for k in e2e_kinds},
+            "counter_gap": last("e2e_counter_gap_total"),
             "unknown_ids": last("unknown_id_total"),
             "telemetry_overflows": last("telemetry_overflows_total"),
             "deadline_met_share": float(1.0 - over.mean()) if n else None,

@@ -184,6 +184,8 @@ def outer(a) -> int:
         argv += ["--no-plots"]
     if a.faults:
         argv += ["--faults", a.faults]
+    if a.attack:
+        argv += ["--attack", a.attack]
     if a.no_secoc:
         argv += ["--no-secoc"]
     if a.proc_sample_s > 0:
@@ -319,8 +321,8 @@ def inside(a) -> int:
             die(f"controller {exe} not found (make build; or CONTROLLER=standin for the Python stand-in)")
         ctl = [str(exe)]
     # SecOC (firmware/bus/include/mic/bus/secoc.hpp): a fresh 128-bit key per run, mode 0600 in
-    # the run folder, given to both nodes; SYNC and CMD_ACTUATORS are then signed and verified,
-    # so a node on the bus without the key cannot steer the plant (--no-secoc: unauthenticated)
+    # the run folder, given to both nodes; every frame is then signed and verified, so a node on
+    # the bus without the key cannot steer the plant (--no-secoc: unauthenticated)
     if not a.no_secoc:
         from plant_sim.bus.secoc import write_key_file
         node_bus += f"+secoc={write_key_file(run_dir / 'secoc.key')}"
@@ -364,6 +366,11 @@ def inside(a) -> int:
     # wait until the plant node is listening (its first stderr line), or it died
     ready_timeout_s = float(os.environ.get("MIC_PLANT_READY_TIMEOUT_S", "60"))  # emulated guest: more
     wait_for_line(children["plant"], READY, ready_timeout_s, lambda: stop["flag"])
+    if a.attack:
+        import shlex
+        children["attacker"] = Child("attacker", [str(PY), "-m", "tools.attack", "--bus", bus, *shlex.split(a.attack)],
+                                     run_dir / "attacker.log")
+        time.sleep(0.3)    # listening before the first SYNC: it captures from the start
     failed = None
     for n, c in children.items():
         if c.poll() is not None:
@@ -435,8 +442,8 @@ def inside(a) -> int:
         c = children[failed]
         print(f"run_stack: {failed} ended early with exit code {c.poll()}; its log ({c.log_path}):\n"
               f"{c.tail()}", file=sys.stderr)
-    # stop: controller, plant, then the loggers (they must see the last frames)
-    for group in (("controller", "plant"), loggers):
+    # stop: controller, plant (and the attacker), then the loggers (they must see the last frames)
+    for group in (("controller", "plant", "attacker"), loggers):
         time.sleep(0.0 if group[0] == "controller" else 0.3)
         for n in group:
             if n in children:
@@ -460,7 +467,13 @@ def inside(a) -> int:
                 plant_summary = json.loads(line[8:])
             except ValueError:
                 pass
+    attack = None
+    if (run_dir / "attacker.log").exists():
+        for line in (run_dir / "attacker.log").read_text(errors="replace").splitlines():
+            if line.startswith("attack "):
+                attack = json.loads(line[7:])
     info = {"scenario": a.scenario, "mode": a.mode, "bus": bus, "faults": a.faults, "secoc": not a.no_secoc,
+            "attack": {"spec": a.attack, **(attack or {})} if a.attack else None,
             "duration_s": duration,
             "run_dir": str(run_dir), "started": t_start,
             "ended": dt.datetime.now().isoformat(timespec="seconds"), "interrupted": interrupted,
@@ -574,8 +587,11 @@ def main(argv=None) -> int:
                     help="bus fault injection in both nodes' receive path, e.g. 0x180:drop:0.01,seed=7 "
                          "(firmware/bus/include/mic/bus/fault_driver.hpp; make faults); the bus logger "
                          "records the wire untouched")
+    ap.add_argument("--attack", default=None, metavar="ATTACKS",
+                    help="a rogue node without the key on the bus from the plant's start: tools/attack.py "
+                         "with these attacks, e.g. \"replay:all:1000 forge-sensor\" (make faults)")
     ap.add_argument("--no-secoc", action="store_true",
-                    help="run unauthenticated (default: a per-run SecOC key signs SYNC and CMD_ACTUATORS)")
+                    help="run unauthenticated (default: a per-run SecOC key signs every frame)")
     ap.add_argument("--proc-sample-s", type=float, default=0.0, metavar="S",
                     help="every S s record each child's RSS and open file descriptors (/proc) -> proc.json "
                          "(make soak); 0: off")

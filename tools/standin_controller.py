@@ -84,9 +84,15 @@ class StandIn:
             left = deadline - time.perf_counter()
             if left <= 0:
                 break
-            d = self.rx.recv(left)
+            from plant_sim.bus.e2e import later
+            cyc = k & 0xFFFFFFFF
+            d = self.rx.recv(left, fresh=lambda spec, v, last: v == cyc if spec.name.startswith("SENSOR_")
+                             else later(v, last))
             if d is None:
                 break
+            if d.result.name == "STALE" and d.name.startswith("SENSOR_"):
+                self.stale += 1
+                continue
             if d.result.name != "OK":
                 self.e2e += 1
                 continue
@@ -95,9 +101,6 @@ class StandIn:
                                     "hex": bytes(self._last_data(d)).hex(), "values": d.values,
                                     "k": k})
             if d.name in ("SENSOR_NAV", "SENSOR_ARMS"):
-                if d.values["Cycle"] != (k & 0xFFFFFFFF):
-                    self.stale += 1
-                    continue
                 got[d.name] = d.values
                 if len(got) == 2:
                     break
@@ -136,9 +139,9 @@ def _wrap_raw(standin: StandIn) -> None:
     standin._raw = {}
     orig = standin.codec.check
 
-    def check(msg):
+    def check(msg, fresh=None):
         standin._raw[msg.arbitration_id] = bytes(msg.data)
-        return orig(msg)
+        return orig(msg, fresh)
     standin.codec.check = check
 
 

@@ -64,8 +64,9 @@ class FrameReceiver:
         self.own_ids = codec.database.sent_by(node)
         self.own_dropped = 0
 
-    def recv(self, timeout: float | None) -> Decoded | None:
-        """Next frame (accepted or rejected, see Decoded.result), None at timeout."""
+    def recv(self, timeout: float | None, fresh=None) -> Decoded | None:
+        """Next frame (accepted or rejected, see Decoded.result), None at timeout. fresh: the
+        node's freshness rule (E2EMonitor.check)."""
         deadline = None if timeout is None else time.monotonic() + timeout
         while True:
             left = None if deadline is None else max(0.0, deadline - time.monotonic())
@@ -80,4 +81,4 @@ class FrameReceiver:
             if not msg.is_extended_id and msg.arbitration_id in self.own_ids:
                 self.own_dropped += 1
                 continue
-            return self.codec.check(msg)
+            return self.codec.check(msg, fresh)

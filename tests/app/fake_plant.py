@@ -117,7 +117,7 @@ def main() -> int:
                 continue
             answer = k - 1 if k in stale else k
             bus.send(codec.encode("SENSOR_NAV", dict(NAV, Cycle=answer, SampleTime_s=t)))
-            bus.send(codec.encode("SENSOR_ARMS", dict(ARMS, Cycle=answer, SampleTime_s=t)))
+            bus.send(codec.encode("SENSOR_ARMS", dict(ARMS, Cycle=answer)))
             if k % 100 == 0:
                 bus.send(codec.encode("HB_PLANT", HB))
         elif d.name == "CMD_ACTUATORS":

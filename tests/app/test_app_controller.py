@@ -97,7 +97,10 @@ def test_missing_and_stale_sets_hold_safe_recover_and_are_counted(netns, build, 
     assert s["sensor_timeouts"] == 15 + 3
     assert s["stale_frames"] == 2 * 3, "both sensor frames of each stale cycle"
     assert s["recoveries"] == 1, "15 missed cycles > safe_after_missed_cycles = 10: safe, then recovery"
-    assert s["final_mode"] == "run" and s["e2e"]["ok"] == 2 * (1000 - 15) + 10 - 1
+    # every sent sensor frame but the stale ones, and the heartbeats (not the one of dropped cycle 500)
+    assert s["final_mode"] == "run" and s["e2e"]["ok"] == 2 * (1000 - 15) - 2 * 3 + 10 - 1
+    assert s["e2e"]["stale"] == 2 * 3 and s["e2e"]["counter_gap"] == 2 * 3, \
+        "the frames after the stale ones are accepted, the rejected ones' counters counted as a gap"
     hb = {h["sync"]: h for h in plant["hb_controller"]}
     assert hb[500]["SensorMissing"] == 1 and hb[500]["State"] == 2, "cycle 500 missed: HOLD"
     assert hb[600]["SensorMissing"] == 1 and hb[600]["State"] == 1, "501..514 missed, latched until HB 600"

@@ -74,7 +74,7 @@ def nav_values(k: int) -> dict:
 def arms_values(k: int) -> dict:
     v = {f"Th{j}_rad": a for j, a in zip(("11", "12", "21", "22", "31"), (2.7, -2.7, 1.0, 2.5, 0.0))}
     v.update({f"DTh{j}_rad_per_s": 0.0 for j in ("11", "12", "21", "22", "31")})
-    v.update({"Cycle": k, "SampleTime_s": k * 1e-3, "Ee1Fx_N": 1.0, "Ee1Fy_N": 2.0, "Ee1Nz_Nm": 0.0,
+    v.update({"Cycle": k, "Ee1Fx_N": 1.0, "Ee1Fy_N": 2.0, "Ee1Nz_Nm": 0.0,
               "Ee2Fx_N": -150.0 - k, "Ee2Fy_N": 0.0, "Ee2Nz_Nm": -0.1234})
     return v
 
@@ -84,7 +84,7 @@ def py_to_cxx(build: Path) -> dict:
     codec = Codec()
     bus = open_bus("udp")
     n_good = 40
-    probe = subprocess.Popen([str(build / "mic_bus_probe"), "--bus", "udp", "rx", "--count", str(2 * n_good + 4),
+    probe = subprocess.Popen([str(build / "mic_bus_probe"), "--bus", "udp", "rx", "--count", str(2 * n_good + 5),
                               "--timeout-s", "8"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wait_ready(probe)
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -100,14 +100,15 @@ def py_to_cxx(build: Path) -> dict:
     # --- rejections, one of each kind (see E2EResult) ---
     good = codec.encode("SENSOR_NAV", nav_values(100))  # counter n_good: accepted
     send(good)
-    send(good)                                                         # repeated counter
+    send(good)                                                         # the same again: stale (Cycle not later)
+    send(codec.encode("SENSOR_NAV", nav_values(101), counter=good.data[2]))  # a new Cycle, the same counter: repeated
     bad = bytearray(codec.encode_payload("SENSOR_NAV", nav_values(101)))
     bad[10] ^= 0x40
     send(can.Message(arbitration_id=0x180, is_extended_id=False, is_fd=True, bitrate_switch=True, data=bad))  # bad CRC
     send(can.Message(arbitration_id=0x180, is_extended_id=False, is_fd=True, bitrate_switch=True,
                      data=codec.encode_payload("SENSOR_NAV", nav_values(102))[:32]))                 # wrong length
     codec.protector.counters[0x180] = (codec.protector.counters[0x180] + 5) & 0xFF
-    send(codec.encode("SENSOR_NAV", nav_values(103)))                  # skipped counter (resyncs)
+    send(codec.encode("SENSOR_NAV", nav_values(103)))                  # a counter gap: accepted, counted
     send(codec.encode("SENSOR_NAV", nav_values(104)))                  # in sequence again: accepted
     send(can.Message(arbitration_id=0x123, is_extended_id=False, is_fd=True, data=bytes(12)))        # unknown ID
     for junk in (b"\xc1garbage", b"\x8b\xa9timest", b"", bytes(range(256)) * 4):

@@ -27,12 +27,15 @@ def test_database_layout():
 
 
 def test_every_rejection_kind_is_counted_per_message():
-    tx, rx = Codec(), Codec()
-    sync = {"Mode": 1, "Lockstep": 0, "Cycle": 1, "Period_s": 0.001}
-    m0 = tx.encode("SYNC", sync)
+    """The receiver's checks (firmware/bus/include/mic/bus/e2e.hpp, the same order): each kind
+    counted per message; a rejected frame changes nothing."""
+    tx, rx = Codec(), Codec(node="PLANT")
+    sync = lambda k: {"Mode": 1, "Lockstep": 0, "Cycle": k, "Period_s": 0.001}  # noqa: E731
+    m0 = tx.encode("SYNC", sync(1))
     assert rx.check(m0).result == E2EResult.OK
-    assert rx.check(m0).result == E2EResult.REPEATED
-    m1 = tx.encode("SYNC", sync)
+    assert rx.check(m0).result == E2EResult.STALE       # the same frame again: Cycle not later
+    assert rx.check(tx.encode("SYNC", sync(2), counter=m0.data[2])).result == E2EResult.REPEATED  # stuck counter
+    m1 = tx.encode("SYNC", sync(2))
     flipped = bytearray(m1.data)
     flipped[6] ^= 1
     assert rx.check(fd(0x80, flipped)).result == E2EResult.BAD_CRC
@@ -40,14 +43,16 @@ def test_every_rejection_kind_is_counted_per_message():
     classic = can.Message(arbitration_id=0x80, is_extended_id=False, is_fd=False, data=bytes(m1.data[:8]))
     assert rx.check(classic).result == E2EResult.WRONG_LENGTH
     assert rx.check(fd(0x7FF, bytes(12))).result == E2EResult.UNKNOWN_ID
-    tx.encode("SYNC", sync)                        # counter 2 lost on the way
-    assert rx.check(tx.encode("SYNC", sync)).result == E2EResult.SKIPPED   # 3 after 0
-    assert rx.check(tx.encode("SYNC", sync)).result == E2EResult.OK        # resynchronised
+    assert rx.check(Codec().encode("HB_PLANT", HB)).result == E2EResult.NOT_RECEIVER   # under the plant's own ID
+    tx.encode("SYNC", sync(3))                        # lost on the way
+    assert rx.check(tx.encode("SYNC", sync(4))).result == E2EResult.OK   # a gap: accepted, counted
+    assert rx.monitor.gap["SYNC"] == 2                # counters 1 (m1, rejected) and 2 (lost) never accepted
     st = rx.monitor.stats
     assert st[("SYNC", E2EResult.OK)] == 2 and st[("SYNC", E2EResult.REPEATED)] == 1
+    assert st[("SYNC", E2EResult.STALE)] == 1
     assert st[("SYNC", E2EResult.BAD_CRC)] == 1 and st[("SYNC", E2EResult.WRONG_LENGTH)] == 2
-    assert st[("SYNC", E2EResult.SKIPPED)] == 1 and st[(None, E2EResult.UNKNOWN_ID)] == 1
-    assert rx.monitor.rejected() == 6
+    assert st[(None, E2EResult.UNKNOWN_ID)] == 1 and st[("HB_PLANT", E2EResult.NOT_RECEIVER)] == 1
+    assert rx.monitor.rejected() == 7
 
 
 def test_counter_wraps_255_to_0():

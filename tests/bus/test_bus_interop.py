@@ -38,10 +38,12 @@ def test_python_can_frames_reach_cxx_and_rejections_are_counted(netns, bus_build
     r = run_scenario(netns, bus_build, "py_to_cxx")
     s = r["summary"]
     assert r["probe_rc"] == 0, r["stderr"]
-    assert s["accepted"] == 84  # 40 + 40 good, +1 before the repeat, +1 after the skip, HB_PLANT, last SENSOR_ARMS
-    assert s["e2e"] == {"ok": 84, "unknown id": 1, "wrong length": 1, "bad crc": 1, "repeated counter": 1,
-                        "skipped counter": 1}
-    assert s["driver"]["rx_malformed"] == 4 and s["driver"]["rx_frames"] == 89
+    # 40 + 40 good, +1 before the stale copy, +1 after the gap, +1 in sequence, HB_PLANT, last SENSOR_ARMS
+    assert s["accepted"] == 85
+    assert s["e2e"] == {"ok": 85, "unknown id": 1, "wrong length": 1, "bad crc": 1, "repeated counter": 1,
+                        "stale": 1, "not addressed to this node": 0}
+    assert s["gap"] == 7, "the counters of the bad-CRC and short frames and the 5 skipped on purpose"
+    assert s["driver"]["rx_malformed"] == 4 and s["driver"]["rx_frames"] == 90
     oks = [f for f in r["frames"] if f["result"] == "ok" and f["id"] == 0x180]
     assert oks[0]["BaseX_m"] == 0.029301 and oks[0]["SampleTime_s"] == 0.001
     assert oks[2]["Saturated"] == 1 and oks[2]["ObjVx_m_per_s"] == -8.388608  # -20 m/s clipped by the plant side

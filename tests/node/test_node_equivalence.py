@@ -29,7 +29,7 @@ def _read_bus_log(path: Path) -> list[can.Message]:
 @pytest.mark.parametrize("case", CASES)
 def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_netns):
     from plant_sim.bus import Codec
-    from plant_sim.plant import Plant, sensor_frames
+    from plant_sim.plant import FRAME_SIGNALS, Plant, sensor_frames
     from plant_sim.scenario import load
 
     run_dir = tmp_path / case
@@ -37,15 +37,19 @@ def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_net
                         "--bus", "udp", "--duration", str(SECONDS), "--run-dir", str(run_dir), "--no-plots"],
                        cwd=REPO, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
+    from plant_sim.bus.secoc import load_key_file
     codec = Codec()
     db = codec.database
+    secoc = Codec(secoc_key=load_key_file(run_dir / "secoc.key")).secoc   # the run's key: every frame signed
     sensors = {db.spec(n).frame_id: n for n in sensor_frames(db)}
     cmd_id = db.spec("CMD_ACTUATORS").frame_id
     run_sensor: dict[str, list[bytes]] = {n: [] for n in sensors.values()}
     cmds: dict[int, dict] = {}
     for m in _read_bus_log(run_dir / "bus.log"):
         if m.arbitration_id in sensors:
-            run_sensor[sensors[m.arbitration_id]].append(bytes(m.data))
+            stripped = secoc.verify_and_strip(m.arbitration_id, bytes(m.data))
+            assert stripped is not None, f"{case}: a sensor frame whose MAC is wrong"
+            run_sensor[sensors[m.arbitration_id]].append(stripped)
         elif m.arbitration_id == cmd_id:
             v = codec.decode_payload(cmd_id, bytes(m.data))
             cmds[int(v["Cycle"])] = v
@@ -56,7 +60,7 @@ def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_net
     T = 1.0 / scn.controller.rate_Hz
     p = Plant(scn)
     sig = {name: [g.name for g in db.spec(name).message.signals
-                  if g.name not in ("E2eCrc", "E2eCounter", "Saturated", "Cycle", "SampleTime_s")]
+                  if g.name not in FRAME_SIGNALS]
            for name in sensors.values()}
     order = ["BaseFx_N", "BaseFy_N", "BaseTau_Nm"] + [g.name for g in db.spec("CMD_ACTUATORS").message.signals
                                                        if g.name.startswith("TauTh")]
@@ -68,7 +72,7 @@ def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_net
         v = p.sensor_values()
         for name in sensors.values():
             values = {s: v[idx[s]] for s in sig[name]}
-            values.update(Cycle=k, SampleTime_s=p.t_s)
+            values.update(Cycle=k, SampleTime_s=p.t_s)   # (SENSOR_ARMS has no SampleTime_s: not encoded)
             ref = bytes(codec.encode_payload(name, values))
             if ref != run_sensor[name][k]:
                 mismatches.append((k, name, ref.hex(), run_sensor[name][k].hex()))

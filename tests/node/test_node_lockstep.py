@@ -48,9 +48,9 @@ def test_one_nav_and_arms_per_sync_with_its_cycle(run):
 
 
 def test_lockstep_plant_time_is_k_times_T(run):
-    """Lockstep: the SYNC number k (from 0) samples at plant time k*T exactly (1 us wire resolution)."""
-    for name in ("SENSOR_NAV", "SENSOR_ARMS"):
-        assert [f["st_us"] for f in sensor_frames(run, name)] == [k * T_US for k in range(300)]
+    """Lockstep: the SYNC number k (from 0) samples at plant time k*T exactly (1 us wire resolution;
+    SENSOR_NAV carries the sample time of both sensor frames of its cycle)."""
+    assert [f["st_us"] for f in sensor_frames(run, "SENSOR_NAV")] == [k * T_US for k in range(300)]
     assert [m["utime"] for m in run["truth"]] == [k * T_US for k in range(300)]
     assert [m["cycle"] for m in run["truth"]] == list(range(300))   # MIC_PLANT_TRUTH every cycle
 
@@ -58,12 +58,12 @@ def test_lockstep_plant_time_is_k_times_T(run):
 def test_command_applied_from_the_next_step(run):
     """Zero-order hold: the command of cycle k (sent after sample k) is what the actuators apply
     during [kT, (k+1)T], so the truth sampled at k+1 shows it (saturation: the pattern stays
-    inside the limits). Cycle 53's command was rejected (skipped counter): 52's is held."""
+    inside the limits). Cycle 53's command comes after a counter gap: accepted, the gap counted."""
     truth = {m["cycle"]: m for m in run["truth"]}
     sent = {int(k): v for k, v in run["sent_cmd"].items()}
     checked = 0
     for k in range(1, 199):
-        want = sent[k] if k != run["inject_at"] + 3 else sent[k - 1]
+        want = sent[k]
         got = truth[k + 1]["applied"]
         assert got == pytest.approx(want, abs=1e-12), f"cycle {k}: applied {got} != command {want}"
         checked += 1
@@ -83,14 +83,16 @@ def test_watchdog_zeroes_actuators_after_timeout(run):
 
 
 def test_bad_frames_rejected_counted_and_node_keeps_answering(run):
-    """E2E profile 5 and framing: wrong length, bad CRC, repeated and skipped counters, unknown ID and
-    a garbage datagram are each rejected and counted by kind; the node answered every SYNC."""
+    """E2E profile 5 and framing: wrong length, bad CRC, a repeated counter, unknown ID and a
+    garbage datagram are each rejected and counted by kind; a counter gap is accepted and counted
+    (the receiver's checks, e2e.hpp); the node answered every SYNC."""
     kinds = run["node"]["rejected_by_kind"]
     assert kinds == {"SYNC:WRONG_LENGTH": 1, "CMD_ACTUATORS:BAD_CRC": 1, "CMD_ACTUATORS:REPEATED": 1,
-                     "CMD_ACTUATORS:SKIPPED": 1, "?:UNKNOWN_ID": 1, "?:MALFORMED": 1}
-    assert run["node"]["commands_applied"] == 199          # 200 sent, the skipped one rejected
+                     "?:UNKNOWN_ID": 1, "?:MALFORMED": 1}
+    assert run["node"]["commands_applied"] == 200          # all sent, the one after the gap too
+    assert run["node"]["counter_gap"] == 1, "the counter skipped on purpose at k = 52"
     hbs = [f["hb"] for f in cycle_heartbeats(run["plant_frames"]) if f["name"] == "HB_PLANT"]
-    assert hbs[1]["E2eRejects"] == 6 and hbs[1]["E2eError"] == 1   # first heartbeat after the injection
+    assert hbs[1]["E2eRejects"] == 5 and hbs[1]["E2eError"] == 1   # first heartbeat after the injection
     assert hbs[2]["E2eError"] == 0                                  # cleared: none since the last one
 
 
@@ -105,13 +107,14 @@ def test_heartbeats_on_cycle_multiple_of_100(run):
 
 
 def _assert_same_payloads(a, b, names=("SENSOR_NAV", "SENSOR_ARMS", "HB_PLANT")):
-    """The plant's frames of two runs: the same non-empty payload sequence per message."""
+    """The plant's frames of two runs: the same non-empty payload sequence per message (the MAC
+    left out: each run has its own key, or none)."""
     for name in names:
-        # a wall-timed heartbeat takes an HB_PLANT alive counter: heartbeats compare from byte 3
-        # (after CRC and counter), sensor frames whole
-        cut = 6 if name == "HB_PLANT" else 0
-        pa = [f["hex"][cut:] for f in cycle_heartbeats(a["plant_frames"]) if f["name"] == name]
-        pb = [f["hex"][cut:] for f in cycle_heartbeats(b["plant_frames"]) if f["name"] == name]
+        # a wall-timed heartbeat takes an HB_PLANT alive counter and Freshness: heartbeats compare
+        # bytes 3..7 (after CRC and counter, before Freshness), sensor frames all but the MAC
+        lo, hi = (6, 16) if name == "HB_PLANT" else (0, -16)
+        pa = [f["hex"][lo:hi] for f in cycle_heartbeats(a["plant_frames"]) if f["name"] == name]
+        pb = [f["hex"][lo:hi] for f in cycle_heartbeats(b["plant_frames"]) if f["name"] == name]
         assert len(pa) == len(pb) > 0 and pa == pb, name
 
 
@@ -142,13 +145,13 @@ def test_late_controller_does_not_change_a_lockstep_run(runs, node_netns):
 def test_replayed_frames_change_nothing(runs, node_netns):
     """Freshness by Cycle (docs/cycle-contract.md): a rogue node replays valid frames captured
     earlier (the SYNC and CMD_ACTUATORS of cycles k-10 and k-9, and cycle k's own SYNC again) at
-    k = 90, 150 and 180 (away from the injected bad frames of k = 50..52). The plant rejects and counts every one as stale before its E2E check
-    (so their alive counters do not disturb the real sender's), and the run's payloads are those
-    of the run without the rogue node."""
+    k = 90, 150 and 180 (away from the injected bad frames of k = 50..52). The plant rejects and
+    counts every one as stale, changing nothing (so their alive counters do not disturb the real
+    sender's), and the run's payloads are those of the run without the rogue node."""
     a = runs[0]
     c = node_netns("loop", "--cycles", "300", "--replay-at", "90,150,180")
     kinds = c["node"]["rejected_by_kind"]
-    stale = kinds.get("SYNC:STALE_CYCLE", 0) + kinds.get("CMD_ACTUATORS:STALE_CYCLE", 0)
+    stale = kinds.get("SYNC:STALE", 0) + kinds.get("CMD_ACTUATORS:STALE", 0)
     assert c["replayed"] > 0 and stale == c["replayed"], (c["replayed"], kinds)
     assert c["node"]["commands_applied"] == a["node"]["commands_applied"]
     _assert_same_payloads(a, c, ("SENSOR_NAV", "SENSOR_ARMS"))
@@ -186,7 +189,7 @@ def test_rogue_with_the_key_does_move_the_plant(runs, node_netns):
     kinds = c["node"]["rejected_by_kind"]
     assert kinds.get("?:AUTH_FAILED", 0) == 2, kinds   # only the two injected bad frames of k = 50
     assert kinds.get("CMD_ACTUATORS:REPEATED", 0) == 1 + 4, kinds   # k = 50's repeat + the 4 real ones
-    nav_a = [f["hex"] for f in sensor_frames(a, "SENSOR_NAV")]
-    nav_c = [f["hex"] for f in sensor_frames(c, "SENSOR_NAV")]
+    nav_a = [f["hex"][:-16] for f in sensor_frames(a, "SENSOR_NAV")]   # without the MAC
+    nav_c = [f["hex"][:-16] for f in sensor_frames(c, "SENSOR_NAV")]
     assert nav_a[:61] == nav_c[:61], "identical up to the first forged command (cycle 60, seen at 61)"
     assert nav_a[61:] != nav_c[61:], "the key holder's forged commands changed nothing"

@@ -115,7 +115,7 @@ int run_rx(Driver& d, long count, double timeout_s) {
     std::printf("%s\"%s\": %llu", k ? ", " : "", to_string(static_cast<E2EResult>(k)),
                 static_cast<unsigned long long>(mon.total(static_cast<E2EResult>(k))));
   }
-  std::printf("}, ");
+  std::printf("}, \"gap\": %llu, ", static_cast<unsigned long long>(mon.total_gap()));
   print_driver_stats(d);
   std::printf("}}\n");
   std::fflush(stdout);
