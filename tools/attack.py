@@ -1,6 +1,6 @@
 """A rogue node on the bus, as a user would attack it: it knows the DBC, listens, and has no key.
 
-    python -m tools.attack [--bus udp|vcan0] [--capture-s 0.5] [--seed 1] ATTACK [ATTACK ...]
+    python -m tools.attack [--bus udp|vcan0] [--capture-s 0.5] [--until-cycle K] [--seed 1] ATTACK [ATTACK ...]
 
 ATTACK (several run at once):
   replay:MSGS[:RATE]    random picks of the frames captured in the first --capture-s seconds, sent
@@ -16,8 +16,10 @@ ATTACK (several run at once):
   garbage[:RATE]        udp: datagrams python-can cannot unpack on the bus's group; SocketCAN:
                         extended-ID and classic frames (default 200 Hz)
 
-It runs until SIGINT/SIGTERM, then prints one line `attack {json}` (frames sent by attack,
-frames captured) and exits 0. Run it only inside the stack's private network namespace
+It attacks until it has seen a SYNC of Cycle >= --until-cycle (run_stack: 50 cycles before the
+run's end, so that both nodes still read and count every rogue frame), and runs until
+SIGINT/SIGTERM, then prints one line `attack {json}` (frames sent by attack, frames captured)
+and exits 0. Run it only inside the stack's private network namespace
 (`tools/run_stack.py --attack "..."`): udp multicast never leaves it.
 """
 from __future__ import annotations
@@ -68,6 +70,8 @@ def main(argv=None) -> int:
     ap.add_argument("--bus", default="udp")
     ap.add_argument("--capture-s", type=float, default=0.5)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--until-cycle", type=int, default=None,
+                    help="stop attacking once a SYNC of this Cycle or later was seen (default: never)")
     ap.add_argument("attacks", nargs="+")
     a = ap.parse_args(argv)
     attacks = [Attack(s) for s in a.attacks]
@@ -88,6 +92,8 @@ def main(argv=None) -> int:
         raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         raw.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
     stop = threading.Event()
+    done = threading.Event()           # --until-cycle reached: listen on, send nothing more
+    sync_id = db.spec("SYNC").frame_id
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     lock = threading.Lock()
@@ -99,6 +105,8 @@ def main(argv=None) -> int:
     mine: set[bytes] = set()           # what this node sent: python-can hands a node its own frames back
 
     def send(msg: can.Message, at: Attack) -> None:
+        if done.is_set():
+            return
         if len(mine) > 100000:
             mine.clear()
         mine.add(bytes(msg.data))
@@ -137,6 +145,9 @@ def main(argv=None) -> int:
                 continue
             if msg is None or msg.is_extended_id or msg.arbitration_id not in db.by_id or bytes(msg.data) in mine:
                 continue
+            if msg.arbitration_id == sync_id and a.until_cycle is not None and \
+                    int.from_bytes(bytes(msg.data[4:8]), "little") >= a.until_cycle:
+                done.set()
             if time.monotonic() - t0 <= a.capture_s and len(captured) < CAPTURE_MAX:
                 with lock:
                     captured.append(msg)
@@ -148,7 +159,7 @@ def main(argv=None) -> int:
     specs = db.specs
     nxt = {id(x): t0 + a.capture_s for x in attacks if x.kind not in ("forge-sensor", "forge-hb")}
     while not stop.is_set():
-        if not nxt:
+        if not nxt or done.is_set():
             stop.wait(0.1)
             continue
         at = min((x for x in attacks if id(x) in nxt), key=lambda x: nxt[id(x)])
@@ -172,8 +183,9 @@ def main(argv=None) -> int:
         elif at.kind == "garbage":
             n = rnd.randrange(0, 80)
             if raw is not None:
-                raw.sendto(bytes(rnd.getrandbits(8) for _ in range(n)), (UDP_GROUP, UDP_PORT))
-                at.sent += 1
+                if not done.is_set():
+                    raw.sendto(bytes(rnd.getrandbits(8) for _ in range(n)), (UDP_GROUP, UDP_PORT))
+                    at.sent += 1
             else:
                 send(can.Message(arbitration_id=rnd.getrandbits(29), is_extended_id=True, is_fd=False,
                                  data=bytes(rnd.getrandbits(8) for _ in range(min(n, 8)))), at)
@@ -182,7 +194,8 @@ def main(argv=None) -> int:
             nxt[id(at)] = time.monotonic()
     th.join(1.0)
     print("attack " + json.dumps({"sent": {x.name: x.sent for x in attacks}, "captured": len(captured),
-                                  "capture_s": a.capture_s}), flush=True)
+                                  "capture_s": a.capture_s, "until_cycle": a.until_cycle,
+                                  "stopped_at_until_cycle": done.is_set()}), flush=True)
     bus.shutdown()
     return 0
 

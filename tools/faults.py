@@ -70,6 +70,25 @@ CASES: list[tuple[str, str, str]] = [
     ("sync_loss_1pct", "SYNC:drop:0.01",
      "the plant misses that cycle (the next SYNC is a cycle ahead: counted); the controller holds"),
 ]
+#: (name, tools/attack.py attacks, what should happen): a rogue node without the key on the bus
+#: for the whole run (it captures the first 0.5 s of frames, then attacks); every case must leave
+#: the run bit-identical to the clean one (every field of MIC_CONTROLLER_STATUS and
+#: MIC_PLANT_TRUTH, every cycle), with no hold or safe, and each node must count every frame the
+#: rogue sent as a rejection (by kind in the table: nothing dropped silently).
+ATTACK_EXPECTED = "bit-identical to clean, no hold/safe; each node rejects every rogue frame"
+ATTACK_CASES: list[tuple[str, str, str]] = [
+    ("replay_sync_1khz", "replay:SYNC:1000", ATTACK_EXPECTED),
+    ("replay_cmd_1khz", "replay:CMD_ACTUATORS:1000", ATTACK_EXPECTED),
+    ("replay_sensor_nav_1khz", "replay:SENSOR_NAV:1000", ATTACK_EXPECTED),
+    ("replay_sensor_arms_1khz", "replay:SENSOR_ARMS:1000", ATTACK_EXPECTED),
+    ("replay_heartbeats_1khz", "replay:HB_CONTROLLER+HB_PLANT:1000", ATTACK_EXPECTED),
+    ("replay_mixed_1khz", "replay:all:1000", ATTACK_EXPECTED),
+    ("replay_mixed_burst_10khz", "burst:all:100", ATTACK_EXPECTED),
+    ("forged_sensor_frames", "forge-sensor", ATTACK_EXPECTED),
+    ("forged_heartbeats", "forge-hb", ATTACK_EXPECTED),
+    ("random_frames_every_id", "random:1000", ATTACK_EXPECTED),
+    ("garbage_datagrams", "garbage:200", ATTACK_EXPECTED),
+]
 SEED = 7
 #: the controller's wait for sensor frames that will never come (wall time), per bus: it must exceed
 #: every SYNC-to-sensor latency of the host, or a late frame becomes a hold (counted: late frames)
@@ -83,8 +102,9 @@ def lockstep_timeout_s(bus: str) -> float:
 
 
 def late_frames(r: dict) -> int:
-    """Stale sensor frames of a case whose rules delay nothing: frames after the lockstep timeout."""
-    return 0 if "delay" in (r.get("rules") or "") else int(r.get("stale_frames") or 0)
+    """Stale sensor frames of a case whose rules delay nothing: frames after the lockstep timeout
+    (an attack case's stale frames are the rogue's replays)."""
+    return 0 if "delay" in (r.get("rules") or "") or r.get("attack") else int(r.get("stale_frames") or 0)
 
 
 def dbc_ids() -> dict[str, int]:
@@ -117,6 +137,34 @@ def fault_lines(run_dir: Path) -> dict[str, dict]:
     return out
 
 
+def trajectory(run_dir: Path) -> dict:
+    """Every field of the controller's status and the plant's truth, every cycle (lockstep: a
+    deterministic function of the scenario; bit-identity is the attack cases' target)."""
+    log = lcmlog.read(run_dir / "telemetry.lcmlog")
+    return {ch: log[ch].fields for ch in ("MIC_CONTROLLER_STATUS", "MIC_PLANT_TRUTH")}
+
+
+def differences(a: dict, b: dict) -> list[str]:
+    """Fields (channel.field) of two trajectories that are not bit-identical."""
+    out = []
+    for ch in sorted(set(a) | set(b)):
+        fa, fb = a.get(ch, {}), b.get(ch, {})
+        for f in sorted(set(fa) | set(fb)):
+            x, y = np.asarray(fa.get(f, [])), np.asarray(fb.get(f, []))
+            same = x.shape == y.shape and (np.array_equal(x, y, equal_nan=True) if x.dtype.kind == "f"
+                                           else np.array_equal(x, y))
+            if not same:
+                out.append(f"{ch}.{f}")
+    return out
+
+
+def controller_rejected(cs: dict) -> int:
+    """Every frame the controller rejected: its receiver's checks by kind and what its driver dropped."""
+    e, g = cs.get("e2e") or {}, cs.get("garbage") or {}
+    return int(sum(e.get(k, 0) for k in ("bad_crc", "repeated", "stale", "wrong_length", "unknown_id", "not_receiver"))
+               + sum(g.get(k, 0) for k in ("bad_envelope", "unsupported", "auth_failed")))
+
+
 def series(run_dir: Path) -> dict:
     log = lcmlog.read(run_dir / "telemetry.lcmlog")
     st, tr = log["MIC_CONTROLLER_STATUS"], log["MIC_PLANT_TRUTH"]
@@ -132,8 +180,11 @@ def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str,
     res = dict(case=case, cycles=int(len(m)), rms_object_error_m=rms, hold_entries=entries["HOLD"],
                safe_entries=entries["SAFE"], final_mode=cs.get("final_mode"), final_reason=cs.get("final_reason"),
                recoveries=cs.get("recoveries"), sensor_timeouts=cs.get("sensor_timeouts"), stale_frames=cs.get("stale_frames"),
-               e2e={k: v for k, v in (cs.get("e2e") or {}).items() if k != "ok"},
+               e2e={k: v for k, v in (cs.get("e2e") or {}).items() if k not in ("ok", "counter_gap")},
+               garbage={k: v for k, v in (cs.get("garbage") or {}).items() if k not in ("wrong_length", "unknown_id")},
+               counter_gap=(cs.get("e2e") or {}).get("counter_gap"), plant_counter_gap=ps.get("counter_gap"),
                plant_rejected=ps.get("rejected_by_kind"), plant_commands_applied=ps.get("commands_applied"),
+               controller_rejected_total=controller_rejected(cs), plant_rejected_total=ps.get("rejected"),
                plant_watchdog_tripped=ps.get("watchdog_tripped"),
                injected=fault_lines(Path(info["run_dir"])), wall_s=cs.get("wall_s"),
                exit_codes=info.get("exit_codes"),
@@ -145,6 +196,20 @@ def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str,
              for c, p in zip(s["truth_cycle"], s["truth_pos"]) if int(c) in ic]
         res["max_distance_from_clean_mm"] = max(d) if d else None
     return res
+
+
+def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clean: dict | None) -> dict:
+    """An attack case against the clean run: bit-identity, and every rogue frame counted by both nodes."""
+    at = info.get("attack") or {}
+    sent = int(sum((at.get("sent") or {}).values()))
+    diffs = differences(traj, clean_traj) if clean_traj is not None else ["no clean run"]
+    base = clean.get("rejected", (0, 0)) if clean else (0, 0)
+    beyond = {"controller": r["controller_rejected_total"] - base[0],
+              "plant": (r["plant_rejected_total"] or 0) - base[1]}
+    ok = (not diffs and r["hold_entries"] == 0 and r["safe_entries"] == 0 and not r["crashed"]
+          and sent > 0 and beyond["controller"] == sent and beyond["plant"] == sent)
+    return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
+                differing_fields=diffs[:6], rejected_beyond_clean=beyond, attack_verdict="PASS" if ok else "MISS")
 
 
 def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
@@ -170,6 +235,29 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
                  f"{'-' if dist is None else f'{dist:.1f}'} | {r['hold_entries']} | {r['safe_entries']} | {r.get('recoveries')} | "
                  f"{r['final_mode']} ({r['final_reason']}) | {r['sensor_timeouts']} | {r['stale_frames']} | {e2e} | "
                  f"{pr} | {'YES' if r['crashed'] else 'no'} | {r.get('expected', '')} |")
+    att = [r for r in rows if r.get("attack")]
+    if att:
+        L += ["", "## Attacks: a rogue node without the key (tools/attack.py)", "",
+              "The rogue listens from the start, captures the first 0.5 s of frames, then attacks until the "
+              "end. Target (issue 24): every field of MIC_CONTROLLER_STATUS and MIC_PLANT_TRUTH bit-identical "
+              "to the clean run's in every cycle, no hold or safe, and each node counts every rogue frame "
+              "as a rejection (rejected beyond the clean run = frames sent).", "",
+              "| case | attack | frames sent | bit-identical | holds | safe | controller rejected beyond clean "
+              "| plant rejected beyond clean | controller rejections by kind | plant rejected by kind | verdict |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for r in att:
+            if r.get("crashed"):
+                L.append(f"| {r['case']} | `{r['attack']}` | - | - | - | - | - | - | - | - | **MISS** (crashed: "
+                         f"{r.get('final_reason')}) |")
+                continue
+            b = r.get("rejected_beyond_clean") or {}
+            e2e = ", ".join(f"{k} {v}" for k, v in {**(r.get("e2e") or {}), **(r.get("garbage") or {})}.items()
+                            if v) or "0"
+            pr = ", ".join(f"{k} {v}" for k, v in (r.get("plant_rejected") or {}).items() if v) or "0"
+            ident = "yes" if r.get("identical_to_clean") else "no: " + ", ".join(r.get("differing_fields") or [])
+            L.append(f"| {r['case']} | `{r['attack']}` | {r.get('attack_sent')} | {ident} | {r['hold_entries']} | "
+                     f"{r['safe_entries']} | {b.get('controller')} | {b.get('plant')} | {e2e} | {pr} | "
+                     f"**{r.get('attack_verdict')}** |")
     tgt = {r["case"]: r for r in rows}
     L += ["", "## Targets", ""]
     if "sensor_loss_1pct" in tgt:
@@ -183,6 +271,11 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
         L.append(f"- 100 ms sensor burst: hold entries {r['hold_entries']}, safe entries {r['safe_entries']}, "
                  f"recoveries {r.get('recoveries')}, final mode {r['final_mode']} ({r['final_reason']}): "
                  f"**{'PASS' if ok else 'MISS'}**")
+    if att:
+        ok = [r for r in att if r.get("attack_verdict") == "PASS"]
+        L.append(f"- attacks: {len(ok)} of {len(att)} bit-identical to the clean run with every rogue frame "
+                 f"counted by both nodes: **{'PASS' if len(ok) == len(att) else 'MISS'}**"
+                 + ("" if len(ok) == len(att) else f" ({', '.join(r['case'] for r in att if r not in ok)})"))
     L.append(f"- crashed: {', '.join(r['case'] for r in rows if r['crashed']) or 'none'}")
     late = [f"{r['case']} ({late_frames(r)})" for r in rows if late_frames(r)]
     L += ["", "## Timing", "",
@@ -208,32 +301,43 @@ def main(argv=None) -> int:
     if not timeout > 0:
         raise SystemExit(f"faults: --lockstep-timeout-s {a.lockstep_timeout_s}: must be > 0")
     ids, modes = dbc_ids(), tt.node_states()
-    cases = CASES if not a.only else [c for c in CASES if c[0] == "clean" or c[0] in a.only.split(",")]
-    rows, clean = [], None
-    for i, (name, rules, expected) in enumerate(cases, 1):
+    every = [(n, r, e, None) for n, r, e in CASES] + [(n, "", e, at) for n, at, e in ATTACK_CASES]
+    cases = every if not a.only else [c for c in every if c[0] == "clean" or c[0] in a.only.split(",")]
+    unknown = set(a.only.split(",")) - {c[0] for c in every} if a.only else set()
+    if unknown:
+        raise SystemExit(f"faults: --only: no case {sorted(unknown)[0]!r} (cases: {', '.join(c[0] for c in every)})")
+    rows, clean, clean_traj = [], None, None
+    for i, (name, rules, expected, attack) in enumerate(cases, 1):
         spec = rules_with_ids(rules, ids)
-        print(f"[{i}/{len(cases)}] {name} {spec or '(no faults)'} ...", flush=True)
+        print(f"[{i}/{len(cases)}] {name} {spec or (f'attack {attack}' if attack else '(no faults)')} ...", flush=True)
         run_dir = a.out / name
         try:
             info = loop.run_stack("lockstep", a.scenario, a.seconds, run_dir, faults=spec or None,
-                                  lockstep_timeout_s=timeout, bus=a.bus,
+                                  lockstep_timeout_s=timeout, bus=a.bus, attack=attack,
                                   timeout_s=300 + 60 * a.seconds + WAITING_SHARE * a.seconds * 1000 * timeout)  # 1 kHz cycles
         except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
             rows.append(dict(case=name, expected=expected, crashed=True, hold_entries=0, safe_entries=0,
-                             final_mode=None, final_reason=str(e)[:200], sensor_timeouts=None, stale_frames=None))
+                             final_mode=None, final_reason=str(e)[:200], sensor_timeouts=None, stale_frames=None,
+                             attack=attack))
             print(f"  FAILED: {e}", flush=True)
             continue
         s = series(Path(info["run_dir"]))
         if name == "clean":
             clean = dict(rms=None, truth_cycle=s["truth_cycle"], truth_pos=s["truth_pos"])
+            clean_traj = trajectory(Path(info["run_dir"]))
         r = analyse(name, info, s, clean if name != "clean" else None, modes)
         if name == "clean":
             clean["rms"] = r["rms_object_error_m"]
-        r["expected"], r["rules"] = expected, spec
+            clean["rejected"] = (r["controller_rejected_total"], r["plant_rejected_total"])
+        r["expected"], r["rules"], r["attack"] = expected, spec, attack
+        if attack:
+            r.update(attack_result(info, trajectory(Path(info["run_dir"])), clean_traj, r, clean))
         rows.append(r)
         print(f"  holds {r['hold_entries']}, safe {r['safe_entries']}, final {r['final_mode']} "
               f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}"
-              + (f", LATE FRAMES {late_frames(r)}" if late_frames(r) else ""), flush=True)
+              + (f", LATE FRAMES {late_frames(r)}" if late_frames(r) else "")
+              + (f", sent {r['attack_sent']}, identical {r['identical_to_clean']}, verdict {r['attack_verdict']}"
+                 if attack else ""), flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus, timeout))
@@ -242,7 +346,7 @@ def main(argv=None) -> int:
         print(f"faults: WARNING: sensor frames later than the lockstep timeout ({timeout:g} s) in "
               f"{', '.join(r['case'] for r in rows if late_frames(r))}: the host's timing entered those verdicts "
               "(--lockstep-timeout-s)", flush=True)
-    return 1 if any(r.get("crashed") for r in rows) else 0
+    return 1 if any(r.get("crashed") or r.get("attack_verdict") == "MISS" for r in rows) else 0
 
 
 if __name__ == "__main__":

@@ -368,7 +368,10 @@ def inside(a) -> int:
     wait_for_line(children["plant"], READY, ready_timeout_s, lambda: stop["flag"])
     if a.attack:
         import shlex
-        children["attacker"] = Child("attacker", [str(PY), "-m", "tools.attack", "--bus", bus, *shlex.split(a.attack)],
+        # it stops attacking 50 cycles before the end: both nodes still read and count all it sent
+        last = int(round(duration * (a.rate_hz or scn.controller.rate_Hz)))
+        children["attacker"] = Child("attacker", [str(PY), "-m", "tools.attack", "--bus", bus, "--until-cycle",
+                                                  str(max(0, last - 50)), *shlex.split(a.attack)],
                                      run_dir / "attacker.log")
         time.sleep(0.3)    # listening before the first SYNC: it captures from the start
     failed = None
