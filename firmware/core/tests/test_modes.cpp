@@ -1,6 +1,8 @@
 // Modes and their reason codes (controller.hpp): init -> run -> hold -> run,
 // persistent loss -> safe (zero thrust, joint damping), reset -> init, and the
 // guards (bad period, non-finite input).
+#include <cmath>
+
 #include "plant.hpp"
 
 namespace mic::test {
@@ -84,6 +86,46 @@ TEST_F(Modes, PersistentLossGoesSafeAndLatchesUntilReset) {
   ctl.reset();
   o = ctl.step(m, 0.3, 0.001);
   EXPECT_EQ(o.mode, Mode::kRun);
+}
+
+TEST_F(Modes, AStartFollowsTheConfiguredTrajectoryAndAResetReanchorsItAtTheMeasuredState) {
+  // A normal start: the desired object path is the configured one, start + travel (1 - e^-rt).
+  const auto& tr = ctl.trajectory();
+  const double t1 = 0.5;
+  ctl.step(m, 0.0, 0.001);
+  o = ctl.step(m, t1, 0.001);
+  const double e1 = std::exp(-cfg.object_rate_per_s * t1);
+  EXPECT_DOUBLE_EQ(o.object_desired_m[0], cfg.object_start_m[0] + cfg.object_travel_m[0] * (1 - e1));
+  EXPECT_EQ(ctl.anchors(), 0u);
+  // The plant is elsewhere (a restart, a drift while safe): after reset() the next set anchors
+  // the approach where the object and base are, to the same goals with the same rate.
+  Measurements<double> away = m;
+  away.object_pose[0] += 0.3;
+  away.object_pose[1] -= 0.2;
+  away.base_pose[0] += 0.1;
+  ctl.reset();
+  const double ta = 4.0;
+  o = ctl.step(away, ta, 0.001);
+  ASSERT_EQ(o.mode, Mode::kRun);
+  EXPECT_EQ(ctl.anchors(), 1u);
+  EXPECT_DOUBLE_EQ(tr.t0, ta);
+  EXPECT_DOUBLE_EQ(o.object_desired_m[0], away.object_pose[0]) << "no jump at the anchor";
+  EXPECT_DOUBLE_EQ(o.object_desired_m[1], away.object_pose[1]);
+  EXPECT_DOUBLE_EQ(o.object_error_m[0], 0.0);
+  EXPECT_DOUBLE_EQ(tr.base_start[0], away.base_pose[0]);
+  const double goal_x = cfg.object_start_m[0] + cfg.object_travel_m[0];
+  const double dt = 2.0, e = std::exp(-cfg.object_rate_per_s * dt);
+  o = ctl.step(away, ta + dt, 0.001);
+  EXPECT_NEAR(o.object_desired_m[0], away.object_pose[0] + (goal_x - away.object_pose[0]) * (1 - e), 1e-12);
+  EXPECT_NEAR(tr.base_start[0] + tr.base_travel[0], cfg.base_start_m[0] + cfg.base_travel_m[0], 1e-15)
+      << "the base's goal is kept";
+  // anchor_at_next_set() (the application joins a running plant) does the same without a reset
+  Controller<double> joined;
+  ASSERT_EQ(joined.configure(cfg), nullptr);
+  joined.anchor_at_next_set();
+  o = joined.step(away, 0.0, 0.001);
+  EXPECT_DOUBLE_EQ(o.object_desired_m[0], away.object_pose[0]);
+  EXPECT_EQ(joined.anchors(), 1u);
 }
 
 TEST_F(Modes, GuardsGoSafe) {

@@ -8,7 +8,11 @@
 //
 // Modes (each transition reports a Reason):
 //   init  after configure/reset: zero commands until a complete, valid, fresh
-//         measurement set arrives -> run (kSensorsValid)
+//         measurement set arrives -> run (kSensorsValid). After reset() or
+//         anchor_at_next_set() that entry re-anchors the desired trajectory at the
+//         measured state (a restarted controller, a recovery: no yank back to the
+//         trajectory's start): object and base approach the same goals from where
+//         they are, x_d(t) = x_m + (goal - x_m)(1 - exp(-rate (t - t_a))).
 //   run   the MIC law
 //   hold  a cycle without a complete valid measurement set repeats the last
 //         command; from controller.hold_after_missed_cycles consecutive such
@@ -194,6 +198,9 @@ class Controller {
       if (a.role == Role::kAntenna) phi += static_cast<S>(cfg.antenna_angle_offset_rad);
       tr_.antenna_angle[static_cast<std::size_t>(ia)] = phi;
     }
+    goal_tr_ = tr_;
+    anchor_pending_ = false;
+    anchors_ = 0;
 
     data_.resize(model_);
     const Eigen::Index n = model_.nq;
@@ -218,8 +225,16 @@ class Controller {
     return nullptr;
   }
 
-  /// Back to init (clears the safe latch and the estimator history).
-  void reset() { reset_state(Reason::kReset); }
+  /// Back to init (clears the safe latch and the estimator history); the next entry into run
+  /// re-anchors the desired trajectory at the measured state.
+  void reset() {
+    reset_state(Reason::kReset);
+    anchor_pending_ = true;
+  }
+
+  /// The next entry into run re-anchors the desired trajectory at the measured state (the
+  /// application joins a plant that is already moving: a controller restart).
+  void anchor_at_next_set() { anchor_pending_ = true; }
 
   /// The application asks for the safe state (e.g. bus failure).
   void request_safe() {
@@ -288,7 +303,10 @@ class Controller {
     }
 
     missed_ = 0;
-    if (mode_ == Mode::kInit) out.reason = enter(Mode::kRun, Reason::kSensorsValid);
+    if (mode_ == Mode::kInit) {
+      out.reason = enter(Mode::kRun, Reason::kSensorsValid);
+      if (anchor_pending_) anchor(static_cast<S>(t_s));
+    }
     if (mode_ == Mode::kHold) out.reason = enter(Mode::kRun, Reason::kSensorsRecovered);
 
     // --- run: model, estimator, law, actuators ---
@@ -341,6 +359,8 @@ class Controller {
   const Desired<S>& desired() const { return des_; }
   const Gains<S>& gains() const { return gains_; }
   const Trajectory<S>& trajectory() const { return tr_; }
+  /// Re-anchorings of the desired trajectory since configure (restarts, recoveries).
+  std::uint32_t anchors() const { return anchors_; }
   /// The authority governor's state of the last run cycle.
   const GovernorState<S>& governor() const { return gov_state_; }
   /// The contact estimate of the last run cycle (fx, fy, n), as used by the law
@@ -403,6 +423,20 @@ class Controller {
     if (hold_count_ < sup_.max_holds) return false;
     const double oldest = hold_times_[static_cast<std::size_t>(hold_next_)];   // max_holds entries ago
     return t_s - oldest <= sup_.hold_window_s;
+  }
+
+  /// The approaches from the measured object and base positions at controller time t, to the
+  /// configured goals (start + travel), with the configured rates.
+  void anchor(S t) {
+    const Vec2<S> obj_goal = goal_tr_.object_start + goal_tr_.object_travel;
+    const Vec2<S> base_goal = goal_tr_.base_start + goal_tr_.base_travel;
+    tr_.t0 = t;
+    tr_.object_start = in_.obj_pose.template head<2>();
+    tr_.object_travel = obj_goal - tr_.object_start;
+    tr_.base_start = q_.template head<2>();
+    tr_.base_travel = base_goal - tr_.base_start;
+    anchor_pending_ = false;
+    ++anchors_;
   }
 
   Reason enter(Mode m, Reason r) {
@@ -682,6 +716,9 @@ class Controller {
   SupervisorParams sup_{};
   std::uint32_t violations_ = 0;            // consecutive run cycles beyond a bound
   bool sup_armed_ = false;                  // within every bound once since the last reset
+  bool anchor_pending_ = false;             // re-anchor the trajectory at the next entry into run
+  std::uint32_t anchors_ = 0;
+  Trajectory<S> goal_tr_{};                 // the configured trajectory (its goals)
   std::array<double, kMaxSupervisorHolds> hold_times_{};   // ring of the last hold entries (t_s)
   int hold_count_ = 0, hold_next_ = 0;
 };

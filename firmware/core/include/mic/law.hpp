@@ -42,6 +42,7 @@ struct Trajectory {
   S base_rate = S(0);
   S base_angle = S(0);
   std::array<S, kMaxAppendages> antenna_angle{};  // initial absolute angle of each antenna
+  S t0 = S(0);  // controller time the approaches start from (the anchor: 0, or a re-anchoring)
 };
 
 template <class S>
@@ -71,9 +72,9 @@ inline void desired_trajectory(const Model<S>& model, const ObjectModel<S>& obj,
   d.xt.setZero(n);
   d.xt_dot.setZero(n);
   d.xt_ddot.setZero(n);
-  exp_approach(tr.object_start, tr.object_travel, tr.object_rate, t, &d.x, &d.x_dot, &d.x_ddot);
+  exp_approach(tr.object_start, tr.object_travel, tr.object_rate, t - tr.t0, &d.x, &d.x_dot, &d.x_ddot);
   Vec2<S> b, bd, bdd;
-  exp_approach(tr.base_start, tr.base_travel, tr.base_rate, t, &b, &bd, &bdd);
+  exp_approach(tr.base_start, tr.base_travel, tr.base_rate, t - tr.t0, &b, &bd, &bdd);
   d.xt.template head<2>() = b;
   d.xt_dot.template head<2>() = bd;
   d.xt_ddot.template head<2>() = bdd;

@@ -224,7 +224,16 @@ class ControlCycle {
                    : stale_seen ? LossCause::kStale : e2e_seen ? LossCause::kE2e : LossCause::kMissing;
     }
 
-    // 3. the law; recovery out of a sensor-loss safe state
+    // 3. the law; joining a plant already under way (a controller restart: the first sample's
+    // plant time is not 0) re-anchors the trajectory where the plant is; so does the recovery
+    // out of a sensor-loss safe state (reset)
+    if (res.complete && !seen_set_) {
+      seen_set_ = true;
+      if (sample_time_raw != 0) {
+        ctl_.anchor_at_next_set();
+        joined_ = true;
+      }
+    }
     if (res.complete && ctl_.mode() == Mode::kSafe && out_.mode_reason == Reason::kSensorLossPersistent) {
       ctl_.reset();
       recovering_ = true;
@@ -306,6 +315,10 @@ class ControlCycle {
   const DurationHistogram& execution() const noexcept { return execution_; }
   const DurationHistogram& sync_latency() const noexcept { return sync_latency_; }
   std::int8_t lcm_reason() const noexcept { return lcm_reason_; }
+  /// The first sensor set came from a plant already under way (plant time > 0): a restart.
+  bool joined_running_plant() const noexcept { return joined_; }
+  /// Re-anchorings of the desired trajectory (a restart, recoveries).
+  std::uint32_t trajectory_anchors() const noexcept { return ctl_.anchors(); }
 
  private:
   void send(const mic::bus::Frame& f) noexcept {
@@ -441,6 +454,7 @@ class ControlCycle {
   std::uint64_t last_overflows_ = 0;
   bool have_peer_ = false;
   bool was_lost_ = false;
+  bool seen_set_ = false, joined_ = false;
   std::int8_t peer_state_ = -1;
   double last_peer_t_s_ = 0.0;
   CycleCounters counters_{};
