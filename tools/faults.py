@@ -54,7 +54,7 @@ CASES: list[tuple[str, str, str]] = [
     ("sensor_loss_5pct", "SENSOR_NAV:drop:0.05,SENSOR_ARMS:drop:0.05",
      "more holds; the supervisor's hold window may end it in safe (holds_too_frequent)"),
     ("command_loss_1pct", "CMD_ACTUATORS:drop:0.01",
-     "the plant keeps the last command for that cycle; the next one's counter skip is counted"),
+     "the plant keeps the last command for that cycle; the next one is accepted, its counter gap counted"),
     ("sensor_burst_5ms", "SENSOR_NAV:burst:5@3000,SENSOR_ARMS:burst:5@3000", "hold 5 cycles, then run"),
     ("sensor_burst_20ms", "SENSOR_NAV:burst:20@3000,SENSOR_ARMS:burst:20@3000",
      "hold, safe after safe_after_missed_cycles, reset and run when the sensors return"),
@@ -65,7 +65,7 @@ CASES: list[tuple[str, str, str]] = [
     ("sensor_reorder_1pct", "SENSOR_NAV:delay:0.01:1,SENSOR_ARMS:delay:0.01:1",
      "held one arrival, a frame still arrives inside its cycle's drain: no hold in lockstep"),
     ("sensor_duplicate_1pct", "SENSOR_NAV:dup:0.01,SENSOR_ARMS:dup:0.01",
-     "E2E rejects each repeat (alive counter); the original was used: no hold"),
+     "each copy rejected (repeated counter, or stale when read in the next cycle); the original was used: no hold"),
     ("sensor_bitflip_1pct", "SENSOR_NAV:flip:0.01,SENSOR_ARMS:flip:0.01", "E2E rejects them (CRC): holds"),
     ("sync_loss_1pct", "SYNC:drop:0.01",
      "the plant misses that cycle (the next SYNC is a cycle ahead: counted); the controller holds"),
@@ -103,8 +103,10 @@ def lockstep_timeout_s(bus: str) -> float:
 
 def late_frames(r: dict) -> int:
     """Stale sensor frames of a case whose rules delay nothing: frames after the lockstep timeout
-    (an attack case's stale frames are the rogue's replays)."""
-    return 0 if "delay" in (r.get("rules") or "") or r.get("attack") else int(r.get("stale_frames") or 0)
+    (an attack case's stale frames are the rogue's replays; a duplicating case's, copies read in
+    the next cycle)."""
+    rules = r.get("rules") or ""
+    return 0 if "delay" in rules or ":dup:" in rules or r.get("attack") else int(r.get("stale_frames") or 0)
 
 
 def dbc_ids() -> dict[str, int]:
@@ -265,6 +267,11 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
         ok = r.get("error_ratio") is not None and r["error_ratio"] <= 2.0 and r["safe_entries"] == 0
         L.append(f"- 1 % random sensor loss: error ratio {r.get('error_ratio', float('nan')):.2f} (<= 2), "
                  f"safe entries {r['safe_entries']} (0): **{'PASS' if ok else 'MISS'}**")
+        dropped = int(sum(d.get("dropped", 0) for d in (r.get("injected") or {}).values()))
+        if dropped:
+            ratio = (r.get("sensor_timeouts") or 0) / dropped
+            L.append(f"- one lost frame costs at most one cycle (issue 24): {r.get('sensor_timeouts')} sensor timeouts "
+                     f"for {dropped} frames dropped, {ratio:.2f} per frame (<= 1): **{'PASS' if ratio <= 1.0 else 'MISS'}**")
     if "sensor_burst_100ms" in tgt:
         r = tgt["sensor_burst_100ms"]
         ok = r["hold_entries"] >= 1 and r["safe_entries"] >= 1 and r["final_mode"] == "run" and (r.get("recoveries") or 0) >= 1

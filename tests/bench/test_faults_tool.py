@@ -58,3 +58,36 @@ def test_the_lockstep_timeout_is_per_bus_and_a_bad_one_is_refused_by_name():
     assert faults.lockstep_timeout_s("vcan0") == 2.0
     with pytest.raises(SystemExit, match="--lockstep-timeout-s"):
         faults.main(["--lockstep-timeout-s", "0", "--only", "none", "--out", "/nonexistent/x"])
+
+
+def test_an_attack_passes_only_bit_identical_with_every_rogue_frame_counted_by_both_nodes():
+    """Issue 24's rule for the attack cases: every field of every record equal to the clean run's,
+    no hold or safe, and rejections beyond the clean run = frames the rogue sent, on each node (a
+    node that counted fewer dropped some silently)."""
+    import numpy as np
+    clean_traj = {"MIC_PLANT_TRUTH": {"q": np.zeros((3, 8)), "sync_cycle": np.arange(3)},
+                  "MIC_CONTROLLER_STATUS": {"object_error_m": np.array([[1e-3, np.nan]] * 3)}}
+    same = {ch: {f: v.copy() for f, v in d.items()} for ch, d in clean_traj.items()}
+    clean = {"rejected": (2, 1)}
+    info = {"attack": {"sent": {"replay:all:1000": 500, "forge-hb": 10}}}
+    ok = faults.attack_result(info, same, clean_traj, row("a", controller_rejected_total=512,
+                                                          plant_rejected_total=511), clean)
+    assert ok["attack_verdict"] == "PASS" and ok["identical_to_clean"] and ok["attack_sent"] == 510
+    moved = {ch: {f: v.copy() for f, v in d.items()} for ch, d in clean_traj.items()}
+    moved["MIC_PLANT_TRUTH"]["q"][2, 0] = 1e-300          # one number, one cycle
+    r = faults.attack_result(info, moved, clean_traj, row("a", controller_rejected_total=512,
+                                                          plant_rejected_total=511), clean)
+    assert r["attack_verdict"] == "MISS" and r["differing_fields"] == ["MIC_PLANT_TRUTH.q"]
+    lost = faults.attack_result(info, same, clean_traj, row("a", controller_rejected_total=511,
+                                                            plant_rejected_total=511), clean)
+    assert lost["attack_verdict"] == "MISS" and lost["rejected_beyond_clean"] == {"controller": 509, "plant": 510}
+    held = faults.attack_result(info, same, clean_traj, row("a", hold_entries=1, controller_rejected_total=512,
+                                                            plant_rejected_total=511), clean)
+    assert held["attack_verdict"] == "MISS"
+
+
+def test_controller_rejections_are_its_checks_and_its_drivers_drops_without_gaps():
+    cs = {"e2e": {"ok": 9, "bad_crc": 1, "repeated": 2, "stale": 3, "wrong_length": 4, "unknown_id": 5,
+                  "not_receiver": 6, "counter_gap": 100},
+          "garbage": {"bad_envelope": 7, "unsupported": 8, "wrong_length": 4, "unknown_id": 5, "auth_failed": 9}}
+    assert faults.controller_rejected(cs) == 1 + 2 + 3 + 4 + 5 + 6 + 7 + 8 + 9
