@@ -50,6 +50,7 @@ from tools.telemetry_types import DEFAULT_URL as LCM_URL  # ttl=0, 4 MB receive 
 REPO = Path(__file__).resolve().parents[1]
 PY = REPO / ".venv" / "bin" / "python"
 STOP_TIMEOUT_S = 5.0
+RESTART_SLACK_S = 1.0
 
 
 def die(msg: str, rc: int = 2) -> None:
@@ -186,6 +187,8 @@ def outer(a) -> int:
         argv += ["--faults", a.faults]
     if a.attack:
         argv += ["--attack", a.attack]
+    if a.restart_controller_at is not None:
+        argv += ["--restart-controller-at", repr(a.restart_controller_at)]
     if a.no_secoc:
         argv += ["--no-secoc"]
     if a.proc_sample_s > 0:
@@ -347,7 +350,11 @@ def inside(a) -> int:
     from plant_sim.launch import READY, plant_command
     from plant_sim.native import NativeLibraryError
     try:
-        plant_cmd = plant_command(scn, run_dir, bus=node_bus, mode=a.mode, duration=duration, lcm_url=LCM_URL)
+        # real time with a controller restart: the plant's clock runs on through the restart's gap
+        # (about 0.3 s of wall time), so it gets RESTART_SLACK_S more to outlast the second controller
+        plant_duration = duration + (RESTART_SLACK_S if a.restart_controller_at is not None and
+                                     a.mode == "realtime" else 0.0)
+        plant_cmd = plant_command(scn, run_dir, bus=node_bus, mode=a.mode, duration=plant_duration, lcm_url=LCM_URL)
     except NativeLibraryError as e:
         die(str(e))
     if not Path(plant_cmd[0]).is_file():
@@ -379,8 +386,19 @@ def inside(a) -> int:
         if c.poll() is not None:
             failed = failed or n
     status = {"line": "", "summary": None}
-    if failed is None and not stop["flag"]:
-        children["controller"] = Child("controller", ctl, run_dir / "controller.log", pipe_stdout=True)
+    # --restart-controller-at S: the first controller runs S s of its time and exits, a second one
+    # (a restart: it joins the plant under way) runs the rest; the plant runs the whole duration
+    restart_at = a.restart_controller_at
+    if restart_at is not None and not 0 < restart_at < duration:
+        die(f"--restart-controller-at {restart_at}: must lie inside the run (0 < S < {duration:g})")
+    di = ctl.index("--duration") + 1
+    first_ctl = list(ctl)
+    if restart_at is not None:
+        first_ctl[di] = str(restart_at)
+    summaries: list = []
+
+    def start_controller(cmd: list[str], log: Path) -> None:
+        children["controller"] = Child("controller", cmd, log, pipe_stdout=True)
         cproc = children["controller"]
 
         def reader():
@@ -393,8 +411,10 @@ def inside(a) -> int:
                         status["summary"] = json.loads(line[8:])
                     except ValueError:
                         pass
-        th = threading.Thread(target=reader, daemon=True)
-        th.start()
+        threading.Thread(target=reader, daemon=True).start()
+
+    if failed is None and not stop["flag"]:
+        start_controller(first_ctl, run_dir / "controller.log")
     tty = sys.stdout.isatty()
     last_print = 0.0
     controller_done_at = plant_done_at = None
@@ -419,6 +439,15 @@ def inside(a) -> int:
         if failed:
             break
         ctl_rc = children["controller"].poll()
+        if ctl_rc == 0 and restart_at is not None and not summaries:
+            time.sleep(0.2)          # its summary line read; the plant notices the silence (SyncMissing)
+            summaries.append(status["summary"])
+            children["controller_first"] = children.pop("controller")
+            second = list(ctl)
+            second[di] = repr(duration - restart_at)
+            start_controller(second, run_dir / "controller-restarted.log")
+            print(f"run_stack: controller restarted after {restart_at:g} s of its time", flush=True)
+            continue
         plant_rc = children["plant"].poll()
         if ctl_rc is not None and controller_done_at is None:
             controller_done_at = time.monotonic()
@@ -485,6 +514,8 @@ def inside(a) -> int:
             "killed_after_timeout": [n for n, c in children.items() if c.killed],
             "commands": {n: c.cmd for n, c in children.items()},
             "controller_summary": status["summary"], "plant_summary": plant_summary,
+            "restart_controller_at_s": restart_at,
+            "controller_summary_before_restart": summaries[0] if summaries else None,
             "versions": versions(ctl)}
     if a.proc_sample_s > 0:
         (run_dir / "proc.json").write_text(json.dumps(proc_samples) + "\n")
@@ -593,6 +624,9 @@ def main(argv=None) -> int:
     ap.add_argument("--attack", default=None, metavar="ATTACKS",
                     help="a rogue node without the key on the bus from the plant's start: tools/attack.py "
                          "with these attacks, e.g. \"replay:all:1000 forge-sensor\" (make faults)")
+    ap.add_argument("--restart-controller-at", type=float, default=None, metavar="S",
+                    help="the controller exits after S s of its time and a new one joins the plant under "
+                         "way for the rest (a restart; make faults, tests/loop)")
     ap.add_argument("--no-secoc", action="store_true",
                     help="run unauthenticated (default: a per-run SecOC key signs every frame)")
     ap.add_argument("--proc-sample-s", type=float, default=0.0, metavar="S",

@@ -1,0 +1,65 @@
+"""A controller restart does not yank the robot (issue 24): `tools/run_stack.py
+--restart-controller-at 3` ends the controller after 3 s of its time and starts a new one, which
+joins the plant under way (its first sensor set has plant time > 0) and re-anchors the desired
+trajectory where the plant is (firmware/core/include/mic/controller.hpp, anchor()). Before, the
+new controller's trajectory restarted at the scenario's start, 3 s of travel away from the object.
+One run in lockstep (deterministic) and one in real time (the plant drifts through the restart's
+gap with its actuators zeroed by the watchdog)."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from .conftest import BUILD, PY, REPO, netns_unavailable
+
+SCENARIO = "fig4_mdes_1"   # free motion until the desired path reaches the wall near 7.3 s
+DURATION_S, RESTART_S = 6.0, 3.0
+#: the free-motion bound of the paper's run after its saturated start (test_loop_lockstep: 1 mm)
+FREE_MOTION_ERROR_M = 1e-3
+
+
+def restarted_run(mode: str, run_dir) -> tuple[dict, dict]:
+    why = netns_unavailable()
+    if why:
+        pytest.skip(why)
+    cmd = [str(PY), "-m", "tools.run_stack", "--scenario", SCENARIO, "--mode", mode, "--duration", str(DURATION_S),
+           "--bus", "udp", "--run-dir", str(run_dir), "--no-plots", "--restart-controller-at", str(RESTART_S)]
+    r = subprocess.run(cmd, cwd=REPO, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)), capture_output=True,
+                       text=True, timeout=300)
+    info = json.loads((run_dir / "run.json").read_text())
+    assert r.returncode == 0 and set(info["exit_codes"].values()) == {0}, (info["exit_codes"], r.stderr[-2000:])
+    from tools import lcmlog
+    st = lcmlog.read(run_dir / "telemetry.lcmlog")["MIC_CONTROLLER_STATUS"]
+    back = np.where(np.diff(st["utime"]) < 0)[0]
+    assert len(back) == 1, "one restart: the second controller's time starts again from 0"
+    k = int(back[0]) + 1
+    second = {f: np.asarray(st[f])[k:] for f in ("object_error_m", "mode", "mode_reason", "base_force_cmd_N")}
+    return info, second
+
+
+def test_a_restarted_controller_joins_in_lockstep_without_a_yank(tmp_path):
+    info, second = restarted_run("lockstep", tmp_path / "lockstep")
+    before, after = info["controller_summary_before_restart"], info["controller_summary"]
+    assert not before["joined_running_plant"] and before["trajectory_anchors"] == 0
+    assert after["joined_running_plant"] and after["trajectory_anchors"] == 1
+    err = np.linalg.norm(second["object_error_m"], axis=1)
+    assert err.max() < FREE_MOTION_ERROR_M, f"object error after the restart up to {err.max():.3e} m"
+    assert after["final_mode"] == "run" and after["sensor_timeouts"] == 0
+    assert info["plant_summary"]["plant_time_s"] == pytest.approx(DURATION_S, abs=1e-9)
+    assert info["plant_summary"]["sync_missing_episodes"] == 1, "the plant saw one controller go silent"
+
+
+def test_a_restarted_controller_joins_in_real_time_without_a_yank(tmp_path):
+    info, second = restarted_run("realtime", tmp_path / "realtime")
+    after = info["controller_summary"]
+    assert after["joined_running_plant"] and after["trajectory_anchors"] >= 1
+    # the plant drifted through the gap (watchdog: zero actuators); the new trajectory starts where
+    # it is, so the error starts at 0 and stays in free-motion size (a machine stall may add holds:
+    # the test judges the yank, not this VM's scheduling)
+    err = np.linalg.norm(second["object_error_m"], axis=1)
+    assert err.max() < 5 * FREE_MOTION_ERROR_M, f"object error after the restart up to {err.max():.3e} m"
+    assert after["final_reason"] != "loss_of_control"
