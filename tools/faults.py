@@ -76,6 +76,12 @@ CASES: list[tuple[str, str, str]] = [
 #: MIC_PLANT_TRUTH, every cycle), with no hold or safe, and each node must count every frame the
 #: rogue sent as a rejection (by kind in the table: nothing dropped silently).
 ATTACK_EXPECTED = "bit-identical to clean, no hold/safe; each node rejects every rogue frame"
+#: (name, controller time of the restart, what should happen): the controller exits and a new one
+#: joins the plant under way (run_stack --restart-controller-at)
+RESTART_CASES: list[tuple[str, float, str]] = [
+    ("controller_restart_4s", 4.0, "the new controller joins the plant under way, re-anchored: no safe, "
+                                   "object within mm of the clean run"),
+]
 ATTACK_CASES: list[tuple[str, str, str]] = [
     ("replay_sync_1khz", "replay:SYNC:1000", ATTACK_EXPECTED),
     ("replay_cmd_1khz", "replay:CMD_ACTUATORS:1000", ATTACK_EXPECTED),
@@ -171,7 +177,7 @@ def series(run_dir: Path) -> dict:
     log = lcmlog.read(run_dir / "telemetry.lcmlog")
     st, tr = log["MIC_CONTROLLER_STATUS"], log["MIC_PLANT_TRUTH"]
     return dict(mode=st["mode"], reason=st["mode_reason"], err=st["object_error_m"], cycle=st["cycle"],
-                truth_cycle=tr["sync_cycle"], truth_pos=tr["object_position_m"])
+                truth_cycle=tr["utime"], truth_pos=tr["object_position_m"])   # plant time (us): a restart keeps it
 
 
 def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str, int]) -> dict:
@@ -284,6 +290,13 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
                  f"counted by both nodes: **{'PASS' if len(ok) == len(att) else 'MISS'}**"
                  + ("" if len(ok) == len(att) else f" ({', '.join(r['case'] for r in att if r not in ok)})"))
     L.append(f"- crashed: {', '.join(r['case'] for r in rows if r['crashed']) or 'none'}")
+    for r in rows:
+        if r.get("restart_at_s") is not None and not r.get("crashed"):
+            d = r.get("max_distance_from_clean_mm")
+            ok = r["safe_entries"] == 0 and r.get("joined_running_plant") and d is not None and d < 5.0
+            L.append(f"- controller restart at {r['restart_at_s']:g} s (issue 24): joined the plant under way "
+                     f"{r.get('joined_running_plant')}, safe entries {r['safe_entries']} (0), object at most "
+                     f"{'-' if d is None else f'{d:.2f}'} mm from the clean run (< 5): **{'PASS' if ok else 'MISS'}**")
     late = [f"{r['case']} ({late_frames(r)})" for r in rows if late_frames(r)]
     L += ["", "## Timing", "",
           "- late frames (stale without a delay rule: arrived after the lockstep timeout, so the host's timing made "
@@ -308,19 +321,20 @@ def main(argv=None) -> int:
     if not timeout > 0:
         raise SystemExit(f"faults: --lockstep-timeout-s {a.lockstep_timeout_s}: must be > 0")
     ids, modes = dbc_ids(), tt.node_states()
-    every = [(n, r, e, None) for n, r, e in CASES] + [(n, "", e, at) for n, at, e in ATTACK_CASES]
+    every = ([(n, r, e, None, None) for n, r, e in CASES] + [(n, "", e, None, t) for n, t, e in RESTART_CASES]
+             + [(n, "", e, at, None) for n, at, e in ATTACK_CASES])
     cases = every if not a.only else [c for c in every if c[0] == "clean" or c[0] in a.only.split(",")]
     unknown = set(a.only.split(",")) - {c[0] for c in every} if a.only else set()
     if unknown:
         raise SystemExit(f"faults: --only: no case {sorted(unknown)[0]!r} (cases: {', '.join(c[0] for c in every)})")
     rows, clean, clean_traj = [], None, None
-    for i, (name, rules, expected, attack) in enumerate(cases, 1):
+    for i, (name, rules, expected, attack, restart_at) in enumerate(cases, 1):
         spec = rules_with_ids(rules, ids)
         print(f"[{i}/{len(cases)}] {name} {spec or (f'attack {attack}' if attack else '(no faults)')} ...", flush=True)
         run_dir = a.out / name
         try:
             info = loop.run_stack("lockstep", a.scenario, a.seconds, run_dir, faults=spec or None,
-                                  lockstep_timeout_s=timeout, bus=a.bus, attack=attack,
+                                  lockstep_timeout_s=timeout, bus=a.bus, attack=attack, restart_at=restart_at,
                                   timeout_s=300 + 60 * a.seconds + WAITING_SHARE * a.seconds * 1000 * timeout)  # 1 kHz cycles
         except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
             rows.append(dict(case=name, expected=expected, crashed=True, hold_entries=0, safe_entries=0,
@@ -337,6 +351,10 @@ def main(argv=None) -> int:
             clean["rms"] = r["rms_object_error_m"]
             clean["rejected"] = (r["controller_rejected_total"], r["plant_rejected_total"])
         r["expected"], r["rules"], r["attack"] = expected, spec, attack
+        if restart_at is not None:
+            first = info.get("controller_summary_before_restart") or {}
+            r.update(restart_at_s=restart_at, joined_running_plant=(info.get("controller_summary") or {}).get(
+                "joined_running_plant"), final_mode_before_restart=first.get("final_mode"))
         if attack:
             r.update(attack_result(info, trajectory(Path(info["run_dir"])), clean_traj, r, clean))
         rows.append(r)

@@ -243,7 +243,8 @@ def run_pingpong(exe: Path, count: int = 20000, priority: int | None = 80, timeo
 
 def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeout_s: float | None = None,
               rate_hz: float | None = None, faults: str | None = None,
-              lockstep_timeout_s: float | None = None, bus: str = "udp", attack: str | None = None) -> dict:
+              lockstep_timeout_s: float | None = None, bus: str = "udp", attack: str | None = None,
+              restart_at: float | None = None) -> dict:
     """One ``tools/run_stack.py`` run (no plots) on ``bus`` (udp, or vcan0 where the kernel has
     vcan: the UML guest of tools/vcan/with-vcan.sh); returns run.json plus the wall time of the call."""
     import subprocess
@@ -257,6 +258,8 @@ def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeou
         cmd += ["--faults", faults]
     if attack:
         cmd += ["--attack", attack]
+    if restart_at is not None:
+        cmd += ["--restart-controller-at", repr(restart_at)]
     if lockstep_timeout_s is not None:
         cmd += ["--lockstep-timeout-s", f"{lockstep_timeout_s:g}"]
     run_dir.mkdir(parents=True, exist_ok=True)
