@@ -16,7 +16,7 @@ ATTACK (several run at once):
   garbage[:RATE]        udp: datagrams python-can cannot unpack on the bus's group; SocketCAN:
                         extended-ID and classic frames (default 200 Hz)
 
-It attacks until it has seen a SYNC of Cycle >= --until-cycle (run_stack: 50 cycles before the
+It attacks until it has seen a SYNC of Cycle >= --until-cycle (run_stack: 0.3 s of cycles before the
 run's end, so that both nodes still read and count every rogue frame), and runs until
 SIGINT/SIGTERM, then prints one line `attack {json}` (frames sent by attack, frames captured)
 and exits 0. Run it only inside the stack's private network namespace

@@ -375,10 +375,12 @@ def inside(a) -> int:
     wait_for_line(children["plant"], READY, ready_timeout_s, lambda: stop["flag"])
     if a.attack:
         import shlex
-        # it stops attacking 50 cycles before the end: both nodes still read and count all it sent
-        last = int(round(duration * (a.rate_hz or scn.controller.rate_Hz)))
+        # it stops attacking 0.3 s of cycles before the end, so that both nodes still read and count
+        # everything it sent (its listener may lag the bus by tens of ms while it floods)
+        rate = a.rate_hz or scn.controller.rate_Hz
+        last = int(round(duration * rate))
         children["attacker"] = Child("attacker", [str(PY), "-m", "tools.attack", "--bus", bus, "--until-cycle",
-                                                  str(max(0, last - 50)), *shlex.split(a.attack)],
+                                                  str(max(0, last - int(0.3 * rate))), *shlex.split(a.attack)],
                                      run_dir / "attacker.log")
         time.sleep(0.3)    # listening before the first SYNC: it captures from the start
     failed = None

@@ -249,8 +249,9 @@ int main(int argc, char** argv) {
   }
   const double wall_s = static_cast<double>(mic::bus::monotonic_ns() - wall0) * 1e-9;
 
-  // ---- shutdown: stop sending (the plant's watchdog zeroes its actuators) ---
+  // ---- shutdown: stop sending (the plant's watchdog zeroes its actuators); count what is queued ---
   const bool signalled = g_stop.load(std::memory_order_relaxed);
+  cycle->drain_queued();
   status_done.store(true, std::memory_order_release);
   if (status_thread.joinable()) status_thread.join();
   health.state = static_cast<std::int8_t>(NodeState::kStopped);

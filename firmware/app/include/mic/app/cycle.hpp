@@ -298,6 +298,24 @@ class ControlCycle {
     return res;
   }
 
+  /// At the end of the run: every frame still queued goes through the receiver's checks and is
+  /// counted (a sensor frame now answers no SYNC: stale), so nothing that reached the node is
+  /// dropped uncounted. Returns how many were read (at most `limit`).
+  std::uint64_t drain_queued(std::uint64_t limit = 1u << 20) noexcept {
+    std::uint64_t n = 0;
+    mic::bus::Frame f;
+    while (n < limit && bus_.receive(f, now_()) == mic::bus::Status::kOk) {
+      ++n;
+      rx_.check(f, [](const mic::bus::FreshnessQuery& q) {
+        const std::uint32_t id = db::kMessages[q.index].id;
+        return !(id == db::sensor_nav::kId || id == db::sensor_arms::kId) && q.later();
+      });
+    }
+    drained_at_exit_ += n;
+    return n;
+  }
+  std::uint64_t drained_at_exit() const noexcept { return drained_at_exit_; }
+
   /// Plant heartbeat missing for longer than the timeout (or never seen within it).
   bool peer_lost(double t_s) const noexcept {
     return have_peer_ ? (t_s - last_peer_t_s_) > cfg_.peer_timeout_s : t_s > cfg_.peer_timeout_s;
@@ -455,6 +473,7 @@ class ControlCycle {
   bool have_peer_ = false;
   bool was_lost_ = false;
   bool seen_set_ = false, joined_ = false;
+  std::uint64_t drained_at_exit_ = 0;
   std::int8_t peer_state_ = -1;
   double last_peer_t_s_ = 0.0;
   CycleCounters counters_{};

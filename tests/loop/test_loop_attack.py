@@ -1,0 +1,55 @@
+"""A rogue node without the key cannot change a run (issue 24): the paper's scenario in lockstep,
+once clean and once with tools/attack.py on the bus running every attack at once (replays of
+every message at 1 kHz and in 10 kHz bursts, forged sensor frames and heartbeats with the right
+Cycle, counter and Freshness, random frames with valid CRCs on every ID, garbage datagrams).
+Properties: every field of every MIC_CONTROLLER_STATUS and MIC_PLANT_TRUTH record is bit-identical
+to the clean run's; no hold or safe; each node counts every rogue frame as a rejection (nothing
+dropped silently). `make faults` runs each attack alone (runs/faults/report.md)."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+
+import pytest
+
+from .conftest import BUILD, PY, REPO, netns_unavailable
+
+SCENARIO, SECONDS = "fig4_mdes_1", 3.0
+ATTACKS = "replay:all:1000 burst:all:100 forge-sensor forge-hb random:500 garbage:200"
+
+
+def run(run_dir, attack=None) -> dict:
+    cmd = [str(PY), "-m", "tools.run_stack", "--scenario", SCENARIO, "--mode", "lockstep", "--duration",
+           str(SECONDS), "--bus", "udp", "--run-dir", str(run_dir), "--no-plots", "--lockstep-timeout-s", "2"]
+    if attack:
+        cmd += ["--attack", attack]
+    r = subprocess.run(cmd, cwd=REPO, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)), capture_output=True,
+                       text=True, timeout=300)
+    info = json.loads((run_dir / "run.json").read_text())
+    assert r.returncode == 0 and set(info["exit_codes"].values()) == {0}, (info["exit_codes"], r.stderr[-2000:])
+    return info
+
+
+def test_every_attack_at_once_leaves_a_lockstep_run_bit_identical_and_every_frame_counted(tmp_path):
+    why = netns_unavailable()
+    if why:
+        pytest.skip(why)
+    from tools import faults
+    clean = run(tmp_path / "clean")
+    hit = run(tmp_path / "attacked", ATTACKS)
+    sent = hit["attack"]["sent"]
+    assert all(n > 0 for n in sent.values()), sent
+    diffs = faults.differences(faults.trajectory(tmp_path / "attacked"), faults.trajectory(tmp_path / "clean"))
+    assert diffs == [], f"fields that differ from the clean run: {diffs}"
+    cs, ps = hit["controller_summary"], hit["plant_summary"]
+    assert cs["final_mode"] == "run" and cs["sensor_timeouts"] == 0 and cs["recoveries"] == 0
+    total = sum(sent.values())
+    assert faults.controller_rejected(cs) - faults.controller_rejected(clean["controller_summary"]) == total
+    assert ps["rejected"] - clean["plant_summary"]["rejected"] == total
+    kinds = ps["rejected_by_kind"]
+    for k in ("SYNC:STALE", "CMD_ACTUATORS:STALE", "SENSOR_NAV:NOT_RECEIVER", "?:AUTH_FAILED", "?:MALFORMED"):
+        assert kinds.get(k, 0) > 0, (k, kinds)
+    for k in ("stale", "not_receiver"):
+        assert cs["e2e"][k] > 0, cs["e2e"]
+    assert cs["garbage"]["auth_failed"] > 0 and cs["garbage"]["bad_envelope"] > 0, cs["garbage"]
