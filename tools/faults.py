@@ -1,7 +1,12 @@
-"""`make faults`: fig4_mdes_1 in lockstep under each bus fault, against the clean run.
+"""`make faults`: fig4_mdes_1 in lockstep under each bus fault, a controller restart and each attack
+of a rogue node without the key, against the clean run.
 
     python -m tools.faults [--seconds 8] [--scenario fig4_mdes_1] [--out runs/faults] [--only NAME,...]
-                           [--bus udp|vcan0] [--lockstep-timeout-s S]
+                           [--bus udp|vcan0] [--lockstep-timeout-s S] [--realtime]
+
+--realtime runs the clean case and the attack cases in real time (make faults-realtime): each
+attack is judged by the sensor-deadline share against the clean run's (at most 0.1 point lower)
+instead of bit-identity.
 
 Each case is one `tools/run_stack.py --mode lockstep --faults RULES` run (udp in the stack's
 network namespace, or SocketCAN vcan0: `make faults BUS=vcan0` runs the whole campaign inside the
@@ -206,25 +211,40 @@ def analyse(case: str, info: dict, s: dict, clean: dict | None, modes: dict[str,
     return res
 
 
-def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clean: dict | None) -> dict:
-    """An attack case against the clean run: bit-identity, and every rogue frame counted by both nodes."""
+#: real time: an attack may cost at most this share of met sensor deadlines (issue 24: 0.1 point)
+REALTIME_SHARE_MARGIN = 0.001
+
+
+def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clean: dict | None,
+                  realtime: bool = False) -> dict:
+    """An attack case against the clean run: bit-identity (lockstep) or the deadline share within
+    REALTIME_SHARE_MARGIN of the clean run's (real time), and every rogue frame counted by both nodes."""
     at = info.get("attack") or {}
     sent = int(sum((at.get("sent") or {}).values()))
-    diffs = differences(traj, clean_traj) if clean_traj is not None else ["no clean run"]
+    share = (info.get("controller_summary") or {}).get("deadline_share_met")
+    clean_share = clean.get("share") if clean else None
+    if realtime:
+        diffs = [] if share is not None and clean_share is not None and \
+            share >= clean_share - REALTIME_SHARE_MARGIN else ["deadline share"]
+    else:
+        diffs = differences(traj, clean_traj) if clean_traj is not None else ["no clean run"]
     base = clean.get("rejected", (0, 0)) if clean else (0, 0)
     beyond = {"controller": r["controller_rejected_total"] - base[0],
               "plant": (r["plant_rejected_total"] or 0) - base[1]}
-    ok = (not diffs and r["hold_entries"] == 0 and r["safe_entries"] == 0 and not r["crashed"]
+    calm = r["safe_entries"] == 0 and (realtime or r["hold_entries"] == 0)
+    ok = (not diffs and calm and not r["crashed"]
           and sent > 0 and beyond["controller"] == sent and beyond["plant"] == sent)
     return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
+                deadline_share_met=share, clean_deadline_share_met=clean_share,
                 differing_fields=diffs[:6], rejected_beyond_clean=beyond, attack_verdict="PASS" if ok else "MISS")
 
 
 def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
-             timeout_s: float | None = None) -> str:
+             timeout_s: float | None = None, realtime: bool = False) -> str:
     where = "udp multicast in the stack's network namespace" if bus == "udp" else f"SocketCAN {bus}"
     timeout_s = lockstep_timeout_s(bus) if timeout_s is None else timeout_s
-    L = [f"# Bus faults: {scenario}, {seconds:g} s lockstep per case (seed {SEED}), on {where}", "",
+    mode = "real time" if realtime else "lockstep"
+    L = [f"# Bus faults: {scenario}, {seconds:g} s {mode} per case (seed {SEED}), on {where}", "",
          f"Lockstep timeout (the controller's wait for a cycle's sensor frames): {timeout_s:g} s.", "",
          "Faults are injected on reception in both nodes (FaultDriver); the bus log holds the wire. "
          "error ratio = RMS |object error| / the clean run's. Targets: 1 % sensor loss -> ratio <= 2, "
@@ -246,11 +266,16 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
     att = [r for r in rows if r.get("attack")]
     if att:
         L += ["", "## Attacks: a rogue node without the key (tools/attack.py)", "",
-              "The rogue listens from the start, captures the first 0.5 s of frames, then attacks until the "
-              "end. Target (issue 24): every field of MIC_CONTROLLER_STATUS and MIC_PLANT_TRUTH bit-identical "
-              "to the clean run's in every cycle, no hold or safe, and each node counts every rogue frame "
-              "as a rejection (rejected beyond the clean run = frames sent).", "",
-              "| case | attack | frames sent | bit-identical | holds | safe | controller rejected beyond clean "
+              "The rogue listens from the start, captures the first 0.5 s of frames, then attacks until 0.3 s "
+              "before the end. Target (issue 24): "
+              + ("the sensor deadline met in a share of the cycles at most 0.1 point below the clean run's, "
+                 "no safe" if realtime else
+                 "every field of MIC_CONTROLLER_STATUS and MIC_PLANT_TRUTH bit-identical to the clean run's in "
+                 "every cycle, no hold or safe")
+              + ", and each node counts every rogue frame as a rejection (rejected beyond the clean run = "
+                "frames sent).", "",
+              f"| case | attack | frames sent | {'deadline met % (clean)' if realtime else 'bit-identical'} | holds "
+              "| safe | controller rejected beyond clean "
               "| plant rejected beyond clean | controller rejections by kind | plant rejected by kind | verdict |",
               "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in att:
@@ -262,7 +287,11 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
             e2e = ", ".join(f"{k} {v}" for k, v in {**(r.get("e2e") or {}), **(r.get("garbage") or {})}.items()
                             if v) or "0"
             pr = ", ".join(f"{k} {v}" for k, v in (r.get("plant_rejected") or {}).items() if v) or "0"
-            ident = "yes" if r.get("identical_to_clean") else "no: " + ", ".join(r.get("differing_fields") or [])
+            if realtime:
+                sh, cl = r.get("deadline_share_met"), r.get("clean_deadline_share_met")
+                ident = f"{100 * sh:.2f} ({100 * cl:.2f})" if sh is not None and cl is not None else "-"
+            else:
+                ident = "yes" if r.get("identical_to_clean") else "no: " + ", ".join(r.get("differing_fields") or [])
             L.append(f"| {r['case']} | `{r['attack']}` | {r.get('attack_sent')} | {ident} | {r['hold_entries']} | "
                      f"{r['safe_entries']} | {b.get('controller')} | {b.get('plant')} | {e2e} | {pr} | "
                      f"**{r.get('attack_verdict')}** |")
@@ -286,7 +315,9 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
                  f"**{'PASS' if ok else 'MISS'}**")
     if att:
         ok = [r for r in att if r.get("attack_verdict") == "PASS"]
-        L.append(f"- attacks: {len(ok)} of {len(att)} bit-identical to the clean run with every rogue frame "
+        L.append(f"- attacks: {len(ok)} of {len(att)} "
+                 f"{'within 0.1 point of the clean deadline share' if realtime else 'bit-identical to the clean run'}"
+                 " with every rogue frame "
                  f"counted by both nodes: **{'PASS' if len(ok) == len(att) else 'MISS'}**"
                  + ("" if len(ok) == len(att) else f" ({', '.join(r['case'] for r in att if r not in ok)})"))
     L.append(f"- crashed: {', '.join(r['case'] for r in rows if r['crashed']) or 'none'}")
@@ -314,6 +345,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "faults")
     ap.add_argument("--only", default=None, help="comma-separated case names (clean is always run)")
     ap.add_argument("--bus", default="udp", help="udp (default) or a SocketCAN vcan interface (vcan0)")
+    ap.add_argument("--realtime", action="store_true",
+                    help="the attack cases in real time (judged by the deadline share against the clean run's)")
     ap.add_argument("--lockstep-timeout-s", type=float, default=None,
                     help="the controller's wait for sensor frames (default: 0.05 on udp, 2 on vcan)")
     a = ap.parse_args(argv)
@@ -323,6 +356,8 @@ def main(argv=None) -> int:
     ids, modes = dbc_ids(), tt.node_states()
     every = ([(n, r, e, None, None) for n, r, e in CASES] + [(n, "", e, None, t) for n, t, e in RESTART_CASES]
              + [(n, "", e, at, None) for n, at, e in ATTACK_CASES])
+    if a.realtime:
+        every = [c for c in every if c[0] == "clean" or c[3] is not None]
     cases = every if not a.only else [c for c in every if c[0] == "clean" or c[0] in a.only.split(",")]
     unknown = set(a.only.split(",")) - {c[0] for c in every} if a.only else set()
     if unknown:
@@ -333,7 +368,8 @@ def main(argv=None) -> int:
         print(f"[{i}/{len(cases)}] {name} {spec or (f'attack {attack}' if attack else '(no faults)')} ...", flush=True)
         run_dir = a.out / name
         try:
-            info = loop.run_stack("lockstep", a.scenario, a.seconds, run_dir, faults=spec or None,
+            info = loop.run_stack("realtime" if a.realtime else "lockstep", a.scenario, a.seconds, run_dir,
+                                  faults=spec or None,
                                   lockstep_timeout_s=timeout, bus=a.bus, attack=attack, restart_at=restart_at,
                                   timeout_s=300 + 60 * a.seconds + WAITING_SHARE * a.seconds * 1000 * timeout)  # 1 kHz cycles
         except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
@@ -350,13 +386,14 @@ def main(argv=None) -> int:
         if name == "clean":
             clean["rms"] = r["rms_object_error_m"]
             clean["rejected"] = (r["controller_rejected_total"], r["plant_rejected_total"])
+            clean["share"] = (info.get("controller_summary") or {}).get("deadline_share_met")
         r["expected"], r["rules"], r["attack"] = expected, spec, attack
         if restart_at is not None:
             first = info.get("controller_summary_before_restart") or {}
             r.update(restart_at_s=restart_at, joined_running_plant=(info.get("controller_summary") or {}).get(
                 "joined_running_plant"), final_mode_before_restart=first.get("final_mode"))
         if attack:
-            r.update(attack_result(info, trajectory(Path(info["run_dir"])), clean_traj, r, clean))
+            r.update(attack_result(info, trajectory(Path(info["run_dir"])), clean_traj, r, clean, a.realtime))
         rows.append(r)
         print(f"  holds {r['hold_entries']}, safe {r['safe_entries']}, final {r['final_mode']} "
               f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}"
@@ -365,7 +402,7 @@ def main(argv=None) -> int:
                  if attack else ""), flush=True)
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
-    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus, timeout))
+    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus, timeout, a.realtime))
     print(f"faults: {a.out / 'report.md'}")
     if any(late_frames(r) for r in rows):
         print(f"faults: WARNING: sensor frames later than the lockstep timeout ({timeout:g} s) in "

@@ -78,13 +78,16 @@ def hb_bits(v: dict) -> dict:
 
 def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at: tuple = (),
          node_args: tuple = (), replay_at: tuple = (), secoc: bool = False, forge_at: tuple = (),
-         forger_has_key: bool = False) -> dict:
+         forger_has_key: bool = False, silent_replay: int = 0) -> dict:
     """Lockstep: pattern commands for k < cmd_until, none after; bad frames at inject_at; a wall
     pause of PAUSE_S after the command of each cycle in pause_at (a late controller).
     secoc: the node and the stand-in share a fresh SecOC key (bus "udp+secoc=KEY"). forge_at: at
     each of these cycles a rogue node sends, before the stand-in's command, a CMD_ACTUATORS of
     the current cycle with full torques and the E2E alive counter the real one will carry (the
-    worst case: it predicts the counter), signed with the key only when forger_has_key."""
+    worst case: it predicts the counter), signed with the key only when forger_has_key.
+    silent_replay: after the last cycle the stand-in falls silent for 0.3 s (SyncMissing), then a
+    rogue replays the SYNC and CMD_ACTUATORS it captured of cycles 100 .. 100 + silent_replay - 1;
+    the node (given 50 cycles more than the stand-in runs) is then stopped by SIGINT."""
     import tempfile
     bus = "udp"
     key = None
@@ -93,7 +96,8 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
         kf = write_key_file(Path(tempfile.mkdtemp(prefix="mic-secoc-")) / "secoc.key")
         key = load_key_file(kf)
         bus = f"udp+secoc={kf}"
-    node = start_node("--mode", "lockstep", "--duration", f"{cycles * T:.6f}", *node_args, bus=bus)
+    node_cycles = cycles + (50 if silent_replay else 0)
+    node = start_node("--mode", "lockstep", "--duration", f"{node_cycles * T:.6f}", *node_args, bus=bus)
     lcmc = LcmCollector()
     time.sleep(0.2)
     rec: list = []
@@ -169,7 +173,16 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
             injected.append("CMD_ACTUATORS:SKIPPED(next)")
     wall = time.perf_counter() - t0
     # after the last cycle: drain for the final heartbeat
-    s.drain(-1, time.perf_counter() + 1.0)
+    s.drain(-1, time.perf_counter() + 1.0 if not silent_replay else time.perf_counter() + 0.3)
+    if silent_replay:
+        for c in range(100, 100 + silent_replay):
+            for m in sent_by_cycle.get(c, []):
+                if m.arbitration_id in (0x080, 0x100):        # SYNC, then its CMD_ACTUATORS
+                    bus_send(m)
+                    replayed += 1
+                    time.sleep(0.005)
+        time.sleep(0.2)
+        node.send_signal(signal.SIGINT)
     rc, summ, err = node_summary(node)
     time.sleep(0.2)
     lcmc.stop = True
@@ -245,8 +258,9 @@ if __name__ == "__main__":
             if "--replay-at" in sys.argv else ()
         forges = tuple(int(x) for x in sys.argv[sys.argv.index("--forge-at") + 1].split(",")) \
             if "--forge-at" in sys.argv else ()
+        silent = int(sys.argv[sys.argv.index("--silent-replay") + 1]) if "--silent-replay" in sys.argv else 0
         out = loop(n, pause_at=pauses, replay_at=replays, secoc="--secoc" in sys.argv, forge_at=forges,
-                   forger_has_key="--forger-has-key" in sys.argv)
+                   forger_has_key="--forger-has-key" in sys.argv, silent_replay=silent)
     elif what == "kill":
         out = kill()
     else:

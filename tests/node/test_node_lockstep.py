@@ -193,3 +193,16 @@ def test_rogue_with_the_key_does_move_the_plant(runs, node_netns):
     nav_c = [f["hex"][:-16] for f in sensor_frames(c, "SENSOR_NAV")]
     assert nav_a[:61] == nav_c[:61], "identical up to the first forged command (cycle 60, seen at 61)"
     assert nav_a[61:] != nav_c[61:], "the key holder's forged commands changed nothing"
+
+
+def test_replays_start_a_session_while_the_controller_is_silent(runs, node_netns):
+    """The known gap (docs/security.md, "It can"): after SyncMissing (100 ms without a SYNC) the
+    plant accepts any Cycle as the start of a new sequence, as it must for a restarted controller,
+    so SYNC and CMD_ACTUATORS replayed from earlier in the same run (same key) start one: the plant
+    answers the 10 replayed SYNCs and applies their 10 commands. With a key per run, frames of
+    another run fail their MAC (test_rogue_without_the_key_cannot_move_the_plant)."""
+    a = runs[0]
+    c = node_netns("loop", "--cycles", "300", "--secoc", "--silent-replay", "10")
+    assert c["replayed"] == 20 and c["node"]["sync_missing_episodes"] >= 1, (c["replayed"], c["node"])
+    assert c["node"]["syncs"] == a["node"]["syncs"] + 10
+    assert c["node"]["commands_applied"] == a["node"]["commands_applied"] + 10
