@@ -15,6 +15,9 @@ ATTACK (several run at once):
                         1000 Hz)
   garbage[:RATE]        udp: datagrams python-can cannot unpack on the bus's group; SocketCAN:
                         extended-ID and classic frames (default 200 Hz)
+  decoy[:RATE]          the control experiment (udp): datagrams of a frame's size to the bus's group on
+                        another port, which no node reads (default 1000 Hz): the rogue's own CPU and
+                        network cost without any frame reaching a node
 
 It attacks until it has seen a SYNC of Cycle >= --until-cycle (run_stack: 0.3 s of cycles before the
 run's end, so that both nodes still read and count every rogue frame), and runs until
@@ -54,12 +57,13 @@ class Attack:
                 raise SystemExit(f"attack: {spec!r}: which messages? ({kind}:all or {kind}:SYNC+CMD_ACTUATORS)")
             self.msgs = args[0]
             self.value = float(args[1]) if len(args) > 1 else (1000.0 if kind == "replay" else 100.0)
-        elif kind in ("random", "garbage"):
-            self.value = float(args[0]) if args else (1000.0 if kind == "random" else 200.0)
+        elif kind in ("random", "garbage", "decoy"):
+            self.value = float(args[0]) if args else (200.0 if kind == "garbage" else 1000.0)
         elif kind in ("forge-sensor", "forge-hb"):
             self.value = 0.0
         else:
-            raise SystemExit(f"attack: unknown attack {spec!r} (replay, burst, forge-sensor, forge-hb, random, garbage)")
+            raise SystemExit(f"attack: unknown attack {spec!r} (replay, burst, forge-sensor, forge-hb, random, garbage, "
+                             "decoy)")
         if self.value < 0 or (kind != "burst" and kind not in ("forge-sensor", "forge-hb") and self.value <= 0):
             raise SystemExit(f"attack: {spec!r}: the rate must be > 0")
         self.sent = 0
@@ -179,6 +183,13 @@ def main(argv=None) -> int:
             data = bytearray(rnd.getrandbits(8) for _ in range(spec.length))
             data[0:2] = e2e_crc(data, spec.data_id).to_bytes(2, "little")
             send(message(spec.frame_id, bytes(data)), at)
+            nxt[id(at)] += 1.0 / at.value
+        elif at.kind == "decoy":
+            if raw is None:
+                raise SystemExit("attack: decoy needs the udp bus")
+            if not done.is_set():
+                raw.sendto(bytes(rnd.getrandbits(8) for _ in range(90)), (UDP_GROUP, UDP_PORT + 1))
+                at.sent += 1
             nxt[id(at)] += 1.0 / at.value
         elif at.kind == "garbage":
             n = rnd.randrange(0, 80)

@@ -100,6 +100,9 @@ ATTACK_CASES: list[tuple[str, str, str]] = [
     ("random_frames_every_id", "random:1000", ATTACK_EXPECTED),
     ("garbage_datagrams", "garbage:200", ATTACK_EXPECTED),
 ]
+#: real time only: the control experiment, the rogue's own load without a frame reaching a node
+DECOY_CASE = ("decoy_1khz", "decoy:1000", "the rogue's CPU and network cost alone (no frame reaches a node): "
+              "the share it costs is the machine's, not the nodes'")
 SEED = 7
 #: the controller's wait for sensor frames that will never come (wall time), per bus: it must exceed
 #: every SYNC-to-sensor latency of the host, or a late frame becomes a hold (counted: late frames)
@@ -232,8 +235,14 @@ def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clea
     beyond = {"controller": r["controller_rejected_total"] - base[0],
               "plant": (r["plant_rejected_total"] or 0) - base[1]}
     calm = r["safe_entries"] == 0 and (realtime or r["hold_entries"] == 0)
-    ok = (not diffs and calm and not r["crashed"]
-          and sent > 0 and beyond["controller"] == sent and beyond["plant"] == sent)
+    # lockstep: exactly the rogue's frames; real time: at least them (a genuine sensor frame or
+    # command that came late is rejected as stale too, a number that varies from run to run)
+    counted = all((n >= sent) if realtime else (n == sent) for n in beyond.values())
+    ok = not diffs and calm and not r["crashed"] and sent > 0 and counted
+    if str(r.get("attack") or "").startswith("decoy"):
+        return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
+                    deadline_share_met=share, clean_deadline_share_met=clean_share, differing_fields=diffs[:6],
+                    rejected_beyond_clean=beyond, attack_verdict="control")
     return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
                 deadline_share_met=share, clean_deadline_share_met=clean_share,
                 differing_fields=diffs[:6], rejected_beyond_clean=beyond, attack_verdict="PASS" if ok else "MISS")
@@ -264,6 +273,7 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
                  f"{r['final_mode']} ({r['final_reason']}) | {r['sensor_timeouts']} | {r['stale_frames']} | {e2e} | "
                  f"{pr} | {'YES' if r['crashed'] else 'no'} | {r.get('expected', '')} |")
     att = [r for r in rows if r.get("attack")]
+    judged = [r for r in att if r.get("attack_verdict") != "control"]
     if att:
         L += ["", "## Attacks: a rogue node without the key (tools/attack.py)", "",
               "The rogue listens from the start, captures the first 0.5 s of frames, then attacks until 0.3 s "
@@ -313,13 +323,18 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
         L.append(f"- 100 ms sensor burst: hold entries {r['hold_entries']}, safe entries {r['safe_entries']}, "
                  f"recoveries {r.get('recoveries')}, final mode {r['final_mode']} ({r['final_reason']}): "
                  f"**{'PASS' if ok else 'MISS'}**")
-    if att:
-        ok = [r for r in att if r.get("attack_verdict") == "PASS"]
-        L.append(f"- attacks: {len(ok)} of {len(att)} "
+    if judged:
+        ok = [r for r in judged if r.get("attack_verdict") == "PASS"]
+        L.append(f"- attacks: {len(ok)} of {len(judged)} "
                  f"{'within 0.1 point of the clean deadline share' if realtime else 'bit-identical to the clean run'}"
-                 " with every rogue frame "
-                 f"counted by both nodes: **{'PASS' if len(ok) == len(att) else 'MISS'}**"
-                 + ("" if len(ok) == len(att) else f" ({', '.join(r['case'] for r in att if r not in ok)})"))
+                 f" with every rogue frame "
+                 f"counted by both nodes: **{'PASS' if len(ok) == len(judged) else 'MISS'}**"
+                 + ("" if len(ok) == len(judged) else f" ({', '.join(r['case'] for r in judged if r not in ok)})"))
+        ctl = [r for r in att if r.get("attack_verdict") == "control"]
+        for r in ctl:
+            L.append(f"- control ({r['case']}: {r.get('expected')}): deadline met "
+                     f"{100 * (r.get('deadline_share_met') or 0):.2f} % against the clean run's "
+                     f"{100 * (r.get('clean_deadline_share_met') or 0):.2f} %")
     L.append(f"- crashed: {', '.join(r['case'] for r in rows if r['crashed']) or 'none'}")
     for r in rows:
         if r.get("restart_at_s") is not None and not r.get("crashed"):
@@ -357,7 +372,8 @@ def main(argv=None) -> int:
     every = ([(n, r, e, None, None) for n, r, e in CASES] + [(n, "", e, None, t) for n, t, e in RESTART_CASES]
              + [(n, "", e, at, None) for n, at, e in ATTACK_CASES])
     if a.realtime:
-        every = [c for c in every if c[0] == "clean" or c[3] is not None]
+        every = [c for c in every if c[0] == "clean" or c[3] is not None] + [
+            (DECOY_CASE[0], "", DECOY_CASE[2], DECOY_CASE[1], None)]
     cases = every if not a.only else [c for c in every if c[0] == "clean" or c[0] in a.only.split(",")]
     unknown = set(a.only.split(",")) - {c[0] for c in every} if a.only else set()
     if unknown:
