@@ -12,6 +12,8 @@
 //    length, FD, whose CRC is the profile-5 CRC over it and the data ID;
 //  - a frame protected by E2EProtector is never rejected for length or CRC;
 //  - the per-message and total counters add up to the number of frames checked;
+//  - a rejected frame changes nothing: every verdict equals that of a monitor which saw only the
+//    frames accepted before (replays, forgeries and bursts cannot make a later frame fail or pass);
 //  - for an accepted frame, unpack -> pack -> unpack is a fixed point of the
 //    generated codec (pack of the first unpack equals pack of the second).
 #include <cstdint>
@@ -52,6 +54,7 @@ void check_codec(const Frame& f) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   mic::bus::E2EMonitor mon;
+  mic::bus::E2EMonitor accepted_only;  // the same checks, fed only the frames mon accepted
   mic::bus::E2EProtector prot;
   std::size_t i = 0, checked = 0;
   while (i + 3 <= size && checked < 64) {
@@ -75,6 +78,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     int index = -2;
     const E2EResult r = mon.check(f, &index);
     ++checked;
+    mic::bus::E2EMonitor probe = accepted_only;
+    if (probe.check(f) != r) std::abort();  // the rejected frames before this one changed mon's state
+    if (r == E2EResult::kOk) accepted_only = probe;
     if (protect && (r == E2EResult::kWrongLength || r == E2EResult::kBadCrc || r == E2EResult::kUnknownId))
       std::abort();
     if (r == E2EResult::kOk) {

@@ -36,6 +36,8 @@ def main() -> None:
     write("fuzz_codec_e2e", "golden_stream", stream)
     prot = b"".join(bytes([sel, 0x80, len(by_id[fid])]) + by_id[fid] for sel, fid in enumerate(ids))
     write("fuzz_codec_e2e", "protected_stream", prot)
+    # replays (issue 24): the genuine stream, the same frames again (stale, repeated), then new ones
+    write("fuzz_codec_e2e", "replayed_stream", prot + stream + stream + prot)
     # frames records: [op][payload]; op 0x0c/0x0d = nav/arms with this cycle, protected; 0x10 ends
     nav, arms = by_id[0x180], by_id[0x181]
     cyc = bytes([0x0C]) + nav + bytes([0x1D]) + arms
