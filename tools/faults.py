@@ -235,9 +235,13 @@ def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clea
     beyond = {"controller": r["controller_rejected_total"] - base[0],
               "plant": (r["plant_rejected_total"] or 0) - base[1]}
     calm = r["safe_entries"] == 0 and (realtime or r["hold_entries"] == 0)
-    # lockstep: exactly the rogue's frames; real time: at least them (a genuine sensor frame or
-    # command that came late is rejected as stale too, a number that varies from run to run)
-    counted = all((n >= sent) if realtime else (n == sent) for n in beyond.values())
+    # lockstep: exactly the rogue's frames beyond the clean run's; real time: each node's total at
+    # least them (a genuine frame that came late is rejected as stale too, and how many did varies
+    # from run to run, so the clean run's count is no baseline there)
+    if realtime:
+        counted = r["controller_rejected_total"] >= sent and (r["plant_rejected_total"] or 0) >= sent
+    else:
+        counted = all(n == sent for n in beyond.values())
     ok = not diffs and calm and not r["crashed"] and sent > 0 and counted
     if str(r.get("attack") or "").startswith("decoy"):
         return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
@@ -282,8 +286,10 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
                  "no safe" if realtime else
                  "every field of MIC_CONTROLLER_STATUS and MIC_PLANT_TRUTH bit-identical to the clean run's in "
                  "every cycle, no hold or safe")
-              + ", and each node counts every rogue frame as a rejection (rejected beyond the clean run = "
-                "frames sent).", "",
+              + (", and each node counts at least every rogue frame as a rejection (late genuine frames are "
+                 "rejected too, a number that varies run to run)." if realtime else
+                 ", and each node counts every rogue frame as a rejection (rejected beyond the clean run = "
+                 "frames sent)."), "",
               f"| case | attack | frames sent | {'deadline met % (clean)' if realtime else 'bit-identical'} | holds "
               "| safe | controller rejected beyond clean "
               "| plant rejected beyond clean | controller rejections by kind | plant rejected by kind | verdict |",

@@ -91,3 +91,21 @@ def test_controller_rejections_are_its_checks_and_its_drivers_drops_without_gaps
                   "not_receiver": 6, "counter_gap": 100},
           "garbage": {"bad_envelope": 7, "unsupported": 8, "wrong_length": 4, "unknown_id": 5, "auth_failed": 9}}
     assert faults.controller_rejected(cs) == 1 + 2 + 3 + 4 + 5 + 6 + 7 + 8 + 9
+
+
+def test_a_realtime_attack_is_judged_by_its_deadline_share_and_the_decoy_is_a_control():
+    clean = {"rejected": (30, 0), "share": 0.9984}
+    info = lambda share: {"attack": {"sent": {"replay:all:1000": 900}},  # noqa: E731
+                          "controller_summary": {"deadline_share_met": share}}
+    good = faults.attack_result(info(0.9979), {}, None, row("replay_mixed_1khz", attack="replay:all:1000",
+                                controller_rejected_total=925, plant_rejected_total=900), clean, realtime=True)
+    assert good["attack_verdict"] == "PASS", good
+    slow = faults.attack_result(info(0.9970), {}, None, row("replay_mixed_1khz", attack="replay:all:1000",
+                                controller_rejected_total=925, plant_rejected_total=900), clean, realtime=True)
+    assert slow["attack_verdict"] == "MISS", "0.14 point below the clean run's share"
+    uncounted = faults.attack_result(info(0.9990), {}, None, row("x", attack="replay:all:1000",
+                                     controller_rejected_total=899, plant_rejected_total=900), clean, realtime=True)
+    assert uncounted["attack_verdict"] == "MISS", "the controller counted fewer rejections than rogue frames"
+    decoy = faults.attack_result(info(0.9960), {}, None, row("decoy_1khz", attack="decoy:1000",
+                                 controller_rejected_total=0, plant_rejected_total=0), clean, realtime=True)
+    assert decoy["attack_verdict"] == "control"
