@@ -350,9 +350,14 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
                      f"{r.get('joined_running_plant')}, safe entries {r['safe_entries']} (0), object at most "
                      f"{'-' if d is None else f'{d:.2f}'} mm from the clean run (< 5): **{'PASS' if ok else 'MISS'}**")
     late = [f"{r['case']} ({late_frames(r)})" for r in rows if late_frames(r)]
-    L += ["", "## Timing", "",
-          "- late frames (stale without a delay rule: arrived after the lockstep timeout, so the host's timing made "
-          f"those cycles holds; the verdicts of these cases are not the faults' alone): {', '.join(late) or 'none'}"]
+    L += ["", "## Timing", ""]
+    if realtime:
+        L.append("- stale sensor frames of the clean run (after the controller's drain deadline: this machine's "
+                 f"timing): {', '.join(late) or 'none'}")
+    else:
+        L.append("- late frames (stale without a delay rule: arrived after the lockstep timeout, so the host's timing "
+                 "made those cycles holds; the verdicts of these cases are not the faults' alone): "
+                 f"{', '.join(late) or 'none'}")
     walls = [f"{r['case']} {r['wall_s']:.0f}" for r in rows if r.get("wall_s") is not None]
     if walls:
         L.append(f"- controller wall time per case (s): {', '.join(walls)}")
@@ -426,7 +431,7 @@ def main(argv=None) -> int:
     (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
     (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus, timeout, a.realtime))
     print(f"faults: {a.out / 'report.md'}")
-    if any(late_frames(r) for r in rows):
+    if any(late_frames(r) for r in rows) and not a.realtime:
         print(f"faults: WARNING: sensor frames later than the lockstep timeout ({timeout:g} s) in "
               f"{', '.join(r['case'] for r in rows if late_frames(r))}: the host's timing entered those verdicts "
               "(--lockstep-timeout-s)", flush=True)
