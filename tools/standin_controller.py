@@ -55,6 +55,8 @@ class StandIn:
             self.traj = (tr.object_start_m, tr.object_travel_m, tr.object_rate_per_s)
         self.stop = False
         self.missed = self.stale = self.e2e = self.cycles = 0
+        self.offset = 0   # bus Cycle = k + offset: a rejoin moves it on (the plant's LastCycle)
+        self.rejoins = 0
         self.last_nav = None
         self.err = (float("nan"), float("nan"))
         _wrap_raw(self)
@@ -102,6 +104,12 @@ class StandIn:
                                     "k": k})
             if d.name in ("SENSOR_NAV", "SENSOR_ARMS"):
                 got[d.name] = d.values
+            elif d.name == "HB_PLANT" and 0 < ((int(d.values["LastCycle"]) - cyc) & 0xFFFFFFFF) < 0x80000000:
+                # the plant accepted a later SYNC than ours (we restarted while it ran on): continue
+                # from its LastCycle + 2, as mic_controller does (docs/cycle-contract.md)
+                self.offset = (int(d.values["LastCycle"]) + 2 - (k - self.offset + 1)) & 0xFFFFFFFF
+                self.rejoins += 1
+                break
                 if len(got) == 2:
                     break
         return got
@@ -111,8 +119,9 @@ class StandIn:
 
     def run_cycle(self, k: int, send_cmd: bool = True, deadline_frac: float = 0.6) -> dict:
         t_wake = time.perf_counter()
+        own_k, k = k, (k + self.offset) & 0xFFFFFFFF
         self.sync(k)
-        if k % 100 == 0:
+        if own_k % 100 == 0:
             self.heartbeat()
         dl = t_wake + (self.timeout if self.lockstep else deadline_frac * self.T)
         got = self.drain(k, dl)
@@ -121,7 +130,7 @@ class StandIn:
         if "SENSOR_NAV" in got:
             self.last_nav = got["SENSOR_NAV"]
             if self.traj is not None:
-                t = k * self.T
+                t = own_k * self.T
                 st, tv, r = self.traj
                 xd = [st[i] + tv[i] * (1 - math.exp(-r * t)) for i in range(2)]
                 self.err = (self.last_nav["ObjX_m"] - xd[0], self.last_nav["ObjY_m"] - xd[1])
@@ -208,6 +217,7 @@ def main(argv=None) -> int:
             for r in rec:
                 f.write(json.dumps({k: v for k, v in r.items() if k != "values"}) + "\n")
     print("summary " + json.dumps({"cycles": s.cycles, "missed": s.missed, "stale": s.stale, "e2e": s.e2e,
+                                   "rejoins": s.rejoins,
                                    "overruns": overruns, "wall_s": wall,
                                    "cycles_per_s": s.cycles / wall if wall > 0 else None,
                                    "final_errors": list(s.err)}), flush=True)

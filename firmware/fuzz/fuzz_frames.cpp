@@ -14,7 +14,8 @@
 //  - the cycle never reads or writes out of bounds, no UB (ASan, UBSan);
 //  - every command is finite and within the scenario's actuator limits
 //    (thrust per body axis, base torque, each joint's torque limit);
-//  - the CMD_ACTUATORS frame on the wire carries this cycle's Cycle and
+//  - the CMD_ACTUATORS frame on the wire carries this cycle's Cycle (its SYNC's: k, unless a plant
+//    heartbeat made the controller rejoin a later cycle sequence) and
 //    decodes to the same (limited) commands within one DBC quantum;
 //  - the telemetry record's measured object pose, errors and commands are finite.
 #include <cmath>
@@ -47,6 +48,7 @@ class FuzzBus final : public mic::bus::Driver {
     if (f.id == db::sync::kId) {
       mic_sync_t s{};
       mic_sync_unpack(&s, f.data.data(), f.len);
+      last_sync_cycle = s.cycle;
       answer(s.cycle);
     } else if (f.id == db::cmd_actuators::kId) {
       last_cmd = f;
@@ -66,6 +68,7 @@ class FuzzBus final : public mic::bus::Driver {
   bool exhausted() const noexcept { return i_ >= n_; }
 
   Frame last_cmd;
+  std::uint32_t last_sync_cycle = 0;
   unsigned cmds = 0;
 
  private:
@@ -159,7 +162,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     mic_cmd_actuators_t c{};
     require(mic_cmd_actuators_unpack(&c, bus.last_cmd.data.data(), bus.last_cmd.len) == 0);
-    require(c.cycle == static_cast<std::uint32_t>(k));
+    require(c.cycle == bus.last_sync_cycle);  // the command answers this cycle's SYNC
+    // the bus Cycle is k, moved on only by a rejoin (a plant heartbeat with a later LastCycle)
+    require(cycle.counters().rejoins > 0 || c.cycle == static_cast<std::uint32_t>(k));
     // one DBC quantum of the command signals (their scale, from the generated codec), with rounding
     const double q = 1.01 * (mic_cmd_actuators_base_fx_n_decode(1) - mic_cmd_actuators_base_fx_n_decode(0));
     require(std::fabs(mic_cmd_actuators_base_fx_n_decode(c.base_fx_n) - o.base_force_body_N[0]) <= q);

@@ -119,7 +119,7 @@ def main() -> int:
             bus.send(codec.encode("SENSOR_NAV", dict(NAV, Cycle=answer, SampleTime_s=t)))
             bus.send(codec.encode("SENSOR_ARMS", dict(ARMS, Cycle=answer)))
             if k % 100 == 0:
-                bus.send(codec.encode("HB_PLANT", HB))
+                bus.send(codec.encode("HB_PLANT", dict(HB, LastCycle=k)))
         elif d.name == "CMD_ACTUATORS":
             cmd_count += 1
             c = int(v["Cycle"])

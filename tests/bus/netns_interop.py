@@ -116,7 +116,7 @@ def py_to_cxx(build: Path) -> dict:
         time.sleep(0.0003)
     send(codec.encode("HB_PLANT", {"State": 3, "CommandTimeout": 1, "E2eError": 0, "BusError": 0,
                                    "SensorSaturated": 0, "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 0,
-                                   "E2eRejects": 0}))
+                                   "E2eRejects": 0, "LastCycle": 0}))
     send(codec.encode("SENSOR_ARMS", arms_values(105)))
     out, err = probe.communicate(timeout=15)
     bus.shutdown()
@@ -163,11 +163,11 @@ def py_own() -> dict:
     bus = open_bus("udp")
     bus.send(codec.encode("HB_PLANT", {"State": 1, "CommandTimeout": 0, "E2eError": 0, "BusError": 0,
                                        "SensorSaturated": 0, "PhysicsError": 0, "ConfigError": 0,
-                                       "SyncMissing": 0, "E2eRejects": 0}))
+                                       "SyncMissing": 0, "E2eRejects": 0, "LastCycle": 0}))
     raw_own = bus.recv(0.5)
     bus.send(codec.encode("HB_PLANT", {"State": 1, "CommandTimeout": 0, "E2eError": 0, "BusError": 0,
                                        "SensorSaturated": 0, "PhysicsError": 0, "ConfigError": 0,
-                                       "SyncMissing": 0, "E2eRejects": 0}))
+                                       "SyncMissing": 0, "E2eRejects": 0, "LastCycle": 0}))
     rx = FrameReceiver(bus, codec, node="PLANT")
     filtered = rx.recv(0.3)
     bus.shutdown()

@@ -48,7 +48,7 @@ CASES = [
                           "CommandLimited": 1, "BusError": 0, "ConfigError": 0, "TelemetryDropped": 0,
                           "E2eRejects": 3, "Freshness": 41}, "RUN with stale/E2E/limited bits, 42nd heartbeat"),
     ("HB_PLANT", 200, {"State": 3, "CommandTimeout": 1, "E2eError": 0, "BusError": 0, "SensorSaturated": 0,
-                       "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 1, "E2eRejects": 65535,
+                       "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 1, "E2eRejects": 65535, "LastCycle": 123456,
                        "Freshness": 4294967295}, "SAFE after a command timeout, Freshness at its 32-bit maximum"),
 ]
 

@@ -7,7 +7,7 @@ import pytest
 from plant_sim.bus import Codec, E2EResult, load_database, round_half_away
 
 HB = {"State": 1, "CommandTimeout": 0, "E2eError": 0, "BusError": 0, "SensorSaturated": 0,
-      "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 0, "E2eRejects": 0}
+      "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 0, "E2eRejects": 0, "LastCycle": 0}
 
 
 def fd(frame_id, data):

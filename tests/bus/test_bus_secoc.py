@@ -63,7 +63,7 @@ def test_rogue_without_key_is_rejected_and_counted():
     assert plant.check(nav).result == E2EResult.AUTH_FAILED   # sensor frames are secured too
     hb = rogue.encode("HB_PLANT", {"State": 1, "CommandTimeout": 0, "E2eError": 0, "BusError": 0,
                                    "SensorSaturated": 0, "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 0,
-                                   "E2eRejects": 0})
+                                   "E2eRejects": 0, "LastCycle": 0})
     assert plant.check(hb).result == E2EResult.AUTH_FAILED and plant.auth_failed == 3
 
 

@@ -48,7 +48,9 @@ def test_a_restarted_controller_joins_in_lockstep_without_a_yank(tmp_path):
     assert after["joined_running_plant"] and after["trajectory_anchors"] == 1
     err = np.linalg.norm(second["object_error_m"], axis=1)
     assert err.max() < FREE_MOTION_ERROR_M, f"object error after the restart up to {err.max():.3e} m"
-    assert after["final_mode"] == "run" and after["sensor_timeouts"] == 0
+    # its first SYNC (Cycle 0) is stale for the plant; the plant's heartbeat says where the cycle
+    # sequence stands and the controller continues from there: one cycle without sensors
+    assert after["final_mode"] == "run" and after["rejoins"] == 1 and after["sensor_timeouts"] == 1
     assert info["plant_summary"]["plant_time_s"] == pytest.approx(DURATION_S, abs=1e-9)
     assert info["plant_summary"]["sync_missing_episodes"] == 1, "the plant saw one controller go silent"
 
@@ -56,7 +58,7 @@ def test_a_restarted_controller_joins_in_lockstep_without_a_yank(tmp_path):
 def test_a_restarted_controller_joins_in_real_time_without_a_yank(tmp_path):
     info, second = restarted_run("realtime", tmp_path / "realtime")
     after = info["controller_summary"]
-    assert after["joined_running_plant"] and after["trajectory_anchors"] >= 1
+    assert after["joined_running_plant"] and after["trajectory_anchors"] >= 1 and after["rejoins"] == 1
     # the plant drifted through the gap (watchdog: zero actuators); the new trajectory starts where
     # it is, so the error starts at 0 and stays in free-motion size (a machine stall may add holds:
     # the test judges the yank, not this VM's scheduling)

@@ -27,7 +27,10 @@ def test_sync_missing_heartbeats_after_kill(kill):
 def test_loop_resumes_after_restart(kill):
     r = kill["restart"]
     assert kill["restart_rc"] == 0 and r is not None
-    assert r["cycles"] == 200 and r["missed"] == 0 and r["stale"] == 0, r
+    # the new stand-in's first SYNC (Cycle 0) is stale for the plant, which stands at a later cycle:
+    # the plant's next heartbeat says where (LastCycle) and the stand-in continues from there
+    # (one cycle without sensors), as mic_controller does
+    assert r["cycles"] == 200 and r["rejoins"] == 1 and r["missed"] == 1 and r["stale"] == 0, r
     assert kill["alive_after_restart"]
 
 

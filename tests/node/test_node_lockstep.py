@@ -195,14 +195,16 @@ def test_rogue_with_the_key_does_move_the_plant(runs, node_netns):
     assert nav_a[61:] != nav_c[61:], "the key holder's forged commands changed nothing"
 
 
-def test_replays_start_a_session_while_the_controller_is_silent(runs, node_netns):
-    """The known gap (docs/security.md, "It can"): after SyncMissing (100 ms without a SYNC) the
-    plant accepts any Cycle as the start of a new sequence, as it must for a restarted controller,
-    so SYNC and CMD_ACTUATORS replayed from earlier in the same run (same key) start one: the plant
-    answers the 10 replayed SYNCs and applies their 10 commands. With a key per run, frames of
-    another run fail their MAC (test_rogue_without_the_key_cannot_move_the_plant)."""
+def test_replays_cannot_start_a_session_while_the_controller_is_silent(runs, node_netns):
+    """Freshness that survives a silent controller (docs/cycle-contract.md): after SyncMissing
+    (100 ms without a SYNC) the plant still accepts only a SYNC later than the last it accepted (a
+    restarted controller continues from the plant heartbeat's LastCycle), so the SYNC and
+    CMD_ACTUATORS of cycles 100..109 replayed from earlier in the same run (same key, valid MACs)
+    start nothing: all rejected as stale, no command applied, no physics stepped."""
     a = runs[0]
     c = node_netns("loop", "--cycles", "300", "--secoc", "--silent-replay", "10")
+    kinds = c["node"]["rejected_by_kind"]
     assert c["replayed"] == 20 and c["node"]["sync_missing_episodes"] >= 1, (c["replayed"], c["node"])
-    assert c["node"]["syncs"] == a["node"]["syncs"] + 10
-    assert c["node"]["commands_applied"] == a["node"]["commands_applied"] + 10
+    assert kinds.get("SYNC:STALE", 0) == 10 and kinds.get("CMD_ACTUATORS:STALE", 0) == 10, kinds
+    assert c["node"]["syncs"] == a["node"]["syncs"]
+    assert c["node"]["commands_applied"] == a["node"]["commands_applied"]

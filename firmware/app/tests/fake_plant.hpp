@@ -45,6 +45,8 @@ class FakePlant final : public mic::bus::Driver {
   explicit FakePlant(const PlantState& s, double period_s) : state_(s), period_s_(period_s) {}
 
   std::function<Answer(std::uint32_t)> script = [](std::uint32_t) { return Answer::kFresh; };
+  /// When not 0: the LastCycle its heartbeats report (a plant whose sequence stands further on).
+  std::uint32_t last_cycle_override = 0;
 
   mic::bus::Status send(const mic::bus::Frame& f) noexcept override {
     ++stats_.tx_frames;
@@ -101,6 +103,7 @@ class FakePlant final : public mic::bus::Driver {
     if (cycle % 100 == 0 && a != Answer::kNothing && a != Answer::kNoHeartbeat) {
       mic_hb_plant_t h{};
       h.state = 1;
+      h.last_cycle = last_cycle_override != 0 ? last_cycle_override : cycle;  // the SYNC it answered
       mic::bus::Frame f;
       mic::bus::pack_frame(f, db::hb_plant::kId, h, mic_hb_plant_pack, tx_);
       push(f);

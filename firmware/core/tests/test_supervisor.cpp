@@ -55,8 +55,11 @@ TEST_F(Supervisor, ObjectErrorBeyondItsBoundForNCyclesGoesSafeWithItsOwnReason) 
 }
 
 TEST_F(Supervisor, AControllerStartedFarFromItsTrajectoryIsArmedOnlyOnceWithinTheBounds) {
-  // a controller (re)started mid-maneuver: the object 3 m from where its trajectory starts
-  ctl.reset();
+  // a controller started far from its trajectory without re-anchoring (a fresh configure: the
+  // object 3 m from where its trajectory starts; after reset() it would re-anchor there)
+  Controller<double> fresh;
+  ASSERT_EQ(fresh.configure(cfg), nullptr);
+  ctl = fresh;
   Measurements<double> far = m;
   far.object_pose[0] += cfg.supervisor_object_error_max_m + 1.0;
   for (int k = 0; k < 4 * cfg.supervisor_violation_cycles; ++k) ASSERT_EQ(step(far).mode, Mode::kRun) << k;

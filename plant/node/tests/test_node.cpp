@@ -335,3 +335,34 @@ TEST_F(Fixture, RealTimeAStalledControllerWakesTheNodeOnlyForItsDuties) {
 }
 
 }  // namespace
+
+TEST_F(Fixture, AfterSyncMissingOnlyALaterCycleStartsASessionAndTheHeartbeatSaysWhereItStands) {
+  // A silent controller (SyncMissing after 100 ms) must not let a replay start a session: the
+  // plant then still takes only a SYNC later than the last it accepted, which a restarted
+  // controller learns from HB_PLANT's LastCycle.
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(lockstep(), 2), "");
+  mic::bus::Frame old0 = sync(0, 1e-3), old1 = sync(1, 1e-3);
+  feed(n, old0);
+  feed(n, old1);
+  for (std::uint32_t k = 2; k <= 40; ++k) feed(n, sync(k, 1e-3));
+  feed(n, cmd(40, 10.0));
+  now += 150'000'000;  // the controller falls silent
+  n.tick(now);
+  const auto hbs = bus.of(db::hb_plant::kId);
+  ASSERT_FALSE(hbs.empty());
+  mic_hb_plant_t h{};
+  mic_hb_plant_unpack(&h, hbs.back().data.data(), hbs.back().len);
+  EXPECT_EQ(h.sync_missing, 1u);
+  EXPECT_EQ(h.last_cycle, 40u) << "where the cycle sequence stands";
+  const auto syncs = n.counters().syncs;
+  feed(n, old1);                     // replayed (its MAC would be right: same run, same key)
+  feed(n, sync(7, 1e-3, &rogue));    // any earlier cycle
+  feed(n, sync(40, 1e-3, &rogue));   // the last one again
+  EXPECT_EQ(n.counters().syncs, syncs) << "no replay starts a session";
+  feed(n, sync(42, 1e-3));           // a restarted controller: LastCycle + 2
+  EXPECT_EQ(n.counters().syncs, syncs + 1);
+  EXPECT_EQ(n.last_cycle(), 42u);
+  const auto si = static_cast<std::size_t>(db::message_index(db::sync::kId));
+  EXPECT_EQ(n.monitor().stats(si).by_result[static_cast<std::size_t>(mic::bus::E2EResult::kStale)], 3u);
+}

@@ -81,6 +81,7 @@ struct CycleCounters {
   std::uint64_t tx_errors = 0;
   std::uint64_t rx_errors = 0;
   std::uint64_t recoveries = 0;        ///< safe (sensor loss) -> reset -> run
+  std::uint64_t rejoins = 0;           ///< the plant's cycle sequence stood further on: Cycle moved on
   std::uint64_t heartbeats_sent = 0;
   std::uint64_t plant_heartbeats = 0;
 };
@@ -125,7 +126,8 @@ class ControlCycle {
 
   CycleResult run(const CycleInput& in, telemetry::CycleRecord& rec, mic_lcm::node_health_t& health) noexcept {
     CycleResult res;
-    const auto cyc32 = static_cast<std::uint32_t>(in.k & 0xffffffffu);
+    // the bus Cycle: k, moved on by a rejoin (a plant whose cycle sequence stands further on)
+    const auto cyc32 = static_cast<std::uint32_t>((in.k + cycle_offset_) & 0xffffffffu);
 
     // 1. SYNC
     mic::bus::Frame f;
@@ -208,6 +210,15 @@ class ControlCycle {
         peer_state_ = static_cast<std::int8_t>(h.state);
         last_peer_t_s_ = in.t_s;
         ++counters_.plant_heartbeats;
+        // the plant accepted a later SYNC than this one: this controller (re)started while the
+        // plant ran on, and its SYNCs are stale there. Rejoin: from the next cycle the Cycle is
+        // LastCycle + 2 (not + 1: the plant then knows it is not the old controller, late); no
+        // sensor frame will answer this SYNC, so the drain ends
+        if (static_cast<std::int32_t>(h.last_cycle - cyc32) > 0) {
+          cycle_offset_ = static_cast<std::uint32_t>(h.last_cycle + 2u - static_cast<std::uint32_t>(in.k + 1u));
+          ++counters_.rejoins;
+          break;
+        }
       }
     }
     res.complete = nav && arms;
@@ -473,6 +484,7 @@ class ControlCycle {
   bool have_peer_ = false;
   bool was_lost_ = false;
   bool seen_set_ = false, joined_ = false;
+  std::uint32_t cycle_offset_ = 0;  ///< bus Cycle = k + this (a rejoin moves it on)
   std::uint64_t drained_at_exit_ = 0;
   std::int8_t peer_state_ = -1;
   double last_peer_t_s_ = 0.0;

@@ -60,7 +60,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                "\"garbage\": {\"bad_envelope\": %llu, \"unsupported\": %llu, \"wrong_length\": %llu, \"unknown_id\": %llu, "
                "\"auth_failed\": %llu}, "
                "\"saturated_sensor_frames\": %llu, \"tx_errors\": %llu, \"rx_errors\": %llu, "
-               "\"recoveries\": %llu, \"read_at_exit\": %llu, \"joined_running_plant\": %s, \"trajectory_anchors\": %u, \"heartbeats_sent\": %llu, \"plant_heartbeats\": %llu, \"plant_lost\": %s, "
+               "\"recoveries\": %llu, \"rejoins\": %llu, \"read_at_exit\": %llu, \"joined_running_plant\": %s, \"trajectory_anchors\": %u, \"heartbeats_sent\": %llu, \"plant_heartbeats\": %llu, \"plant_lost\": %s, "
                "\"final_mode\": \"%s\", \"final_reason\": \"%s\", \"final_error_m\": [%.6g, %.6g], \"final_error_norm_m\": %.6g, "
                "\"lateness_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
                "\"execution_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
@@ -76,7 +76,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                u(c.e2e().total(E2EResult::kNotReceiver)), u(c.e2e().total_gap()),
                u(c.bus_stats().rx_malformed), u(c.bus_stats().rx_unsupported),
                u(c.e2e().total(E2EResult::kWrongLength)), u(c.e2e().total(E2EResult::kUnknownId)),
-               u(c.bus_stats().rx_auth_failed), u(n.saturated_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries), u(c.drained_at_exit()),
+               u(c.bus_stats().rx_auth_failed), u(n.saturated_frames), u(n.tx_errors), u(n.rx_errors), u(n.recoveries), u(n.rejoins), u(c.drained_at_exit()),
                c.joined_running_plant() ? "true" : "false", static_cast<unsigned>(c.trajectory_anchors()),
                u(n.heartbeats_sent), u(n.plant_heartbeats), c.peer_lost(final_t_s) ? "true" : "false",
                to_string(o.mode), to_string(o.mode_reason), ex, ey, std::hypot(ex, ey),

@@ -208,8 +208,8 @@ class PlantNode {
   void on_frame(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
     ++c_.frames_rx;
     // The receiver's checks (e2e.hpp, docs/cycle-contract.md), with the plant's freshness rule:
-    // a SYNC must continue the cycle sequence (lockstep: the next cycle; real time: a later one;
-    // any at the first SYNC or after SyncMissing, a restarted controller), a CMD_ACTUATORS must
+    // a SYNC must continue the cycle sequence (lockstep: the next cycle; real time and after
+    // SyncMissing, a restarted controller: a later one; any at the first SYNC), a CMD_ACTUATORS must
     // carry the last SYNC's cycle, a heartbeat a later Freshness. A rejected frame (a replay,
     // a forgery that passed the MAC, a repeat) changes nothing.
     int idx = -1;
@@ -295,10 +295,14 @@ class PlantNode {
   }
 
  private:
+  /// A SYNC continues the cycle sequence: later than the last accepted (modulo 2^32), in lockstep
+  /// the next one; after SyncMissing (a restarted controller, which continues from HB_PLANT's
+  /// LastCycle) any later one. Never an earlier one: no replay starts a session.
   bool sync_fresh(std::uint32_t cyc) const noexcept {
-    if (c_.syncs == 0 || sync_missing_) return true;
-    if (cfg_.lockstep) return cyc == cycle_ + 1u;
-    return static_cast<std::int32_t>(cyc - cycle_) > 0;  // later, modulo 2^32
+    if (c_.syncs == 0) return true;
+    const bool later = static_cast<std::int32_t>(cyc - cycle_) > 0;
+    if (sync_missing_ || !cfg_.lockstep) return later;
+    return cyc == cycle_ + 1u;
   }
 
   // ------------------------------------------------------------------ real-time pacing
@@ -617,6 +621,7 @@ class PlantNode {
     h.config_error = 0u;
     h.sync_missing = sync_missing_ ? 1u : 0u;
     h.e2e_rejects = static_cast<std::uint16_t>(std::min<std::uint64_t>(rejected(), 65535u));
+    h.last_cycle = cycle_;  // where the cycle sequence stands, for a (re)starting controller
     health_bits_ = fault_bits();
     send(db::hb_plant::kId, h, mic_hb_plant_pack);
     e2e_flag_ = bus_flag_ = sat_flag_ = false;
