@@ -104,14 +104,14 @@ class StandIn:
                                     "k": k})
             if d.name in ("SENSOR_NAV", "SENSOR_ARMS"):
                 got[d.name] = d.values
+                if len(got) == 2:
+                    break
             elif d.name == "HB_PLANT" and 0 < ((int(d.values["LastCycle"]) - cyc) & 0xFFFFFFFF) < 0x80000000:
                 # the plant accepted a later SYNC than ours (we restarted while it ran on): continue
                 # from its LastCycle + 2, as mic_controller does (docs/cycle-contract.md)
                 self.offset = (int(d.values["LastCycle"]) + 2 - (k - self.offset + 1)) & 0xFFFFFFFF
                 self.rejoins += 1
                 break
-                if len(got) == 2:
-                    break
         return got
 
     def _last_data(self, d):
