@@ -80,7 +80,8 @@ class StandIn:
                                     "TelemetryDropped": 0, "E2eRejects": 0})
 
     def drain(self, k: int, deadline: float) -> dict:
-        """Frames until both sensor frames of cycle k arrived or the deadline (perf_counter)."""
+        """Frames until both sensor frames of cycle k arrived or the deadline (perf_counter);
+        k < 0: no cycle of ours (a final drain), nothing to rejoin."""
         got = {}
         while not self.stop:
             left = deadline - time.perf_counter()
@@ -106,12 +107,14 @@ class StandIn:
                 got[d.name] = d.values
                 if len(got) == 2:
                     break
-            elif d.name == "HB_PLANT" and 0 < ((int(d.values["LastCycle"]) - cyc) & 0xFFFFFFFF) < 0x80000000:
+            elif d.name == "HB_PLANT" and k >= 0 and 0 < ((int(d.values["LastCycle"]) - cyc) & 0xFFFFFFFF) < 0x80000000:
                 # the plant accepted a later SYNC than ours (we restarted while it ran on): continue
-                # from its LastCycle + 2, as mic_controller does (docs/cycle-contract.md)
-                self.offset = (int(d.values["LastCycle"]) + 2 - (k - self.offset + 1)) & 0xFFFFFFFF
+                # from its LastCycle + 2 at once, as mic_controller does (docs/cycle-contract.md)
+                new = (int(d.values["LastCycle"]) + 2) & 0xFFFFFFFF
+                self.offset = (new - (k - self.offset)) & 0xFFFFFFFF
                 self.rejoins += 1
-                break
+                k = cyc = new                    # this cycle goes on with SYNC LastCycle + 2
+                self.sync(k)
         return got
 
     def _last_data(self, d):
@@ -125,6 +128,7 @@ class StandIn:
             self.heartbeat()
         dl = t_wake + (self.timeout if self.lockstep else deadline_frac * self.T)
         got = self.drain(k, dl)
+        k = (own_k + self.offset) & 0xFFFFFFFF   # a rejoin in the drain moved the Cycle on
         if len(got) < 2:
             self.missed += 1
         if "SENSOR_NAV" in got:

@@ -49,8 +49,8 @@ def test_a_restarted_controller_joins_in_lockstep_without_a_yank(tmp_path):
     err = np.linalg.norm(second["object_error_m"], axis=1)
     assert err.max() < FREE_MOTION_ERROR_M, f"object error after the restart up to {err.max():.3e} m"
     # its first SYNC (Cycle 0) is stale for the plant; the plant's heartbeat says where the cycle
-    # sequence stands and the controller continues from there: one cycle without sensors
-    assert after["final_mode"] == "run" and after["rejoins"] == 1 and after["sensor_timeouts"] == 1
+    # sequence stands and the controller sends SYNC LastCycle + 2 at once: no cycle lost
+    assert after["final_mode"] == "run" and after["rejoins"] == 1 and after["sensor_timeouts"] == 0
     assert info["plant_summary"]["plant_time_s"] == pytest.approx(DURATION_S, abs=1e-9)
     assert info["plant_summary"]["sync_missing_episodes"] == 1, "the plant saw one controller go silent"
 

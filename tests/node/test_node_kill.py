@@ -28,9 +28,9 @@ def test_loop_resumes_after_restart(kill):
     r = kill["restart"]
     assert kill["restart_rc"] == 0 and r is not None
     # the new stand-in's first SYNC (Cycle 0) is stale for the plant, which stands at a later cycle:
-    # the plant's next heartbeat says where (LastCycle) and the stand-in continues from there
-    # (one cycle without sensors), as mic_controller does
-    assert r["cycles"] == 200 and r["rejoins"] == 1 and r["missed"] == 1 and r["stale"] == 0, r
+    # the plant's heartbeat says where (LastCycle) and the stand-in sends SYNC LastCycle + 2 at
+    # once and goes on from there, as mic_controller does: no cycle without sensors
+    assert r["cycles"] == 200 and r["rejoins"] == 1 and r["missed"] == 0 and r["stale"] == 0, r
     assert kill["alive_after_restart"]
 
 

@@ -192,23 +192,26 @@ TEST(Cycle, BadCrcIsRejectedCountedAndTheNextFrameOfThatMessageIsAcceptedWithThe
 }
 
 TEST(Cycle, AControllerJoiningAPlantFurtherOnContinuesItsCycleSequence) {
-  // The plant accepted SYNCs up to Cycle 5000 (an earlier controller): this one's Cycle 0 is stale
-  // there and nothing answers it; the plant's heartbeat says LastCycle = 5000, and the next SYNC
-  // carries 5002 (not 5001: the plant must not take it for the old controller, late).
+  // The plant accepted SYNCs up to Cycle 5000 (an earlier controller): this one's Cycles are stale
+  // there; the plant's heartbeat says LastCycle = 5000, and the controller sends SYNC 5002 at once
+  // (not 5001: the plant must not take it for the old controller, late) and goes on from there.
   Rig r;
   r.plant->script = [](std::uint32_t) { return Answer::kFresh; };
   r.plant->last_cycle_override = 5000;
   r.step();  // k = 0: the fake's heartbeat (LastCycle 5000) comes after its sensor frames
   EXPECT_EQ(r.cycle->counters().rejoins, 0u);
-  r.step();  // k = 1: the heartbeat is read: rejoin, the drain ends
+  r.step();  // k = 1: the heartbeat is read: rejoin, SYNC 5002 sent again in the same cycle
   EXPECT_EQ(r.cycle->counters().rejoins, 1u);
-  r.step();  // k = 2: Cycle 5002
   const auto& f = r.plant->sent(r.plant->sent_count() - 1);  // its command
   ASSERT_EQ(f.id, db::cmd_actuators::kId);
   mic_cmd_actuators_t c{};
   mic_cmd_actuators_unpack(&c, f.data.data(), f.len);
   EXPECT_EQ(c.cycle, 5002u);
-  EXPECT_EQ(r.rec.timing.sensor_frames_received, 2) << "the plant answers the continued sequence";
+  EXPECT_EQ(r.rec.timing.sensor_frames_received, 2) << "the plant answers the continued sequence: no cycle lost";
+  r.step();
+  const auto& g = r.plant->sent(r.plant->sent_count() - 1);
+  mic_cmd_actuators_unpack(&c, g.data.data(), g.len);
+  EXPECT_EQ(c.cycle, 5003u);
   EXPECT_EQ(r.cycle->counters().rejoins, 1u) << "once";
 }
 

@@ -127,7 +127,7 @@ class ControlCycle {
   CycleResult run(const CycleInput& in, telemetry::CycleRecord& rec, mic_lcm::node_health_t& health) noexcept {
     CycleResult res;
     // the bus Cycle: k, moved on by a rejoin (a plant whose cycle sequence stands further on)
-    const auto cyc32 = static_cast<std::uint32_t>((in.k + cycle_offset_) & 0xffffffffu);
+    auto cyc32 = static_cast<std::uint32_t>((in.k + cycle_offset_) & 0xffffffffu);
 
     // 1. SYNC
     mic::bus::Frame f;
@@ -165,7 +165,7 @@ class ControlCycle {
       // the receiver's checks (e2e.hpp), with the controller's freshness rule: a sensor frame
       // must answer this cycle's SYNC, a plant heartbeat carry a later Freshness (any, as a new
       // sequence, once the plant was lost). A rejected frame changes nothing.
-      const mic::bus::E2EResult r = rx_.check(f, [cyc32](const mic::bus::FreshnessQuery& q) {
+      const mic::bus::E2EResult r = rx_.check(f, [&cyc32](const mic::bus::FreshnessQuery& q) {
         const std::uint32_t id = db::kMessages[q.index].id;
         if (id == db::sensor_nav::kId || id == db::sensor_arms::kId) return q.value == cyc32;
         return q.later();
@@ -211,13 +211,17 @@ class ControlCycle {
         last_peer_t_s_ = in.t_s;
         ++counters_.plant_heartbeats;
         // the plant accepted a later SYNC than this one: this controller (re)started while the
-        // plant ran on, and its SYNCs are stale there. Rejoin: from the next cycle the Cycle is
-        // LastCycle + 2 (not + 1: the plant then knows it is not the old controller, late); no
-        // sensor frame will answer this SYNC, so the drain ends
+        // plant ran on, and its SYNCs are stale there. Rejoin: this cycle's Cycle becomes
+        // LastCycle + 2 (not + 1: the plant then knows it is not the old controller, late), its
+        // SYNC is sent again and the drain goes on for the answer
         if (static_cast<std::int32_t>(h.last_cycle - cyc32) > 0) {
-          cycle_offset_ = static_cast<std::uint32_t>(h.last_cycle + 2u - static_cast<std::uint32_t>(in.k + 1u));
+          cyc32 = static_cast<std::uint32_t>(h.last_cycle + 2u);
+          cycle_offset_ = static_cast<std::uint32_t>(cyc32 - static_cast<std::uint32_t>(in.k));
           ++counters_.rejoins;
-          break;
+          mic::bus::Frame again;
+          const mic_sync_t s2 = make_sync(cyc32, to_node_state(ctl_.mode()), cfg_.lockstep, cfg_.period_s);
+          mic::bus::pack_frame(again, db::sync::kId, s2, mic_sync_pack, tx_);
+          send(again);
         }
       }
     }
