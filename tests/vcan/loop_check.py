@@ -10,8 +10,8 @@ Every rule checked is one of the DBC's comment (BO_ "" CM_) or of DESIGN.md sect
   - the cycle: SYNC Cycle 0, 1, 2, ... without gaps, Lockstep = 1, one Period_s; every sensor
     and command frame carries the Cycle of the latest SYNC; each cycle has exactly one
     SENSOR_NAV, SENSOR_ARMS and CMD_ACTUATORS, the command after both sensor frames;
-  - lockstep time: a sensor frame's SampleTime_s = Cycle * Period_s (the plant advances exactly
-    Period_s per SYNC), to the signal's 1 us resolution;
+  - lockstep time: SENSOR_NAV's SampleTime_s (the sample time of both sensor frames) =
+    Cycle * Period_s (the plant advances exactly Period_s per SYNC), to the signal's 1 us resolution;
   - capture timestamps never decrease.
 """
 from __future__ import annotations
@@ -116,7 +116,7 @@ def check_capture(frames: list[tuple], db, secoc=None) -> LoopCheck:
             if ident == CMD and not {NAV, ARMS} <= seen[c]:
                 v.append(f"{where}: CMD_ACTUATORS of cycle {c} before both sensor frames")
             seen[c].add(ident)
-            if ident in (NAV, ARMS):
+            if ident == NAV:      # SENSOR_NAV carries the sample time of both sensor frames
                 want_us = c * period_ns // 1000
                 if sig["SampleTime_s"] != want_us:
                     v.append(f"{where}: {m.name} SampleTime {sig['SampleTime_s']} us, lockstep "

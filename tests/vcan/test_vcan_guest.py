@@ -291,7 +291,7 @@ def _synthetic_loop(n=5, period_ns=1_000_000):
     for c in range(n):
         for ident, name, extra in ((0x080, "SYNC", {"Lockstep": 1, "Period_s": period_ns}),
                                    (0x180, "SENSOR_NAV", {"SampleTime_s": c * period_ns // 1000}),
-                                   (0x181, "SENSOR_ARMS", {"SampleTime_s": c * period_ns // 1000}),
+                                   (0x181, "SENSOR_ARMS", {}),
                                    (0x100, "CMD_ACTUATORS", {})):
             d = enc(name, Cycle=c, E2eCounter=c % 256, **extra)
             t += 0.001
@@ -379,7 +379,7 @@ def test_loop_both_processes_exit_0_and_controller_runs(loop, request):
     assert c["bus"] == "socketcan:vcan0+secoc" and c["cycles"] == n, c
     assert c["final_mode"] == "run" and c["sensor_timeouts"] == 0 and c["stale_frames"] == 0, c
     assert all(v == 0 for k, v in c["e2e"].items() if k != "ok"), c["e2e"]
-    assert c["tx_errors"] == 0 and c["rx_errors"] == 0 and c["foreign_frames"] == 0, c
+    assert c["tx_errors"] == 0 and c["rx_errors"] == 0 and c["rejoins"] == 0, c
     pl = _summary_json(loop["run"] / "plant.log")
     assert pl["bus"] == "vcan0" and pl["finished"] and pl["syncs"] == n, pl
     assert pl["rejected"] == 0 and pl["tx_errors"] == 0 and pl["command_cycle_mismatch"] == 0, pl
