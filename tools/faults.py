@@ -16,7 +16,8 @@ DBC messages (SENSOR_NAV, CMD_ACTUATORS, ...): their IDs come from firmware/can/
 
 Per case, in runs/faults/report.md and report.json:
 - object error: RMS of |e| (the controller's object error) over the run, and its ratio to the
-  clean run's; the largest distance of the object (plant truth) from the clean run's, same cycle;
+  clean run's; the largest distance of the object (plant truth) from the clean run's at the same plant
+  time (a restart starts the cycles again; where SYNCs were lost, plant time lags the cycles);
 - modes: entries into hold and safe, the final mode and its reason;
 - counters: the faults injected (both nodes' `mic_bus_faults` lines), the controller's sensor
   timeouts, stale frames and E2E rejections, the plant's rejected frames by kind;
