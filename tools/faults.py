@@ -259,7 +259,8 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
     timeout_s = lockstep_timeout_s(bus) if timeout_s is None else timeout_s
     mode = "real time" if realtime else "lockstep"
     L = [f"# Bus faults: {scenario}, {seconds:g} s {mode} per case (seed {SEED}), on {where}", "",
-         f"Lockstep timeout (the controller's wait for a cycle's sensor frames): {timeout_s:g} s.", "",
+         ("The controller's sensor deadline: 0.6 of the period after its release." if realtime else
+          f"Lockstep timeout (the controller's wait for a cycle's sensor frames): {timeout_s:g} s."), "",
          "Faults are injected on reception in both nodes (FaultDriver); the bus log holds the wire. "
          "error ratio = RMS |object error| / the clean run's. Targets: 1 % sensor loss -> ratio <= 2, "
          "no safe; 100 ms sensor burst -> hold, then safe, then recovery (reset, run).", "",
