@@ -441,18 +441,30 @@ def test_loop_capture_obeys_e2e_cycle_and_canfd_rules(loop, request):
             f"; {r.complete_cycles} complete cycles, no E2E/counter/cycle violation")
 
 
+#: the kernel's largest clock frequency slew (adjtimex MAXFREQ, 500 ppm) and how long before the
+#: first frame the bus logger may have started (run_stack starts it first; the guest's start-up
+#: to the first SYNC took 11 s)
+MAX_SLEW, LOGGER_LEAD_S = 500e-6, 30.0
+
+
 def test_loop_bus_logger_agrees_with_candump(loop):
     """Two independent captures of one bus: the project's bus logger (mic_bus_logger -> bus.log)
     holds exactly candump's frames, same order, same bytes. Timestamps: candump's is the kernel's
-    (SO_TIMESTAMP); the logger stamps the wall time when its receive returns, so each of its
-    stamps is at or after candump's, and within 5 s of it (one virtual CPU shared by both nodes,
-    the loggers and candump: scheduling stalls of 100 ms, and on 2026-12-16 of 1.2 s, were seen on
-    a loaded host; the bound only ties a stamp to its frame, latency is the bench's)."""
+    CLOCK_REALTIME at reception (SO_TIMESTAMP); the logger's is CLOCK_REALTIME at its start plus
+    CLOCK_MONOTONIC since (firmware/bus/tools/mic_bus_logger.cpp: a stepped realtime clock must not
+    reorder a capture), taken when its receive returns. So a logger stamp is after candump's, less
+    the drift of the two clocks since the logger started, which the kernel bounds by its largest
+    frequency slew (500 ppm, adjtimex MAXFREQ): in the UML guest it reached 8 and 31 us by the last
+    frames of 20 s runs. Upper bound 5 s (one virtual CPU shared by both nodes, the loggers and
+    candump: scheduling stalls of 100 ms, and on 2026-12-16 of 1.2 s, were seen on a loaded host;
+    the bound only ties a stamp to its frame, latency is the bench's)."""
     logged = lc.parse_bus_log((loop["run"] / "bus.log").read_text())
     dumped = [(ts, ident, data) for ts, ident, _, _, _, data in loop["frames"]]
     assert len(logged) == len(dumped), f"bus.log {len(logged)} frames, candump {len(dumped)}"
+    since_start = lambda ts: ts - dumped[0][0] + LOGGER_LEAD_S   # noqa: E731
     for i, (a, b) in enumerate(zip(logged, dumped)):
-        assert a[1:] == b[1:] and -2e-6 < a[0] - b[0] < 5.0, f"frame {i}: bus.log {a}, candump {b}"
+        drift = MAX_SLEW * since_start(b[0])
+        assert a[1:] == b[1:] and -(2e-6 + drift) < a[0] - b[0] < 5.0, f"frame {i}: bus.log {a}, candump {b}"
 
 
 def test_run_stack_sees_only_its_own_namespaces_interfaces(guest):
