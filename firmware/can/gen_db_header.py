@@ -123,6 +123,13 @@ def main(dbc_path: str, out_path: str) -> None:
     lines.append("  return -1;")
     lines.append("}")
     lines.append("")
+    lines.append("/// How many messages of the DBC `sender` sends.")
+    lines.append("constexpr int messages_sent_by(Node sender) {")
+    lines.append("  int n = 0;")
+    lines.append("  for (std::size_t i = 0; i < kMessageCount; ++i) n += kMessages[i].sender == sender ? 1 : 0;")
+    lines.append("  return n;")
+    lines.append("}")
+    lines.append("")
     lines.append("}  // namespace mic::can::db")
     with open(out_path, "w") as f:
         f.write("\n".join(lines) + "\n")

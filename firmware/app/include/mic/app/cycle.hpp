@@ -102,13 +102,9 @@ struct StatusSnapshot {
 
 using MonotonicClock = std::int64_t (*)();
 
-/// The messages addressed to the controller: what the drain dispatches (the sensor frames, HB_PLANT).
-constexpr int plant_messages() {
-  int n = 0;
-  for (const auto& m : db::kMessages) n += m.sender == db::Node::kPlant ? 1 : 0;
-  return n;
-}
-static_assert(plant_messages() == 3, "mic.dbc: the drain handles SENSOR_NAV, SENSOR_ARMS and HB_PLANT only");
+// The messages addressed to the controller: what the drain dispatches.
+static_assert(db::messages_sent_by(db::Node::kPlant) == 3,
+              "mic.dbc: the drain handles SENSOR_NAV, SENSOR_ARMS and HB_PLANT only");
 
 template <class S = double>
 class ControlCycle {
@@ -131,9 +127,7 @@ class ControlCycle {
 
     // 1. SYNC
     mic::bus::Frame f;
-    const mic_sync_t sync = make_sync(cyc32, to_node_state(ctl_.mode()), cfg_.lockstep, cfg_.period_s);
-    mic::bus::pack_frame(f, db::sync::kId, sync, mic_sync_pack, tx_);
-    send(f);
+    send_sync(cyc32);
     const std::int64_t sync_ns = now_();
 
     // 2. drain
@@ -161,14 +155,12 @@ class ControlCycle {
         break;  // never spin on a failing socket inside the period
       }
       ++frames;
-      const bool sensor_id = f.id == db::sensor_nav::kId || f.id == db::sensor_arms::kId;
+      const bool sensor_id = is_sensor(f.id);
       // the receiver's checks (e2e.hpp), with the controller's freshness rule: a sensor frame
       // must answer this cycle's SYNC, a plant heartbeat carry a later Freshness (any, as a new
       // sequence, once the plant was lost). A rejected frame changes nothing.
       const mic::bus::E2EResult r = rx_.check(f, [&cyc32](const mic::bus::FreshnessQuery& q) {
-        const std::uint32_t id = db::kMessages[q.index].id;
-        if (id == db::sensor_nav::kId || id == db::sensor_arms::kId) return q.value == cyc32;
-        return q.later();
+        return is_sensor(db::kMessages[q.index].id) ? q.value == cyc32 : q.later();
       });
       if (r == mic::bus::E2EResult::kStale && sensor_id) {
         faults_ |= kFaultSensorStale;  // late, or a replay of an earlier cycle's
@@ -214,14 +206,11 @@ class ControlCycle {
         // plant ran on, and its SYNCs are stale there. Rejoin: this cycle's Cycle becomes
         // LastCycle + 2 (not + 1: the plant then knows it is not the old controller, late), its
         // SYNC is sent again and the drain goes on for the answer
-        if (static_cast<std::int32_t>(h.last_cycle - cyc32) > 0) {
+        if (mic::bus::later_than(h.last_cycle, cyc32)) {
           cyc32 = static_cast<std::uint32_t>(h.last_cycle + 2u);
           cycle_offset_ = static_cast<std::uint32_t>(cyc32 - static_cast<std::uint32_t>(in.k));
           ++counters_.rejoins;
-          mic::bus::Frame again;
-          const mic_sync_t s2 = make_sync(cyc32, to_node_state(ctl_.mode()), cfg_.lockstep, cfg_.period_s);
-          mic::bus::pack_frame(again, db::sync::kId, s2, mic_sync_pack, tx_);
-          send(again);
+          send_sync(cyc32);
         }
       }
     }
@@ -321,10 +310,7 @@ class ControlCycle {
     mic::bus::Frame f;
     while (n < limit && bus_.receive(f, now_()) == mic::bus::Status::kOk) {
       ++n;
-      rx_.check(f, [](const mic::bus::FreshnessQuery& q) {
-        const std::uint32_t id = db::kMessages[q.index].id;
-        return !(id == db::sensor_nav::kId || id == db::sensor_arms::kId) && q.later();
-      });
+      rx_.check(f, [](const mic::bus::FreshnessQuery& q) { return !is_sensor(db::kMessages[q.index].id) && q.later(); });
     }
     drained_at_exit_ += n;
     return n;
@@ -354,6 +340,17 @@ class ControlCycle {
   std::uint32_t trajectory_anchors() const noexcept { return ctl_.anchors(); }
 
  private:
+  static constexpr bool is_sensor(std::uint32_t id) noexcept {
+    return id == db::sensor_nav::kId || id == db::sensor_arms::kId;
+  }
+
+  void send_sync(std::uint32_t cyc32) noexcept {
+    mic::bus::Frame f;
+    const mic_sync_t sync = make_sync(cyc32, to_node_state(ctl_.mode()), cfg_.lockstep, cfg_.period_s);
+    mic::bus::pack_frame(f, db::sync::kId, sync, mic_sync_pack, tx_);
+    send(f);
+  }
+
   void send(const mic::bus::Frame& f) noexcept {
     if (bus_.send(f) != mic::bus::Status::kOk) {
       ++counters_.tx_errors;

@@ -148,6 +148,11 @@ inline std::uint32_t freshness_value(const Frame& f, std::size_t i) noexcept {
          (static_cast<std::uint32_t>(f.data[o + 2]) << 16) | (static_cast<std::uint32_t>(f.data[o + 3]) << 24);
 }
 
+/// `value` is later than `last` on the 32-bit freshness circle (less than 2^31 ahead).
+constexpr bool later_than(std::uint32_t value, std::uint32_t last) noexcept {
+  return static_cast<std::int32_t>(value - last) > 0;
+}
+
 /// What a node's freshness rule is asked about one frame (all of it already passed checks 1-4).
 struct FreshnessQuery {
   std::size_t index;   ///< kMessages index
@@ -156,7 +161,7 @@ struct FreshnessQuery {
   std::uint32_t last;  ///< the freshness value of that frame
   /// The default rule: later than the last accepted value (modulo 2^32, less than 2^31 ahead),
   /// or any value as the first of a sequence.
-  bool later() const noexcept { return !has_last || static_cast<std::int32_t>(value - last) > 0; }
+  bool later() const noexcept { return !has_last || later_than(value, last); }
 };
 
 /// Per-message receive statistics.

@@ -72,13 +72,9 @@ inline constexpr const char* kAllSensorSignals[] = {
 inline constexpr const char* kCommandSignals[] = {MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_NAME)};
 #undef MIC_PLANT_NAME
 
-/// The messages addressed to the plant: what on_frame() dispatches (SYNC, CMD_ACTUATORS, HB_CONTROLLER).
-constexpr int controller_messages() {
-  int n = 0;
-  for (const auto& m : db::kMessages) n += m.sender == db::Node::kController ? 1 : 0;
-  return n;
-}
-static_assert(controller_messages() == 3, "mic.dbc: on_frame() handles SYNC, CMD_ACTUATORS and HB_CONTROLLER only");
+// The messages addressed to the plant: what on_frame() dispatches.
+static_assert(db::messages_sent_by(db::Node::kController) == 3,
+              "mic.dbc: on_frame() handles SYNC, CMD_ACTUATORS and HB_CONTROLLER only");
 
 struct NodeConfig {
   bool lockstep = true;
@@ -300,7 +296,7 @@ class PlantNode {
   /// LastCycle) any later one. Never an earlier one: no replay starts a session.
   bool sync_fresh(std::uint32_t cyc) const noexcept {
     if (c_.syncs == 0) return true;
-    const bool later = static_cast<std::int32_t>(cyc - cycle_) > 0;
+    const bool later = mic::bus::later_than(cyc, cycle_);
     if (sync_missing_ || !cfg_.lockstep) return later;
     return cyc == cycle_ + 1u;
   }
