@@ -244,13 +244,10 @@ def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clea
     else:
         counted = all(n == sent for n in beyond.values())
     ok = not diffs and calm and not r["crashed"] and sent > 0 and counted
-    if str(r.get("attack") or "").startswith("decoy"):
-        return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
-                    deadline_share_met=share, clean_deadline_share_met=clean_share, differing_fields=diffs[:6],
-                    rejected_beyond_clean=beyond, attack_verdict="control")
+    verdict = "control" if str(r.get("attack") or "").startswith("decoy") else "PASS" if ok else "MISS"
     return dict(attack_sent=sent, attack_captured=at.get("captured"), identical_to_clean=not diffs,
                 deadline_share_met=share, clean_deadline_share_met=clean_share,
-                differing_fields=diffs[:6], rejected_beyond_clean=beyond, attack_verdict="PASS" if ok else "MISS")
+                differing_fields=diffs[:6], rejected_beyond_clean=beyond, attack_verdict=verdict)
 
 
 def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",

@@ -312,6 +312,9 @@ def inside(a) -> int:
     except ScenarioError as e:
         die(f"scenario: {e}")
     duration = a.duration if a.duration is not None else scn.scenario.duration_s
+    restart_at = a.restart_controller_at
+    if restart_at is not None and not 0 < restart_at < duration:
+        die(f"--restart-controller-at {restart_at}: must lie inside the run (0 < S < {duration:g})")
     from plant_sim.scenario import resolve_path
     scen_path = resolve_path(a.scenario)
 
@@ -352,8 +355,7 @@ def inside(a) -> int:
     try:
         # real time with a controller restart: the plant's clock runs on through the restart's gap
         # (about 0.3 s of wall time), so it gets RESTART_SLACK_S more to outlast the second controller
-        plant_duration = duration + (RESTART_SLACK_S if a.restart_controller_at is not None and
-                                     a.mode == "realtime" else 0.0)
+        plant_duration = duration + (RESTART_SLACK_S if restart_at is not None and a.mode == "realtime" else 0.0)
         plant_cmd = plant_command(scn, run_dir, bus=node_bus, mode=a.mode, duration=plant_duration, lcm_url=LCM_URL)
     except NativeLibraryError as e:
         die(str(e))
@@ -390,9 +392,6 @@ def inside(a) -> int:
     status = {"line": "", "summary": None}
     # --restart-controller-at S: the first controller runs S s of its time and exits, a second one
     # (a restart: it joins the plant under way) runs the rest; the plant runs the whole duration
-    restart_at = a.restart_controller_at
-    if restart_at is not None and not 0 < restart_at < duration:
-        die(f"--restart-controller-at {restart_at}: must lie inside the run (0 < S < {duration:g})")
     di = ctl.index("--duration") + 1
     first_ctl = list(ctl)
     if restart_at is not None:

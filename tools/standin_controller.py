@@ -82,12 +82,12 @@ class StandIn:
     def drain(self, k: int, deadline: float) -> dict:
         """Frames until both sensor frames of cycle k arrived or the deadline (perf_counter);
         k < 0: no cycle of ours (a final drain), nothing to rejoin."""
+        from plant_sim.bus.e2e import later
         got = {}
         while not self.stop:
             left = deadline - time.perf_counter()
             if left <= 0:
                 break
-            from plant_sim.bus.e2e import later
             cyc = k & 0xFFFFFFFF
             d = self.rx.recv(left, fresh=lambda spec, v, last: v == cyc if spec.name.startswith("SENSOR_")
                              else later(v, last))
@@ -107,7 +107,7 @@ class StandIn:
                 got[d.name] = d.values
                 if len(got) == 2:
                     break
-            elif d.name == "HB_PLANT" and k >= 0 and 0 < ((int(d.values["LastCycle"]) - cyc) & 0xFFFFFFFF) < 0x80000000:
+            elif d.name == "HB_PLANT" and k >= 0 and later(int(d.values["LastCycle"]), cyc):
                 # the plant accepted a later SYNC than ours (we restarted while it ran on): continue
                 # from its LastCycle + 2 at once, as mic_controller does (docs/cycle-contract.md)
                 new = (int(d.values["LastCycle"]) + 2) & 0xFFFFFFFF

@@ -30,15 +30,16 @@ def netns_unavailable() -> str | None:
 
 @pytest.fixture(scope="session")
 def stack():
-    """run(scenario, mode, duration, run_dir) -> run_dir: one tools/run_stack.py run; asserts that
-    every child exited 0."""
+    """run(scenario, mode, duration, run_dir, extra=(run_stack options)) -> run_dir: one
+    tools/run_stack.py run; asserts that every child exited 0."""
     why = netns_unavailable()
     if why:
         pytest.skip(why)
     assert CONTROLLER.exists(), f"{CONTROLLER} missing: the firmware build must precede these tests"
 
     def run(scenario: str, mode: str, duration: float, run_dir: Path, bus: str = "udp",
-            plots: bool = False, rate_hz: float | None = None, controller: Path | None = None) -> Path:
+            plots: bool = False, rate_hz: float | None = None, controller: Path | None = None,
+            extra: tuple[str, ...] = ()) -> Path:
         cmd = [str(PY), str(REPO / "tools" / "run_stack.py"), "--scenario", scenario, "--mode", mode,
                "--duration", str(duration), "--bus", bus, "--run-dir", str(run_dir)]
         if not plots:
@@ -47,6 +48,7 @@ def stack():
             cmd += ["--rate-hz", str(rate_hz)]
         if controller is not None:
             cmd += ["--controller", str(controller)]
+        cmd += list(extra)
         env = dict(os.environ, MIC_BUILD_DIR=str(BUILD))
         r = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
         info = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}

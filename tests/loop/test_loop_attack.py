@@ -8,36 +8,20 @@ dropped silently). `make faults` runs each attack alone (runs/faults/report.md).
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-
-import pytest
-
-from .conftest import BUILD, PY, REPO, netns_unavailable
 
 SCENARIO, SECONDS = "fig4_mdes_1", 3.0
 ATTACKS = "replay:all:1000 burst:all:100 forge-sensor forge-hb random:500 garbage:200"
 
 
-def run(run_dir, attack=None) -> dict:
-    cmd = [str(PY), "-m", "tools.run_stack", "--scenario", SCENARIO, "--mode", "lockstep", "--duration",
-           str(SECONDS), "--bus", "udp", "--run-dir", str(run_dir), "--no-plots", "--lockstep-timeout-s", "2"]
-    if attack:
-        cmd += ["--attack", attack]
-    r = subprocess.run(cmd, cwd=REPO, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)), capture_output=True,
-                       text=True, timeout=300)
-    info = json.loads((run_dir / "run.json").read_text())
-    assert r.returncode == 0 and set(info["exit_codes"].values()) == {0}, (info["exit_codes"], r.stderr[-2000:])
-    return info
+def run(stack, run_dir, *extra) -> dict:
+    stack(SCENARIO, "lockstep", SECONDS, run_dir, extra=("--lockstep-timeout-s", "2", *extra))
+    return json.loads((run_dir / "run.json").read_text())
 
 
-def test_every_attack_at_once_leaves_a_lockstep_run_bit_identical_and_every_frame_counted(tmp_path):
-    why = netns_unavailable()
-    if why:
-        pytest.skip(why)
+def test_every_attack_at_once_leaves_a_lockstep_run_bit_identical_and_every_frame_counted(stack, tmp_path):
     from tools import faults
-    clean = run(tmp_path / "clean")
-    hit = run(tmp_path / "attacked", ATTACKS)
+    clean = run(stack, tmp_path / "clean")
+    hit = run(stack, tmp_path / "attacked", "--attack", ATTACKS)
     sent = hit["attack"]["sent"]
     assert all(n > 0 for n in sent.values()), sent
     diffs = faults.differences(faults.trajectory(tmp_path / "attacked"), faults.trajectory(tmp_path / "clean"))

@@ -8,13 +8,9 @@ gap with its actuators zeroed by the watchdog)."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 
 import numpy as np
 import pytest
-
-from .conftest import BUILD, PY, REPO, netns_unavailable
 
 SCENARIO = "fig4_mdes_1"   # free motion until the desired path reaches the wall near 7.3 s
 DURATION_S, RESTART_S = 6.0, 3.0
@@ -22,31 +18,22 @@ DURATION_S, RESTART_S = 6.0, 3.0
 FREE_MOTION_ERROR_M = 1e-3
 
 
-def restarted_run(mode: str, run_dir) -> tuple[dict, dict]:
-    why = netns_unavailable()
-    if why:
-        pytest.skip(why)
-    cmd = [str(PY), "-m", "tools.run_stack", "--scenario", SCENARIO, "--mode", mode, "--duration", str(DURATION_S),
-           "--bus", "udp", "--run-dir", str(run_dir), "--no-plots", "--restart-controller-at", str(RESTART_S)]
-    r = subprocess.run(cmd, cwd=REPO, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)), capture_output=True,
-                       text=True, timeout=300)
+def restarted_run(stack, mode: str, run_dir) -> tuple[dict, np.ndarray]:
+    """run.json and the object error of the second controller, |e| per cycle."""
+    stack(SCENARIO, mode, DURATION_S, run_dir, extra=("--restart-controller-at", str(RESTART_S)))
     info = json.loads((run_dir / "run.json").read_text())
-    assert r.returncode == 0 and set(info["exit_codes"].values()) == {0}, (info["exit_codes"], r.stderr[-2000:])
     from tools import lcmlog
     st = lcmlog.read(run_dir / "telemetry.lcmlog")["MIC_CONTROLLER_STATUS"]
     back = np.where(np.diff(st["utime"]) < 0)[0]
     assert len(back) == 1, "one restart: the second controller's time starts again from 0"
-    k = int(back[0]) + 1
-    second = {f: np.asarray(st[f])[k:] for f in ("object_error_m", "mode", "mode_reason", "base_force_cmd_N")}
-    return info, second
+    return info, np.linalg.norm(np.asarray(st["object_error_m"])[int(back[0]) + 1:], axis=1)
 
 
-def test_a_restarted_controller_joins_in_lockstep_without_a_yank(tmp_path):
-    info, second = restarted_run("lockstep", tmp_path / "lockstep")
+def test_a_restarted_controller_joins_in_lockstep_without_a_yank(stack, tmp_path):
+    info, err = restarted_run(stack, "lockstep", tmp_path / "lockstep")
     before, after = info["controller_summary_before_restart"], info["controller_summary"]
     assert not before["joined_running_plant"] and before["trajectory_anchors"] == 0
     assert after["joined_running_plant"] and after["trajectory_anchors"] == 1
-    err = np.linalg.norm(second["object_error_m"], axis=1)
     assert err.max() < FREE_MOTION_ERROR_M, f"object error after the restart up to {err.max():.3e} m"
     # its first SYNC (Cycle 0) is stale for the plant; the plant's heartbeat says where the cycle
     # sequence stands and the controller sends SYNC LastCycle + 2 at once: no cycle lost
@@ -55,13 +42,12 @@ def test_a_restarted_controller_joins_in_lockstep_without_a_yank(tmp_path):
     assert info["plant_summary"]["sync_missing_episodes"] == 1, "the plant saw one controller go silent"
 
 
-def test_a_restarted_controller_joins_in_real_time_without_a_yank(tmp_path):
-    info, second = restarted_run("realtime", tmp_path / "realtime")
+def test_a_restarted_controller_joins_in_real_time_without_a_yank(stack, tmp_path):
+    info, err = restarted_run(stack, "realtime", tmp_path / "realtime")
     after = info["controller_summary"]
     assert after["joined_running_plant"] and after["trajectory_anchors"] >= 1 and after["rejoins"] == 1
     # the plant drifted through the gap (watchdog: zero actuators); the new trajectory starts where
     # it is, so the error starts at 0 and stays in free-motion size (a machine stall may add holds:
     # the test judges the yank, not this VM's scheduling)
-    err = np.linalg.norm(second["object_error_m"], axis=1)
     assert err.max() < 5 * FREE_MOTION_ERROR_M, f"object error after the restart up to {err.max():.3e} m"
     assert after["final_reason"] != "loss_of_control"
