@@ -139,6 +139,8 @@ SCHEMA: dict[str, Any] = {
                                      doc="each antenna's desired absolute angle minus its initial one (a step at t = 0)"),
     ),
     "controller": _t(
+        law=Key("str", choices=("mic", "oic", "decentralized", "jt_pd"),
+                doc="the control law (docs/laws.md): MIC, Object Impedance Control, decentralized impedance, J^T PD"),
         rate_Hz=Key("float", rule=">0"),
         desired_mass_kg=Key("float", rule=">0"),
         stiffness_N_per_m=Key("float", rule=">0"),
@@ -150,6 +152,8 @@ SCHEMA: dict[str, Any] = {
         authority_governor=Key("bool", doc="bound the demanded contact force by the base's authority"),
         governor_torque_share=Key("float", rule=">0", doc="share of the base torque/thrust limit the "
                                   "contact force may use, <= 1"),
+        internal_force_N=Key("float", rule="finite", doc="OIC's squeeze: each end-effector pushes toward the "
+                             "grasp points' centroid, projected on the null space of G; law = oic only"),
         grasp_weights=Key("float", 2, ">0"),
         hold_after_missed_cycles=Key("int", rule=">=1"),
         safe_after_missed_cycles=Key("int", rule=">=1"),
@@ -522,6 +526,7 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class Controller:
+    law: str
     rate_Hz: float
     desired_mass_kg: float
     stiffness_N_per_m: float
@@ -532,6 +537,7 @@ class Controller:
     contact_force_base_gain: float
     authority_governor: bool
     governor_torque_share: float
+    internal_force_N: float
     grasp_weights: V2
     hold_after_missed_cycles: int
     safe_after_missed_cycles: int

@@ -14,7 +14,7 @@ namespace {
 // the sizes of the structs as written out here (x86-64) stop the build until
 // the generator has been updated (and these numbers with it).
 static_assert(sizeof(mic::AppendageConfig) == 216, "AppendageConfig changed: update mic_config_header");
-static_assert(sizeof(mic::ControllerConfig) == 2504, "ControllerConfig changed: update mic_config_header");
+static_assert(sizeof(mic::ControllerConfig) == 2520, "ControllerConfig changed: update mic_config_header");
 
 void d(FILE* f, const char* name, double v) { std::fprintf(f, "  c.%s = %a;  // %.17g\n", name, v, v); }
 void i(FILE* f, const char* name, long v) { std::fprintf(f, "  c.%s = %ld;\n", name, v); }
@@ -87,6 +87,7 @@ int main(int argc, char** argv) {
   d(f, "base_rate_per_s", c.base_rate_per_s);
   d(f, "base_angle_rad", c.base_angle_rad);
   d(f, "antenna_angle_offset_rad", c.antenna_angle_offset_rad);
+  std::fprintf(f, "  c.law = static_cast<Law>(%d);  // %s\n", static_cast<int>(c.law), to_string(c.law));
   d(f, "rate_Hz", c.rate_Hz);
   d(f, "desired_mass_kg", c.desired_mass_kg);
   d(f, "stiffness_N_per_m", c.stiffness_N_per_m);
@@ -102,6 +103,7 @@ int main(int argc, char** argv) {
   d(f, "safe_joint_damping_Nms_per_rad", c.safe_joint_damping_Nms_per_rad);
   std::fprintf(f, "  c.authority_governor = %s;\n", c.authority_governor ? "true" : "false");
   d(f, "governor_torque_share", c.governor_torque_share);
+  d(f, "internal_force_N", c.internal_force_N);
   std::fprintf(f, "  c.supervisor_enabled = %s;\n", c.supervisor_enabled ? "true" : "false");
   d(f, "supervisor_object_error_max_m", c.supervisor_object_error_max_m);
   d(f, "supervisor_task_position_error_max_m", c.supervisor_task_position_error_max_m);

@@ -673,6 +673,19 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
 
   if (const toml::table* t = rd.table("controller")) {
     const std::string tn = "controller";
+    const std::string law = rd.string(*t, tn, "law");
+    if (law == "mic") {
+      c.law = Law::kMic;
+    } else if (law == "oic") {
+      c.law = Law::kOic;
+    } else if (law == "decentralized") {
+      c.law = Law::kDecentralized;
+    } else if (law == "jt_pd") {
+      c.law = Law::kJtPd;
+    } else if (!rd.failed()) {
+      rd.fail(t->get("law"), tn, "law",
+              "expected \"mic\", \"oic\", \"decentralized\" or \"jt_pd\", got \"" + law + "\"");
+    }
     c.rate_Hz = rd.positive(*t, tn, "rate_Hz");
     c.desired_mass_kg = rd.positive(*t, tn, "desired_mass_kg");
     c.stiffness_N_per_m = rd.positive(*t, tn, "stiffness_N_per_m");
@@ -702,6 +715,7 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     c.governor_torque_share = rd.positive(*t, tn, "governor_torque_share");
     if (!rd.failed() && c.governor_torque_share > 1.0)
       rd.fail(t->get("governor_torque_share"), tn, "governor_torque_share", "must be in (0, 1]");
+    c.internal_force_N = rd.number(*t, tn, "internal_force_N");
     const auto w = rd.numbers(*t, tn, "grasp_weights", n_manip);
     if (!rd.failed()) {
       for (std::size_t i = 0; i < w.size(); ++i) {

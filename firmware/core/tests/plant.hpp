@@ -10,7 +10,9 @@
 
 #include "common.hpp"
 
+#include <cmath>
 #include <functional>
+#include <vector>
 
 namespace mic::test {
 
@@ -152,6 +154,75 @@ PlantInput input_from(const Output<S>& o, const PlantState& s, int n) {
     u.fe[static_cast<std::size_t>(i)] = Vec2<double>(static_cast<double>(o.ee_force_required_N[static_cast<std::size_t>(2 * i)]),
                                                      static_cast<double>(o.ee_force_required_N[static_cast<std::size_t>(2 * i + 1)]));
   return u;
+}
+
+/// A law of the controller (its kind, gains and trajectory) evaluated at a plant state: continuous-
+/// time control, evaluated at every RK4 stage, with the exact contact force (as Eq. 24-27 assume).
+/// The plant's end-effectors transmit the forces the law requires (ideal force transmission).
+struct ContinuousLaw {
+  const TestPlant& plant;
+  Law law;
+  Gains<double> g;
+  Trajectory<double> tr;
+  double f_int;
+  mutable Data<double> d;
+  mutable Desired<double> des;
+  mutable LawInput<double> in;
+  mutable LawOutput<double> out;
+  mutable LawWorkspace<double> ws;
+
+  ContinuousLaw(const TestPlant& p, const Controller<double>& c)
+      : plant(p), law(c.law_kind()), g(c.gains()), tr(c.trajectory()), f_int(c.internal_force()) {
+    d.resize(p.model);
+    in.fe_meas.setZero(2 * p.model.n_manip);
+    ws.resize(p.model.nq);
+  }
+  PlantInput operator()(const PlantState& s, double ts) const {
+    compute_all(plant.model, d, s.q, s.qd);
+    desired_trajectory(plant.model, plant.obj, tr, ts, des);
+    in.obj_pose = s.y;
+    in.obj_rate = s.yd;
+    in.fc_hat = plant.contact(s);
+    evaluate_any(law, plant.model, plant.obj, g, f_int, d, des, in, ws, out);
+    PlantInput u;
+    u.Q = out.Q;
+    for (int i = 0; i < plant.model.n_manip; ++i)
+      u.fe[static_cast<std::size_t>(i)] = out.fe_req.segment<2>(2 * i);
+    return u;
+  }
+};
+
+/// Errors (Xtilde and object) from positions only: forward kinematics and the desired trajectory.
+inline Eigen::VectorXd errors(const TestPlant& p, const Trajectory<double>& tr, const PlantState& s, double t) {
+  Data<double> d(p.model);
+  forward_kinematics(p.model, d, s.q, s.qd);
+  output_jacobian(p.model, d);
+  Desired<double> des;
+  desired_trajectory(p.model, p.obj, tr, t, des);
+  Eigen::VectorXd e(p.model.nq + 2);
+  e.head(p.model.nq) = des.xt - d.xt;
+  e.tail<2>() = des.x - s.y.head<2>();
+  return e;
+}
+
+struct Fit {
+  double wn, zeta;
+};
+
+/// Least squares of e'' = -a e' - b e from samples e_k (step h), derivatives
+/// by central differences: wn = sqrt(b), zeta = a / (2 wn).
+inline Fit identify(const std::vector<double>& e, double h) {
+  Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d atb = Eigen::Vector2d::Zero();
+  for (std::size_t k = 1; k + 1 < e.size(); ++k) {
+    const double ed = (e[k + 1] - e[k - 1]) / (2 * h);
+    const double edd = (e[k + 1] - 2 * e[k] + e[k - 1]) / (h * h);
+    const Eigen::Vector2d row(-ed, -e[k]);
+    ata += row * row.transpose();
+    atb += row * edd;
+  }
+  const Eigen::Vector2d ab = ata.ldlt().solve(atb);
+  return {std::sqrt(ab(1)), ab(0) / (2 * std::sqrt(ab(1)))};
 }
 
 }  // namespace mic::test

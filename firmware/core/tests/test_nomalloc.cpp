@@ -52,6 +52,16 @@ TEST(NoMalloc, PaperScenarioDouble) {
   }
 }
 
+TEST(NoMalloc, EveryLaw) {
+  for (const Law law : {Law::kMic, Law::kOic, Law::kDecentralized, Law::kJtPd}) {
+    ControllerConfig cfg = load_or_die("base");
+    cfg.law = law;
+    cfg.internal_force_N = 5.0;
+    cycles_without_heap<double>(cfg);
+    cycles_without_heap<float>(cfg);
+  }
+}
+
 TEST(NoMalloc, PaperScenarioFloat) { cycles_without_heap<float>(load_or_die("base")); }
 
 TEST(NoMalloc, EightArmTree) { cycles_without_heap<double>(arms_config(8)); }

@@ -74,6 +74,20 @@ TEST(Scenario, ErrorsNameFileAndKey) {
     ASSERT_FALSE(r.ok);
     EXPECT_NE(r.error.find("controller.contact_estimator"), std::string::npos) << r.error;
   }
+  {  // the law: each name selects its law, anything else is named
+    const char* names[] = {"mic", "oic", "decentralized", "jt_pd"};
+    const Law laws[] = {Law::kMic, Law::kOic, Law::kDecentralized, Law::kJtPd};
+    for (int i = 0; i < 4; ++i) {
+      const auto p = write_tmp("law.toml", derived(std::string("[controller]\nlaw = \"") + names[i] + "\"\n"));
+      const auto r = load_scenario(p);
+      ASSERT_TRUE(r.ok) << r.error;
+      EXPECT_EQ(r.config.law, laws[i]) << names[i];
+    }
+    const auto p = write_tmp("law.toml", derived("[controller]\nlaw = \"pid\"\n"));
+    const auto r = load_scenario(p);
+    ASSERT_FALSE(r.ok);
+    EXPECT_NE(r.error.find("controller.law"), std::string::npos) << r.error;
+  }
   {  // missing key (no extends)
     const auto p = write_tmp("missing.toml", "[scenario]\nname = \"x\"\n[base]\nmass_kg = 1.0\n");
     const auto r = load_scenario(p);

@@ -19,6 +19,26 @@ enum class ContactEstimator : std::uint8_t {
   kCommanded,   ///< Eq. (29), second alternative: last commanded acceleration
 };
 
+/// The control law Controller::step evaluates ([controller] law; mic/laws.hpp, docs/laws.md).
+/// Every law has the same estimator, modes, supervisor, governor option and telemetry.
+enum class Law : std::uint8_t {
+  kMic = 0,            ///< Multiple Impedance Control, the paper (Eq. 16-23)
+  kOic = 1,            ///< Object Impedance Control (Schneider & Cannon 1992), base PD
+  kDecentralized = 2,  ///< an impedance per end-effector about its grasp point's path, base PD
+  kJtPd = 3,           ///< task-space PD mapped by Jc^T, no model
+};
+
+/// The scenario's name of a law ("mic", "oic", "decentralized", "jt_pd").
+inline const char* to_string(Law l) {
+  switch (l) {
+    case Law::kMic: return "mic";
+    case Law::kOic: return "oic";
+    case Law::kDecentralized: return "decentralized";
+    case Law::kJtPd: return "jt_pd";
+  }
+  return "?";
+}
+
 /// One planar chain on the base (Table 2 notation: r = joint to CM, l = CM to
 /// the next joint or the tip). Joint 1 is measured from the base x axis,
 /// further joints from the previous link.
@@ -69,6 +89,7 @@ struct ControllerConfig {
   double antenna_angle_offset_rad = 0.0;  // desired minus initial absolute angle of each antenna
 
   // [controller]
+  Law law = Law::kMic;
   double rate_Hz = 1000.0;
   double desired_mass_kg = 1.0;    // M_des on every axis (Eq. 22)
   double stiffness_N_per_m = 0.0;  // Kp on every axis
@@ -87,6 +108,9 @@ struct ControllerConfig {
   // measured lever (and share * thrust limit). false = the paper's law.
   bool authority_governor = false;
   double governor_torque_share = 0.5;
+  // OIC's internal (squeeze) force: each end-effector pushes toward the grasp points' centroid
+  // with this force, projected on the null space of G (no net wrench); law = oic only.
+  double internal_force_N = 0.0;
   std::array<double, kMaxManipulators> grasp_weights{};  // W of Eq. (18)
   int hold_after_missed_cycles = 1;
   int safe_after_missed_cycles = 10;

@@ -33,6 +33,7 @@
 #include "mic/filter.hpp"
 #include "mic/governor.hpp"
 #include "mic/law.hpp"
+#include "mic/laws.hpp"
 #include "mic/model.hpp"
 #include "mic/object.hpp"
 
@@ -155,6 +156,11 @@ class Controller {
     if (!(cfg.thrust_limit_N[0] > 0.0) || !(cfg.thrust_limit_N[1] > 0.0))
       return "base.thrust_limit_N must be > 0";
     if (!(cfg.base_torque_limit_Nm > 0.0)) return "base.torque_limit_Nm must be > 0";
+    if (cfg.law != Law::kMic && cfg.law != Law::kOic && cfg.law != Law::kDecentralized && cfg.law != Law::kJtPd)
+      return "controller.law must be mic, oic, decentralized or jt_pd";
+    if (!std::isfinite(cfg.internal_force_N)) return "controller.internal_force_N must be finite";
+    law_kind_ = cfg.law;
+    f_int_ = static_cast<S>(cfg.internal_force_N);
     gains_.m_des = static_cast<S>(cfg.desired_mass_kg);
     gains_.kp = static_cast<S>(cfg.stiffness_N_per_m);
     gains_.kd = static_cast<S>(cfg.damping_Ns_per_m);
@@ -220,6 +226,7 @@ class Controller {
     law_.xt_ddot_cmd.setZero(n);
     law_.fe_req.setZero(2 * model_.n_manip);
     law_.fe_model.setZero(2 * model_.n_manip);
+    ws_.resize(n);
     configured_ = true;
     reset_state(Reason::kConfigured);
     return nullptr;
@@ -317,9 +324,9 @@ class Controller {
     if (gov_.enabled && gov_state_.inertia != S(1)) {
       Gains<S> g = gains_;
       g.m_des *= gov_state_.inertia;
-      evaluate_law(model_, obj_, g, data_, des_, in_, law_);
+      evaluate_any(law_kind_, model_, obj_, g, f_int_, data_, des_, in_, ws_, law_);
     } else {
-      evaluate_law(model_, obj_, gains_, data_, des_, in_, law_);
+      evaluate_any(law_kind_, model_, obj_, gains_, f_int_, data_, des_, in_, ws_, law_);
     }
     map_actuators(out);
     last_x_ddot_cmd_ = law_.x_ddot_cmd;
@@ -358,6 +365,9 @@ class Controller {
   const LawOutput<S>& law() const { return law_; }
   const Desired<S>& desired() const { return des_; }
   const Gains<S>& gains() const { return gains_; }
+  /// The law this controller evaluates ([controller] law) and OIC's squeeze force.
+  Law law_kind() const { return law_kind_; }
+  S internal_force() const { return f_int_; }
   const Trajectory<S>& trajectory() const { return tr_; }
   /// Re-anchorings of the desired trajectory since configure (restarts, recoveries).
   std::uint32_t anchors() const { return anchors_; }
@@ -690,6 +700,9 @@ class Controller {
   Desired<S> des_{};
   LawInput<S> in_{};
   LawOutput<S> law_{};
+  LawWorkspace<S> ws_{};
+  Law law_kind_ = Law::kMic;
+  S f_int_ = S(0);
   ContactEstimator estimator_ = ContactEstimator::kFdVelocity;
   LowPass<S, 3> fc_filter_{};
   GovernorParams<S> gov_{};

@@ -123,17 +123,12 @@ inline void add_ufc_fc(const Model<S>& model, const Vec3<S>& fc, S base_weight, 
   }
 }
 
-/// The MIC law: pure function of (model workspace at the measured state,
-/// desired trajectories, object state, contact estimate, measured forces).
-/// The angle rows of the errors (psi0, antenna) are wrapped into (-pi, pi].
+/// Object impedance, Eq. (16)-(17): e, e_dot, the commanded object acceleration and F_e,req
+/// (G# of the net force), and Eq. (20) with the measured forces.
 template <class S>
-inline void evaluate_law(const Model<S>& model, const ObjectModel<S>& obj, const Gains<S>& g,
-                         const Data<S>& data, const Desired<S>& des, const LawInput<S>& in,
-                         LawOutput<S>& out) {
-  const Eigen::Index n = model.nq;
+inline void object_impedance(const ObjectModel<S>& obj, const Gains<S>& g, const Desired<S>& des,
+                             const LawInput<S>& in, LawOutput<S>& out) {
   const S minv = S(1) / g.m_des;
-
-  // Object impedance, Eq. (16)-(17).
   const Vec2<S> fc2 = in.fc_hat.template head<2>();
   out.e = des.x - in.obj_pose.template head<2>();
   out.e_dot = des.x_dot - in.obj_rate.template head<2>();
@@ -146,18 +141,41 @@ inline void evaluate_law(const Model<S>& model, const ObjectModel<S>& obj, const
   // measured forces, i.e. M xddot = G F_e,meas + F_c - F_omega.
   const Vec2<S> net_meas = obj.G * in.fe_meas;
   out.fe_model.noalias() = obj.Gp * net_meas;
+}
 
-  // System impedance, Eq. (21)-(23).
+/// Eq. (21): Xtilde errors, desired minus actual; the angle rows (psi0, antennas) wrapped
+/// into (-pi, pi].
+template <class S>
+inline void task_errors(const Model<S>& model, const Data<S>& data, const Desired<S>& des, LawOutput<S>& out) {
   out.et = des.xt - data.xt;
   out.et(2) = wrap_angle(out.et(2));
   out.et_dot = des.xt_dot - data.xt_dot;
+  for (int ia = 0; ia < model.n_app; ++ia) {
+    const auto& a = model.app[static_cast<std::size_t>(ia)];
+    if (a.role == Role::kAntenna) out.et(a.out_row) = wrap_angle(out.et(a.out_row));
+  }
+}
+
+/// The MIC law: pure function of (model workspace at the measured state,
+/// desired trajectories, object state, contact estimate, measured forces).
+/// The angle rows of the errors (psi0, antenna) are wrapped into (-pi, pi].
+template <class S>
+inline void evaluate_law(const Model<S>& model, const ObjectModel<S>& obj, const Gains<S>& g,
+                         const Data<S>& data, const Desired<S>& des, const LawInput<S>& in,
+                         LawOutput<S>& out) {
+  const Eigen::Index n = model.nq;
+  const S minv = S(1) / g.m_des;
+
+  // Object impedance, Eq. (16)-(17).
+  object_impedance(obj, g, des, in, out);
+
+  // System impedance, Eq. (21)-(23).
+  task_errors(model, data, des, out);
   out.qt_f.setZero(n);
   out.qt_react.setZero(n);
   for (int ia = 0; ia < model.n_app; ++ia) {
     const auto& a = model.app[static_cast<std::size_t>(ia)];
-    if (a.role == Role::kAntenna) {
-      out.et(a.out_row) = wrap_angle(out.et(a.out_row));
-    } else {
+    if (a.role == Role::kManipulator) {
       out.qt_f.template segment<2>(a.out_row) = out.fe_req.template segment<2>(2 * a.manipulator);
       out.qt_react.template segment<2>(a.out_row) = -out.fe_model.template segment<2>(2 * a.manipulator);
     }

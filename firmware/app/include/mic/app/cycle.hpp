@@ -338,6 +338,8 @@ class ControlCycle {
   bool joined_running_plant() const noexcept { return joined_; }
   /// Re-anchorings of the desired trajectory (a restart, recoveries).
   std::uint32_t trajectory_anchors() const noexcept { return ctl_.anchors(); }
+  /// The control law the controller evaluates ([controller] law).
+  mic::Law law() const noexcept { return ctl_.law_kind(); }
 
  private:
   static constexpr bool is_sensor(std::uint32_t id) noexcept {

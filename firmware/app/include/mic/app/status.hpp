@@ -65,7 +65,7 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                "\"lateness_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
                "\"execution_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
                "\"sync_to_last_sensor_us\": {\"p50\": %.0f, \"p99\": %.0f, \"max\": %.1f}, "
-               "\"telemetry\": {\"published\": %llu, \"overflows\": %llu}, \"scalar\": \"%s\", \"fixed_saturations\": %llu}\n",
+               "\"telemetry\": {\"published\": %llu, \"overflows\": %llu}, \"scalar\": \"%s\", \"fixed_saturations\": %llu, \"law\": \"%s\"}\n",
                x.end_reason, x.mode, x.bus, x.period_s, u(n.cycles), x.controller_s, x.wall_s,
                x.wall_s > 0 ? static_cast<double>(n.cycles) / x.wall_s : 0.0,
                x.wall_s > 0 ? x.controller_s / x.wall_s : 0.0, x.rt_active ? "true" : "false",
@@ -84,7 +84,8 @@ void print_summary(std::FILE* out, const ControlCycle<S>& c, const SummaryExtra&
                c.execution().quantile_us(0.5), c.execution().quantile_us(0.99), static_cast<double>(c.execution().max_ns()) / 1e3,
                c.sync_latency().quantile_us(0.5), c.sync_latency().quantile_us(0.99),
                c.sync_latency().count() ? static_cast<double>(c.sync_latency().max_ns()) / 1e3 : -1.0,
-               u(x.telemetry_published), u(x.telemetry_overflows), x.scalar, u(x.fixed_saturations));
+               u(x.telemetry_published), u(x.telemetry_overflows), x.scalar, u(x.fixed_saturations),
+               to_string(c.law()));
 }
 
 }  // namespace mic::app
