@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign test-vcan test-vcan-qemu \
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
 
 help:  ## list the targets
@@ -132,6 +132,10 @@ faults-realtime: build-quiet  ## the attack cases in real time, judged by the de
 # own network namespace; local executor (one run per core) or Dask (DASK_SCHEDULER=tcp://host:8786,
 # or CAMPAIGN_EXECUTOR=local:N for a LocalCluster) -> runs/campaigns/NAME/{results.csv,report.md}
 CAMPAIGN ?= campaigns/mdes_sweep.toml
+compare: build-quiet  ## MIC vs OIC, decentralized, J^T PD: campaigns/compare/ -> runs/compare/report.md (COMPARE_ONLY=figs,.. COMPARE_MC_RUNS=N)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.compare \
+	  $(if $(COMPARE_ONLY),--only $(COMPARE_ONLY)) $(if $(COMPARE_MC_RUNS),--mc-runs $(COMPARE_MC_RUNS))
+
 campaign: build-quiet  ## sweep / Monte Carlo (CAMPAIGN=campaigns/NAME.toml, DASK_SCHEDULER=, CAMPAIGN_EXECUTOR=, CAMPAIGN_ONLY=0,3)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.campaign $(CAMPAIGN) \
 	  $(if $(CAMPAIGN_EXECUTOR),--executor $(CAMPAIGN_EXECUTOR)) $(if $(CAMPAIGN_ONLY),--only $(CAMPAIGN_ONLY))

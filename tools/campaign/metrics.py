@@ -40,14 +40,53 @@ def claim_stem(text: str) -> str:
     raise KeyError(f"paper_report claim {text!r} has no campaign column (tools/campaign/metrics.py CLAIMS)")
 
 
+#: the figures every law is measured by (docs/laws.md "Metrics"), from the plant's truth
+LAW_METRICS = ("max_abs_ey_after_contact_m", "contact_held_share", "contact_breaks", "squeeze_median_N",
+               "squeeze_max_N", "rcc_deflection_max_m", "rms_base_force_N", "rms_base_torque_Nm",
+               "rms_joint_torque_Nm")
+
+
 def columns() -> list[str]:
     """Every metric column, in table order."""
-    cols = ["contact_time_s", "final_ex_m", "final_ey_m", "max_abs_ey_before_contact_m",
+    cols = ["contact_time_s", "final_ex_m", "final_ey_m", "max_abs_ey_before_contact_m", *LAW_METRICS,
             "sat_thrust_share", "sat_torque_share", "sat_joint_share", "hold_entries", "safe_entries",
             "final_mode", "final_reason", "deadline_share_met", "cycles_per_s", "claims_passed", "claims_total"]
     for s in CLAIM_STEMS:
         cols += [f"pass_{s}", f"dev_{s}"]
     return cols
+
+
+def squeeze_N(ee_force: np.ndarray, object_angle: np.ndarray) -> np.ndarray:
+    """The internal (squeeze) force of a two-grasp object: f = (F_1 - F_2) . u / 2, with F_i the
+    force end-effector i exerts on the object and u = (cos theta, sin theta) the object's x axis
+    (grasp 1 at -x, grasp 2 at +x). Positive: the grasps push toward each other (compression);
+    it carries no net force (F_1 + F_2 is the net, F_1 - F_2 the internal part along the line)."""
+    u = np.stack([np.cos(object_angle), np.sin(object_angle)], axis=1)
+    return 0.5 * np.einsum("ij,ij->i", ee_force[:, 0, :] - ee_force[:, 1, :], u)
+
+
+def truth_metrics(tr: dict, t_contact: float | None) -> dict:
+    """Contact held, squeeze, RCC deflection and actuator effort, from MIC_PLANT_TRUTH: the same
+    definitions for every law. Contact held: the share of the time from 0.5 s after the first
+    contact to the end in which the wall touches the object; breaks: contact -> no contact."""
+    t = np.asarray(tr["t"], float)
+    out: dict = {}
+    if t_contact is not None:
+        after = t >= t_contact
+        c = np.asarray(tr["in_contact"], bool)
+        held = t >= t_contact + 0.5
+        out["contact_held_share"] = float(np.mean(c[held])) if held.any() else None
+        ca = c[after]
+        out["contact_breaks"] = int(np.sum(ca[:-1] & ~ca[1:]))
+    sq = squeeze_N(np.asarray(tr["ee_force_true_N"], float), np.asarray(tr["object_angle_rad"], float))
+    out["squeeze_median_N"] = float(np.median(sq))
+    out["squeeze_max_N"] = float(np.max(np.abs(sq)))
+    out["rcc_deflection_max_m"] = float(np.max(np.linalg.norm(np.asarray(tr["rcc_deflection_m"], float), axis=1)))
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x))))  # noqa: E731
+    out["rms_base_force_N"] = rms(np.linalg.norm(np.asarray(tr["base_force_applied_N"], float), axis=1))
+    out["rms_base_torque_Nm"] = rms(np.asarray(tr["base_torque_applied_Nm"], float))
+    out["rms_joint_torque_Nm"] = rms(np.asarray(tr["joint_torque_applied_Nm"], float))
+    return out
 
 
 def extract(run_dir: Path, scenario_path: Path) -> dict:
@@ -67,6 +106,9 @@ def extract(run_dir: Path, scenario_path: Path) -> dict:
     out["final_ey_m"] = float(np.mean(rd.obj_err[-n:, 1]))
     yb = ra.error_before_after(rd.t, rd.obj_err[:, 1], out["contact_time_s"])
     out["max_abs_ey_before_contact_m"] = yb["max_abs_before"]
+    out["max_abs_ey_after_contact_m"] = yb["max_abs_after"]
+    if rd.truth is not None:
+        out.update(truth_metrics(rd.truth, out["contact_time_s"]))
     sat = rd.sat_ctrl
     out["sat_thrust_share"] = float(np.mean((sat & 0b011) != 0))
     out["sat_torque_share"] = float(np.mean((sat & 0b100) != 0))

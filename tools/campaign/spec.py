@@ -12,6 +12,7 @@ A campaign is a TOML file (campaigns/NAME.toml)::
     noise_seed = "fixed"                 # "fixed": the scenario's plant.seed; "per_run": a seed per run
     metrics = ["contact_time_s", "pass_imp_object"]   # columns of the report (the table has them all)
     keep_logs = false                    # keep telemetry.lcmlog and bus.log of every run
+    paired = false                       # common random numbers: sample j draws the same at every grid point
 
     [grid]                               # full factorial over dotted scenario keys
     "controller.desired_mass_kg" = [0.15, 0.2, 0.5, 1.0]
@@ -30,7 +31,10 @@ in the table), and the campaign goes on.
 
 Runs are numbered in a fixed order (grid points in key order, then samples); run i draws from
 ``numpy.random.default_rng([seed, i])``, so a campaign gives the same runs every time and any
-run can be made again from its number alone.
+run can be made again from its number alone. With ``paired = true`` (a comparison: the same
+model errors for every law) sample j draws from ``default_rng([seed, j])`` at every grid point,
+and the runs are numbered sample first (sample 0 at every grid point, then sample 1, ...), so
+the first k * points runs (``--only 0-N``) hold the same k samples for every grid point.
 """
 from __future__ import annotations
 
@@ -52,7 +56,7 @@ REPO = Path(__file__).resolve().parents[2]
 CAMPAIGN_DIR = REPO / "campaigns"
 
 _CAMPAIGN_KEYS = {"name": str, "description": str, "scenario": str, "duration_s": (int, float), "seed": int,
-                  "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool}
+                  "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool, "paired": bool}
 _REQUIRED = ("name", "scenario", "seed")
 _DISTS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
@@ -86,6 +90,7 @@ class Campaign:
     grid: dict[str, list]                 # dotted key -> values ("scenario" = the base scenario)
     random: dict[str, Draw]
     raw: dict = field(repr=False, default_factory=dict)
+    paired: bool = False
 
     @property
     def n_runs(self) -> int:
@@ -284,7 +289,7 @@ def load(path_or_name) -> Campaign:
     return Campaign(path=path, name=c["name"], description=c.get("description", ""), scenario=c["scenario"],
                     duration_s=float(dur) if dur is not None else None, seed=c["seed"], samples=samples,
                     noise_seed=ns, metrics=list(metrics), keep_logs=c.get("keep_logs", False),
-                    grid=grid, random=random, raw=raw)
+                    grid=grid, random=random, raw=raw, paired=c.get("paired", False))
 
 
 def _draw(rng: np.random.Generator, d: Draw, base):
@@ -301,22 +306,21 @@ def expand(c: Campaign) -> list[RunSpec]:
     keys = list(c.grid)
     points = list(itertools.product(*(c.grid[k] for k in keys))) if keys else [()]
     datas: dict[str, dict] = {}
+    order = ([(p, j) for j in range(c.samples) for p in range(len(points))] if c.paired
+             else [(p, j) for p in range(len(points)) for j in range(c.samples)])
     out = []
-    i = 0
-    for point in points:
-        fixed = dict(zip(keys, point))
+    for i, (ip, j) in enumerate(order):
+        fixed = dict(zip(keys, points[ip]))
         scn = fixed.pop("scenario", c.scenario)
         data = datas.setdefault(scn, base_data(scn))
-        for _ in range(c.samples):
-            rng = np.random.default_rng([c.seed, i])
-            params = dict(fixed)
-            for k, d in c.random.items():
-                params[k] = _draw(rng, d, _lookup(data, parse_key(k)))
-            seed = int(rng.integers(0, 2**31 - 1))
-            if c.noise_seed == "per_run":
-                params["plant.seed"] = seed
-            out.append(RunSpec(i, scn, params, seed))
-            i += 1
+        rng = np.random.default_rng([c.seed, j if c.paired else i])
+        params = dict(fixed)
+        for k, d in c.random.items():
+            params[k] = _draw(rng, d, _lookup(data, parse_key(k)))
+        seed = int(rng.integers(0, 2**31 - 1))
+        if c.noise_seed == "per_run":
+            params["plant.seed"] = seed
+        out.append(RunSpec(i, scn, params, seed))
     return out
 
 

@@ -1,0 +1,98 @@
+"""The law comparison (tools/compare.py, campaigns/compare/) and the metrics it adds.
+
+Properties: a paired campaign gives every grid point the same draws for sample j and numbers the
+runs sample first; every comparison campaign expands and has the law as a grid axis; the squeeze
+force is the internal part of the grasp forces (none for a pure net force, s for a squeeze of s);
+contact held and breaks count what the truth shows; the report's tables put the laws in columns
+and mark the best, its list of where MIC does not win counts only strict wins of another law, and
+its verdicts count a run only when every impedance claim passes."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tools import compare
+from tools.campaign import metrics, spec
+
+
+def test_paired_campaign_draws_the_same_plant_for_every_law_sample_first(tmp_path):
+    p = tmp_path / "c.toml"
+    p.write_text('[campaign]\nname = "t"\nscenario = "fig4_mdes_1_unsat"\nseed = 3\nsamples = 3\npaired = true\n'
+                 '[grid]\n"controller.law" = ["mic", "oic"]\n'
+                 '[random]\n"plant_truth.base_mass_scale" = { dist = "uniform", low = 0.9, high = 1.1 }\n')
+    runs = spec.expand(spec.load(p))
+    assert [r.params["controller.law"] for r in runs] == ["mic", "oic"] * 3
+    for j in range(3):
+        a, b = runs[2 * j], runs[2 * j + 1]
+        assert a.params["plant_truth.base_mass_scale"] == b.params["plant_truth.base_mass_scale"]
+        assert a.seed == b.seed
+    assert len({r.params["plant_truth.base_mass_scale"] for r in runs}) == 3
+    # unpaired: each run its own draw
+    p.write_text(p.read_text().replace("paired = true", "paired = false"))
+    un = spec.expand(spec.load(p))
+    assert len({r.params["plant_truth.base_mass_scale"] for r in un}) == 6
+
+
+@pytest.mark.parametrize("name", compare.EXPERIMENTS)
+def test_every_comparison_campaign_expands_with_the_four_laws(name):
+    c = spec.load(compare.CAMPAIGNS / f"{name}.toml")
+    assert c.grid["controller.law"] == list(compare.LAWS)
+    runs = spec.expand(c)
+    assert len(runs) == c.n_runs
+    for law in compare.LAWS:
+        assert sum(r.params["controller.law"] == law for r in runs) == c.n_runs // 4
+
+
+def test_squeeze_is_the_internal_part_of_the_grasp_forces():
+    theta = np.array([0.0, 0.7, -2.0])
+    u = np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    net = np.array([[3.0, -1.0], [0.5, 2.0], [-4.0, 0.0]])
+    # a pure net force shared equally: no squeeze
+    f = np.stack([net / 2, net / 2], axis=1)
+    assert np.allclose(metrics.squeeze_N(f, theta), 0.0)
+    # plus a squeeze of s along the grasp line (grasp 1 pushed toward 2, grasp 2 toward 1)
+    s = np.array([5.0, -2.0, 1.5])
+    f2 = f + np.stack([s[:, None] * u, -s[:, None] * u], axis=1)
+    assert np.allclose(metrics.squeeze_N(f2, theta), s)
+
+
+def test_contact_held_and_breaks_from_the_truth():
+    t = np.arange(0, 10, 0.001)
+    c = (t >= 2.0) & ~((t >= 4.0) & (t < 4.5)) & ~((t >= 6.0) & (t < 6.25))
+    tr = {"t": t, "in_contact": c, "ee_force_true_N": np.zeros((len(t), 2, 2)), "object_angle_rad": np.zeros(len(t)),
+          "rcc_deflection_m": np.zeros((len(t), 2)), "base_force_applied_N": np.ones((len(t), 2)) * 3.0,
+          "base_torque_applied_Nm": np.full(len(t), -2.0), "joint_torque_applied_Nm": np.zeros((len(t), 5))}
+    m = metrics.truth_metrics(tr, 2.0)
+    assert m["contact_breaks"] == 2
+    assert m["contact_held_share"] == pytest.approx(1 - 0.75 / 7.5, abs=1e-3)
+    assert m["rms_base_force_N"] == pytest.approx(3.0 * np.sqrt(2))
+    assert m["rms_base_torque_Nm"] == pytest.approx(2.0)
+    assert "contact_breaks" not in metrics.truth_metrics(tr, None)
+
+
+def _run(law, i, scenario="fig4_mdes_1_unsat", **m):
+    base = {"final_mode": "run", "claims_passed": 5, "claims_total": 12}
+    base.update(m)
+    return {"run_id": f"r{i:04d}", "status": "ok", "scenario": scenario, "params": {"controller.law": law},
+            "metrics": base}
+
+
+def test_where_mic_loses_counts_strict_wins_only():
+    cell1 = {l: _run(l, i, rms_base_force_N=v) for i, (l, v) in enumerate(zip(compare.LAWS, (60.0, 30.0, 60.0, 90.0)))}
+    cell2 = {l: _run(l, i, rms_base_force_N=v) for i, (l, v) in enumerate(zip(compare.LAWS, (20.0, 20.0, 25.0, 90.0)))}
+    lines = compare.where_mic_loses({("a",): cell1, ("b",): cell2})
+    force = [ln for ln in lines if "base force RMS" in ln]
+    assert force == ["- effort: base force RMS (N): another law better than MIC in 1 of 2 cells (oic 1)"]
+    # the best law of a row is bold, MIC's plain in cell 1
+    rows = compare.table(cell1, "runs/x")
+    row = next(r for r in rows if r.startswith("| effort: base force RMS"))
+    assert "**30**" in row and "**60**" not in row
+
+
+def test_verdicts_count_a_run_only_when_every_impedance_claim_passes():
+    ok = {f"pass_{s}": 1 for s in compare.IMPEDANCE}
+    one_miss = dict(ok, pass_imp_ee2=0)
+    figs = [_run("mic", 0, **ok), _run("oic", 1, **one_miss), _run("mic", 2, scenario="fig4_mdes_1", **ok)]
+    v = compare.verdicts(figs, [])
+    imp = v[2]
+    assert "| 1/1 runs | 0/1 runs | 0/0 runs | 0/0 runs |" in imp   # the limits run is not a reading of the claim
