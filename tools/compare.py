@@ -2,7 +2,7 @@
 (docs/laws.md) on the same robot, maneuvers and limits -> runs/compare/report.md.
 
     python -m tools.compare [--out runs/compare] [--only figs,stiffness,...] [--report-only]
-                            [--mc-runs N] [--executor local|serial|local:N|tcp://HOST:8786]
+                            [--mc-runs N] [--again] [--executor local|serial|local:N|tcp://HOST:8786]
 
 Every experiment is a campaign of campaigns/compare/ on the campaign runner (tools/campaign),
 with ``controller.law`` as one grid axis; each run is a lockstep run of the whole stack over the
@@ -43,14 +43,16 @@ ROWS = (
     ("contact_held_share", "contact held (share of time after contact + 0.5 s)", "high"),
     ("contact_breaks", "contact breaks", "low"),
     ("final_ex_m", "final object e_x (m)", None),
+    ("object_rotation_max_rad", "object rotation, max (rad; not controlled)", "low"),
+    ("object_cm_past_wall_m", "object CM beyond the wall, max (m; > 0: turned round, not physical)", "low"),
     ("max_abs_ey_before_contact_m", "max abs(e_y) before contact (m)", "low"),
     ("max_abs_ey_after_contact_m", "max abs(e_y) after contact (m)", "low"),
-    ("dev_imp_base", "impedance fit: base (deviation, tolerance units)", "low"),
+    ("dev_imp_base", "impedance fit: base (max rel. error of omega_n, zeta; claim <= 0.05)", "low"),
     ("dev_imp_ee1", "impedance fit: end-effector 1", "low"),
     ("dev_imp_ee2", "impedance fit: end-effector 2", "low"),
     ("dev_imp_object", "impedance fit: object", "low"),
     ("dev_imp_antenna", "impedance fit: antenna", "low"),
-    ("dev_eq27", "steady contact force against Kp e (Eq. 27, deviation)", "low"),
+    ("dev_eq27", "steady contact force: abs(Kp e + Kd e' + F_c) / Kp e at the end (claim <= 0.02)", "low"),
     ("squeeze_median_N", "squeeze force, median (N)", None),
     ("squeeze_max_N", "squeeze force, max abs (N)", "low"),
     ("rcc_deflection_max_m", "RCC deflection, max (m)", "low"),
@@ -66,9 +68,13 @@ IMPEDANCE = ("imp_base", "imp_ee1", "imp_ee2", "imp_object")
 
 
 def survived(m: dict) -> bool:
-    """A run the law survived: still in run at the end, and the contact held (>= 90 % of the time
-    after it began) when there was one."""
+    """A run the law survived: still in run at the end, the object's CM never beyond the wall
+    (the plant's wall acts on one object point only, so an object that turns round passes it),
+    and the contact held (>= 90 % of the time after it began) when there was one."""
     if m.get("final_mode") != "run":
+        return False
+    past = m.get("object_cm_past_wall_m")
+    if past is not None and past > 0:
         return False
     held = m.get("contact_held_share")
     return held is None or held >= 0.9
@@ -110,7 +116,7 @@ def fmt(v, metric: str = "") -> str:
         if metric.startswith("pass_"):
             return "pass" if v else "miss"
         a = abs(v)
-        return f"{v:.3g}" if a >= 1e-3 or a == 0 else f"{v:.2e}"
+        return f"{v:.4g}" if a >= 1e-3 or a == 0 else f"{v:.2e}"
     return str(v)
 
 
@@ -154,31 +160,43 @@ def table(laws: dict[str, dict], run_prefix: str) -> list[str]:
 
 
 def verdicts(figs: list[dict], dist: list[dict]) -> list[str]:
-    """The paper's two central claims, per law, over the runs that test them."""
+    """The paper's two central claims, per law, over the runs that test them: the designed
+    impedance of every participant (the unsaturated Fig. 4-5 runs), and negligible tracking
+    errors under significant disturbances (the y error before contact, when the disturbances
+    act: the unsaturated Fig. 5 runs and the disturbance sweep's unsaturated runs)."""
     imp = {l: [0, 0] for l in LAWS}
     trk = {l: [0, 0] for l in LAWS}
-    for r in figs:
+    after = {l: [0, 0] for l in LAWS}
+    for r in figs + dist:
         if r.get("status") != "ok" or not r["scenario"].endswith("_unsat"):
             continue
         law, m = r["params"][LAW_KEY], r["metrics"]
-        imp[law][1] += 1
-        imp[law][0] += int(all(m.get(f"pass_{s}") == 1 for s in IMPEDANCE))
+        if r in figs:
+            imp[law][1] += 1
+            imp[law][0] += int(all(m.get(f"pass_{s}") == 1 for s in IMPEDANCE))
         if r["scenario"].startswith("fig5"):
-            trk[law][1] += 1
-            trk[law][0] += int(m.get("pass_y_before") == 1 and m.get("pass_y_after") == 1)
-    for r in dist:
-        if r.get("status") != "ok":
-            continue
-        law, m = r["params"][LAW_KEY], r["metrics"]
-        trk[law][1] += 1
-        trk[law][0] += int(m.get("pass_y_before") == 1 and m.get("pass_y_after") == 1)
-    L = ["| claim | " + " | ".join(LAWS) + " |", "|---" * (len(LAWS) + 1) + "|",
-         "| all participants show the designed impedance (base, both end-effectors, object within the "
-         "5 % fit tolerance; Fig. 4-5 unsaturated runs) | "
-         + " | ".join(f"{imp[l][0]}/{imp[l][1]} runs" for l in LAWS) + " |",
-         "| negligible tracking errors under significant disturbances (the y error claims before and after "
-         "contact; Fig. 5 unsaturated and the disturbance sweep) | "
-         + " | ".join(f"{trk[l][0]}/{trk[l][1]} runs" for l in LAWS) + " |"]
+            for d, s in ((trk, "y_before"), (after, "y_after")):
+                d[law][1] += 1
+                d[law][0] += int(m.get(f"pass_{s}") == 1)
+    cells = lambda d: " | ".join(f"{d[l][0]}/{d[l][1]} runs" for l in LAWS)  # noqa: E731
+    return ["| claim | " + " | ".join(LAWS) + " |", "|---" * (len(LAWS) + 1) + "|",
+            "| all participants show the designed impedance (base, both end-effectors and the object within 5 % "
+            "in omega_n and zeta; Fig. 4-5 unsaturated) | " + cells(imp) + " |",
+            "| negligible tracking errors under significant disturbances (max abs(e_y) <= 5 mm before contact, "
+            "while the disturbances act; Fig. 5 unsaturated, the disturbance sweep unsaturated) | " + cells(trk) + " |",
+            "| (and after contact: e_y vanishes, within 1 mm at the end; same runs) | " + cells(after) + " |"]
+
+
+def summary(pts: dict[tuple, dict[str, dict]]) -> list[str]:
+    """One line per grid point: claims passed and survived, per law."""
+    L = ["| grid point | " + " | ".join(LAWS) + " |", "|---" * (len(LAWS) + 1) + "|"]
+    for point, laws in pts.items():
+        cells = []
+        for l in LAWS:
+            m = laws.get(l, {}).get("metrics")
+            cells.append("-" if m is None else f"{m['claims_passed']}/{m['claims_total']} "
+                         f"{'survived' if survived(m) else '**lost**'}")
+        L.append(f"| {point_label(point)} | " + " | ".join(cells) + " |")
     return L
 
 
@@ -212,36 +230,44 @@ def robustness(out: Path, name: str, results: list[dict], key: str, title: str) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows: dict[str, dict] = {l: {} for l in LAWS}
+    rows: dict[tuple, dict] = {}
     for r in results:
         if r.get("status") != "ok":
             continue
         v = r["params"].get(key)
         x = float(np.max(v)) if isinstance(v, list) else float(v)
-        rows[r["params"][LAW_KEY]].setdefault(x, []).append(r["metrics"])
-    fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
-    for law in LAWS:
-        xs = sorted(rows[law])
-        if not xs:
-            continue
-        axs[0].plot(xs, [np.mean([m["claims_passed"] for m in rows[law][x]]) for x in xs], "o-", label=law)
-        axs[1].plot(xs, [np.mean([survived(m) for m in rows[law][x]]) for x in xs], "o-", label=law)
-    for ax, yl in zip(axs, ("paper claims passed (mean)", "share of runs survived")):
-        ax.set_xscale("log")
+        rows.setdefault((r["scenario"], r["params"][LAW_KEY]), {}).setdefault(x, []).append(r["metrics"])
+    scenarios = sorted({s for s, _ in rows})
+    fig, axs = plt.subplots(len(scenarios), 2, figsize=(10, 3.0 * len(scenarios)), squeeze=False)
+    for i, scn in enumerate(scenarios):
+        for law in LAWS:
+            d = rows.get((scn, law), {})
+            xs = sorted(d)
+            if not xs:
+                continue
+            axs[i][0].plot(xs, [np.mean([m["claims_passed"] for m in d[x]]) for x in xs], "o-", label=law)
+            axs[i][1].plot(xs, [np.mean([survived(m) for m in d[x]]) for x in xs], "o-", label=law)
+        for ax, yl in zip(axs[i], ("paper claims passed (mean)", "share of runs survived")):
+            ax.set_xscale("log")
+            ax.set_ylabel(yl)
+            ax.set_title(scn, fontsize=9)
+            ax.grid(True, alpha=0.3)
+        axs[i][0].legend(fontsize=8)
+    for ax in axs[-1]:
         ax.set_xlabel(key)
-        ax.set_ylabel(yl)
-        ax.grid(True, alpha=0.3)
-    axs[0].legend()
     fig.suptitle(title)
     fig.tight_layout()
     p = out / f"map_{name}.png"
     fig.savefig(p, dpi=90)
     plt.close(fig)
-    L = ["| law | values survived (every run at that value) | values failed |", "|---|---|---|"]
-    for law in LAWS:
-        ok = [x for x in sorted(rows[law]) if all(survived(m) for m in rows[law][x])]
-        bad = [x for x in sorted(rows[law]) if x not in ok]
-        L.append(f"| {law} | {', '.join(f'{x:g}' for x in ok) or 'none'} | {', '.join(f'{x:g}' for x in bad) or 'none'} |")
+    L = ["| scenario | law | values survived (every run at that value) | values failed |", "|---|---|---|---|"]
+    for scn in scenarios:
+        for law in LAWS:
+            d = rows.get((scn, law), {})
+            ok = [x for x in sorted(d) if all(survived(m) for m in d[x])]
+            bad = [x for x in sorted(d) if x not in ok]
+            L.append(f"| {scn} | {law} | {', '.join(f'{x:g}' for x in ok) or 'none'} | "
+                     f"{', '.join(f'{x:g}' for x in bad) or 'none'} |")
     return L, p
 
 
@@ -347,9 +373,10 @@ def write_report(out: Path, build: Path, measure_compute: bool = True) -> Path:
          "their equations: docs/laws.md. Every cell comes from one lockstep run of the whole stack over the bus "
          "(plant and controller as two processes); the run folder named under each table holds its resolved "
          "scenario, which replays the run: `make run SCENARIO=runs/compare/<experiment>/runs/rNNNN/scenario.toml "
-         "MODE=lockstep DURATION=20`. **Bold**: the best law of a row where the laws differ. Impedance fits are "
-         "deviations in tolerance units of `make paper` (a claim passes at <= 1). Survived: the controller is in "
-         "run at the end and the contact held >= 90 % of the time after it began.", ""]
+         "MODE=lockstep DURATION=20`. **Bold**: the best law of a row where the laws differ. The claims and their "
+         "tolerances are those of `make paper` (tools/paper_report.py). Survived: the controller is in run at the "
+         "end, the object's CM never went beyond the wall, and the contact held >= 90 % of the time after it "
+         "began.", ""]
     L += ["## Verdicts on the paper's two central claims", ""]
     L += verdicts(res["figs"], res["disturbance"]) + [""]
     allpoints: dict = {}
@@ -378,7 +405,8 @@ def write_report(out: Path, build: Path, measure_compute: bool = True) -> Path:
         if not pts:
             L += [f"## {titles[name]}", "", f"not run (`make compare` runs campaigns/compare/{name}.toml)", ""]
             continue
-        L += [f"## {titles[name]}", "", f"campaign campaigns/compare/{name}.toml, report runs/compare/{name}/report.md", ""]
+        L += [f"## {titles[name]}", "", f"campaign campaigns/compare/{name}.toml, report runs/compare/{name}/report.md. "
+              "Paper claims passed, and whether the law survived the run:", ""] + summary(pts) + [""]
         if name in maps:
             rows, p = robustness(out, name, res[name], maps[name], titles[name])
             L += [f"Robustness against {maps[name]} (each value: every run at it):", ""] + rows + [""]
@@ -403,6 +431,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "compare")
     ap.add_argument("--only", default=",".join(EXPERIMENTS), help="experiments to run: " + ",".join(EXPERIMENTS))
     ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--again", action="store_true",
+                    help="re-measure finished runs from their kept logs (figs), run the others again")
     ap.add_argument("--no-compute", action="store_true", help="skip the callgrind measurement")
     ap.add_argument("--mc-runs", type=int, default=None, help="first N runs of the paired Monte Carlo only")
     ap.add_argument("--executor", default=os.environ.get("DASK_SCHEDULER") or "local")
@@ -420,7 +450,7 @@ def main(argv=None) -> int:
         for n in names:
             c = spec.load(CAMPAIGNS / f"{n}.toml")
             only = list(range(min(a.mc_runs, c.n_runs))) if n == "model_error" and a.mc_runs else None
-            res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, None, only)
+            res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, None, only, again=a.again)
             report.write_report(res["out"], c, res["results"], dict(ran=res["ran"], executor=a.executor,
                                                                     interrupted=res["interrupted"]))
             if res["interrupted"]:

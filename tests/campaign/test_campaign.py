@@ -8,6 +8,7 @@ the scenario validator's message and the others go on."""
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 import shutil
@@ -294,3 +295,17 @@ def test_a_run_replays_exactly_from_its_scenario_file(small, local_run, tmp_path
         if c in report.TIMING or c not in row:
             continue
         assert report._cell(got[c]) == ("" if row[c] == "" else type(report._cell(got[c]))(row[c])), c
+    # --again measures a finished run again from its kept logs (the replay kept them): the same metrics
+    shutil.copy(out / "scenario.toml", rd / "scenario.toml")
+    again = runner.remeasure({"run_id": "r0001", "status": "ok", "run_dir": str(rd)})
+    assert again is not None and again["metrics"] == got
+    assert json.loads((rd / "result.json").read_text())["metrics"]["claims_total"] == got["claims_total"]
+
+
+def test_again_runs_again_the_runs_whose_logs_were_not_kept(small, local_run):
+    """keep_logs = false: nothing to measure again from, so --again runs every run again, to the same table."""
+    out = small.parent / "again"
+    shutil.copytree(local_run[0], out)
+    r = run_cli(small, out, "--executor", "local", "--again")
+    assert "0 finished before, 4 to run" in r.stderr, r.stderr
+    assert table(out) == table(local_run[0])

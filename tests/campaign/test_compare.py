@@ -68,6 +68,12 @@ def test_contact_held_and_breaks_from_the_truth():
     assert m["rms_base_force_N"] == pytest.approx(3.0 * np.sqrt(2))
     assert m["rms_base_torque_Nm"] == pytest.approx(2.0)
     assert "contact_breaks" not in metrics.truth_metrics(tr, None)
+    # the object turns a full turn and a bit through +-pi (unwrapped), its CM 0.3 m past a wall at 3.1 m
+    tr["object_angle_rad"] = np.angle(np.exp(1j * np.linspace(0.1, 0.1 + 2 * np.pi + 0.5, len(t))))
+    tr["object_position_m"] = np.stack([np.linspace(2.0, 3.4, len(t)), np.zeros(len(t))], axis=1)
+    m = metrics.truth_metrics(tr, 2.0, wall_x_m=3.1)
+    assert m["object_rotation_max_rad"] == pytest.approx(2 * np.pi + 0.5, rel=1e-6)
+    assert m["object_cm_past_wall_m"] == pytest.approx(0.3)
 
 
 def _run(law, i, scenario="fig4_mdes_1_unsat", **m):
@@ -92,7 +98,16 @@ def test_where_mic_loses_counts_strict_wins_only():
 def test_verdicts_count_a_run_only_when_every_impedance_claim_passes():
     ok = {f"pass_{s}": 1 for s in compare.IMPEDANCE}
     one_miss = dict(ok, pass_imp_ee2=0)
-    figs = [_run("mic", 0, **ok), _run("oic", 1, **one_miss), _run("mic", 2, scenario="fig4_mdes_1", **ok)]
-    v = compare.verdicts(figs, [])
-    imp = v[2]
-    assert "| 1/1 runs | 0/1 runs | 0/0 runs | 0/0 runs |" in imp   # the limits run is not a reading of the claim
+    figs = [_run("mic", 0, **ok), _run("oic", 1, **one_miss), _run("mic", 2, scenario="fig4_mdes_1", **ok),
+            _run("jt_pd", 3, scenario="fig5_mdes_1p0_unsat", pass_y_before=1, pass_y_after=0, **ok)]
+    v = compare.verdicts(figs, [_run("mic", 4, scenario="fig5_mdes_1p0_unsat", pass_y_before=0)])
+    assert "| 1/1 runs | 0/1 runs | 0/0 runs | 1/1 runs |" in v[2]   # the limits run is not a reading of the claim
+    assert "| 0/1 runs | 0/0 runs | 0/0 runs | 1/1 runs |" in v[3]   # tracking: Fig. 5 and the sweep
+    assert "| 0/1 runs | 0/0 runs | 0/0 runs | 0/1 runs |" in v[4]
+
+
+def test_a_run_whose_object_passed_the_wall_is_not_survived():
+    assert compare.survived({"final_mode": "run", "contact_held_share": 1.0, "object_cm_past_wall_m": -0.2})
+    assert not compare.survived({"final_mode": "run", "contact_held_share": 1.0, "object_cm_past_wall_m": 0.2})
+    assert not compare.survived({"final_mode": "safe", "contact_held_share": 1.0})
+    assert not compare.survived({"final_mode": "run", "contact_held_share": 0.5})

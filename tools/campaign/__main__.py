@@ -1,11 +1,13 @@
 """`make campaign CAMPAIGN=campaigns/NAME.toml`: sweeps and Monte Carlo over scenarios.
 
     python -m tools.campaign CAMPAIGN [--out runs/campaigns] [--executor local|serial|local:N|tcp://HOST:8786]
-                                      [--workers N] [--only 0,3,10-19] [--check]
+                                      [--workers N] [--only 0,3,10-19] [--check] [--again]
 
 The executor defaults to $DASK_SCHEDULER when set (a Dask scheduler address), else ``local``
 (one run per core). ``local:N`` starts a Dask LocalCluster of N workers; ``serial`` runs one at
-a time. ``--check`` validates the file and lists the runs without running them. Exit 0 when
+a time. ``--check`` validates the file and lists the runs without running them. ``--again``
+measures every finished run again from its kept logs (after a change of the metrics) and runs
+again those whose logs were not kept. Exit 0 when
 every run finished ok, 1 when a run failed, 2 for a bad campaign file, 130 when interrupted.
 """
 from __future__ import annotations
@@ -29,6 +31,7 @@ def main(argv=None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="local executor: runs at a time (default: cores)")
     ap.add_argument("--only", default=None, help="run numbers and ranges: 0,3,10-19")
     ap.add_argument("--check", action="store_true", help="validate and list the runs, run nothing")
+    ap.add_argument("--again", action="store_true", help="re-measure finished runs from kept logs, rerun the others")
     ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
     a = ap.parse_args(argv)
     try:
@@ -53,7 +56,7 @@ def main(argv=None) -> int:
             print(f"campaign: --only {a.only!r}: comma-separated run numbers or ranges (0,3,10-19)", file=sys.stderr)
             return 2
     t0 = time.monotonic()
-    res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only)
+    res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only, again=a.again)
     info = dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor=a.executor, interrupted=res["interrupted"])
     p = report.write_report(res["out"], c, res["results"], info)
     st = [r["status"] for r in res["results"]]

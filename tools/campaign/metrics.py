@@ -41,7 +41,8 @@ def claim_stem(text: str) -> str:
 
 
 #: the figures every law is measured by (docs/laws.md "Metrics"), from the plant's truth
-LAW_METRICS = ("max_abs_ey_after_contact_m", "contact_held_share", "contact_breaks", "squeeze_median_N",
+LAW_METRICS = ("max_abs_ey_after_contact_m", "contact_held_share", "contact_breaks", "object_rotation_max_rad",
+               "object_cm_past_wall_m", "squeeze_median_N",
                "squeeze_max_N", "rcc_deflection_max_m", "rms_base_force_N", "rms_base_torque_Nm",
                "rms_joint_torque_Nm")
 
@@ -65,12 +66,20 @@ def squeeze_N(ee_force: np.ndarray, object_angle: np.ndarray) -> np.ndarray:
     return 0.5 * np.einsum("ij,ij->i", ee_force[:, 0, :] - ee_force[:, 1, :], u)
 
 
-def truth_metrics(tr: dict, t_contact: float | None) -> dict:
-    """Contact held, squeeze, RCC deflection and actuator effort, from MIC_PLANT_TRUTH: the same
-    definitions for every law. Contact held: the share of the time from 0.5 s after the first
-    contact to the end in which the wall touches the object; breaks: contact -> no contact."""
+def truth_metrics(tr: dict, t_contact: float | None, wall_x_m: float | None = None) -> dict:
+    """Contact held, the object's rotation and its CM against the wall, squeeze, RCC deflection
+    and actuator effort, from MIC_PLANT_TRUTH: the same definitions for every law. Contact held:
+    the share of the time from 0.5 s after the first contact to the end in which the wall
+    touches the object; breaks: contact -> no contact. The object's orientation is not controlled
+    (pivot grasps): its largest rotation from the start, unwrapped. The wall acts on one object
+    point (obstacle.contact_point); ``object_cm_past_wall_m`` > 0 says the CM went beyond it, a
+    state the plant's wall does not prevent and a real wall would (the object has turned round)."""
     t = np.asarray(tr["t"], float)
     out: dict = {}
+    th = np.unwrap(np.asarray(tr["object_angle_rad"], float))
+    out["object_rotation_max_rad"] = float(np.max(np.abs(th - th[0])))
+    if wall_x_m is not None:
+        out["object_cm_past_wall_m"] = float(np.max(np.asarray(tr["object_position_m"], float)[:, 0]) - wall_x_m)
     if t_contact is not None:
         after = t >= t_contact
         c = np.asarray(tr["in_contact"], bool)
@@ -108,7 +117,7 @@ def extract(run_dir: Path, scenario_path: Path) -> dict:
     out["max_abs_ey_before_contact_m"] = yb["max_abs_before"]
     out["max_abs_ey_after_contact_m"] = yb["max_abs_after"]
     if rd.truth is not None:
-        out.update(truth_metrics(rd.truth, out["contact_time_s"]))
+        out.update(truth_metrics(rd.truth, out["contact_time_s"], case.scn.obstacle.x_m))
     sat = rd.sat_ctrl
     out["sat_thrust_share"] = float(np.mean((sat & 0b011) != 0))
     out["sat_torque_share"] = float(np.mean((sat & 0b100) != 0))

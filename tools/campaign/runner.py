@@ -211,10 +211,23 @@ def _dask(tasks: list[dict], address: str, progress: Progress) -> tuple[list[dic
     return results, interrupted
 
 
+def remeasure(res: dict) -> dict | None:
+    """A finished run's metrics measured again from its kept logs (after tools/campaign/metrics.py
+    changed); None when its logs were not kept (the run must run again)."""
+    from . import metrics
+    rd = Path(res["run_dir"])
+    if not all((rd / name).exists() for name in ("telemetry.lcmlog", "run.json", "scenario.toml")):
+        return None
+    res = dict(res, metrics=metrics.extract(rd, rd / "scenario.toml"))
+    (rd / "result.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+    return res
+
+
 def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str = "local",
-                 workers: int | None = None, only: list[int] | None = None) -> dict:
+                 workers: int | None = None, only: list[int] | None = None, again: bool = False) -> dict:
     """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
-    executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address."""
+    executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address.
+    again: every finished run is measured again from its kept logs, or run again without them."""
     import tomli_w
 
     out = out_root / c.name
@@ -233,8 +246,10 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
             except json.JSONDecodeError:
                 pr = {}
             if pr.get("status") == "ok" and pr.get("key") == r.key():
-                finished.append(pr)
-                continue
+                pr = remeasure(dict(pr, run_dir=str(rd))) if again else pr
+                if pr is not None:
+                    finished.append(pr)
+                    continue
         data = cs.resolved_scenario(r, c)
         text = (f"# campaign {c.name}, run {r.index} (key {r.key()}, seed {r.seed}): standalone, replay with\n"
                 f"# make run SCENARIO={rd / 'scenario.toml'} MODE=lockstep"

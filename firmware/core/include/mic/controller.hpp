@@ -317,7 +317,12 @@ class Controller {
     if (mode_ == Mode::kHold) out.reason = enter(Mode::kRun, Reason::kSensorsRecovered);
 
     // --- run: model, estimator, law, actuators ---
-    compute_all(model_, data_, q_, qdot_);
+    if (law_kind_ == Law::kJtPd) {  // no model: the kinematics only (Xtilde, Jc, Jc qdot)
+      forward_kinematics(model_, data_, q_, qdot_);
+      output_jacobian(model_, data_);
+    } else {
+      compute_all(model_, data_, q_, qdot_);
+    }
     desired_trajectory(model_, obj_, tr_, static_cast<S>(t_s), des_);
     estimate(static_cast<S>(period_s));
     if (gov_.enabled) govern(static_cast<S>(period_s));
