@@ -44,7 +44,7 @@ ROWS = (
     ("contact_breaks", "contact breaks", "low"),
     ("final_ex_m", "final object e_x (m)", None),
     ("object_rotation_max_rad", "object rotation, max (rad; not controlled)", "low"),
-    ("object_cm_past_wall_m", "object CM beyond the wall, max (m; > 0: turned round, not physical)", "low"),
+    ("object_cm_past_wall_m", "object CM beyond the wall, max (m; > 0: turned round, not physical)", None),
     ("max_abs_ey_before_contact_m", "max abs(e_y) before contact (m)", "low"),
     ("max_abs_ey_after_contact_m", "max abs(e_y) after contact (m)", "low"),
     ("dev_imp_base", "impedance fit: base (max rel. error of omega_n, zeta; claim <= 0.05)", "low"),

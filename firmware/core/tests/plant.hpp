@@ -114,6 +114,18 @@ struct TestPlant {
   }
 };
 
+/// The initial state of a configuration with an error on every axis: joints and base perturbed
+/// by up to 0.03, the object by (0.02, -0.015) m, all moving (joint and base rates up to qd_scale).
+inline PlantState perturbed_initial(const TestPlant& plant, const ControllerConfig& cfg, double qd_scale) {
+  PlantState s = plant.initial(cfg);
+  std::mt19937_64 rng(5);
+  s.q += random_vec(rng, plant.model.nq, 0.03);
+  s.qd = random_vec(rng, plant.model.nq, qd_scale);
+  s.y.head<2>() += Vec2<double>(0.02, -0.015);
+  s.yd.head<2>() = Vec2<double>(-0.03, 0.02);
+  return s;
+}
+
 /// Measurements of a plant state for Controller<S>; EE forces = the applied ones.
 template <class S>
 Measurements<S> measure(const PlantState& s, const PlantInput& u, int n_manip) {

@@ -23,13 +23,7 @@ TEST_P(ImpedanceEq27, EverySubsystemFollowsTheDesignedImpedance) {
   Controller<double> ctl;
   ASSERT_EQ(ctl.configure(cfg), nullptr);
   TestPlant plant(cfg);
-  PlantState s = plant.initial(cfg);
-  // Initial errors on every axis: perturbed joints, base and object, moving.
-  std::mt19937_64 rng(5);
-  s.q += random_vec(rng, plant.model.nq, 0.03);
-  s.qd = random_vec(rng, plant.model.nq, 0.05);
-  s.y.head<2>() += Vec2<double>(0.02, -0.015);
-  s.yd.head<2>() = Vec2<double>(-0.03, 0.02);
+  PlantState s = perturbed_initial(plant, cfg, 0.05);  // an initial error on every axis, moving
   ContinuousLaw law(plant, ctl);
   const double h = 1e-4;
   const double T = 4.0;

@@ -133,12 +133,7 @@ std::vector<std::vector<double>> run_errors(Law law, double mdes, double T, doub
   Controller<double> ctl;
   EXPECT_EQ(ctl.configure(cfg), nullptr);
   TestPlant plant(cfg);
-  PlantState s = plant.initial(cfg);
-  std::mt19937_64 rng(5);
-  s.q += random_vec(rng, plant.model.nq, 0.03);
-  s.qd = random_vec(rng, plant.model.nq, 0.01);
-  s.y.head<2>() += Vec2<double>(0.02, -0.015);
-  s.yd.head<2>() = Vec2<double>(-0.03, 0.02);
+  PlantState s = perturbed_initial(plant, cfg, 0.01);
   ContinuousLaw cl(plant, ctl);
   const int n = plant.model.nq + 2;
   std::vector<std::vector<double>> e(static_cast<std::size_t>(n));

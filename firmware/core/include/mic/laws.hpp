@@ -154,13 +154,12 @@ inline void evaluate_oic(const Model<S>& model, const ObjectModel<S>& obj, const
   out.qt_m = out.qt_app - out.qt_f;
 }
 
-/// Decentralized impedance (see the header comment): no object model, no force feedback.
+/// The outputs of a law without an object model: the object's errors (reported), no required
+/// end-effector force, Eq. (20)'s reading of the measured ones, the Xtilde errors.
 template <class S>
-inline void evaluate_decentralized(const Model<S>& model, const ObjectModel<S>& obj, const Gains<S>& g,
-                                   const Data<S>& data, const Desired<S>& des, const LawInput<S>& in,
-                                   LawWorkspace<S>& ws, LawOutput<S>& out) {
+inline void model_free_errors(const Model<S>& model, const ObjectModel<S>& obj, const Data<S>& data,
+                              const Desired<S>& des, const LawInput<S>& in, LawOutput<S>& out) {
   const Eigen::Index n = model.nq;
-  const S minv = S(1) / g.m_des;
   out.e = des.x - in.obj_pose.template head<2>();
   out.e_dot = des.x_dot - in.obj_rate.template head<2>();
   out.x_ddot_cmd = des.x_ddot;
@@ -169,7 +168,16 @@ inline void evaluate_decentralized(const Model<S>& model, const ObjectModel<S>& 
   task_errors(model, data, des, out);
   out.qt_f.setZero(n);
   out.qt_react.setZero(n);
-  ws.fr.setZero(n);
+}
+
+/// Decentralized impedance (see the header comment): no object model, no force feedback.
+template <class S>
+inline void evaluate_decentralized(const Model<S>& model, const ObjectModel<S>& obj, const Gains<S>& g,
+                                   const Data<S>& data, const Desired<S>& des, const LawInput<S>& in,
+                                   LawWorkspace<S>& ws, LawOutput<S>& out) {
+  const S minv = S(1) / g.m_des;
+  model_free_errors(model, obj, data, des, in, out);
+  ws.fr.setZero(model.nq);
   for (int ia = 0; ia < model.n_app; ++ia) {
     const auto& a = model.app[static_cast<std::size_t>(ia)];
     if (a.role != Role::kManipulator) continue;
@@ -188,16 +196,8 @@ inline void evaluate_decentralized(const Model<S>& model, const ObjectModel<S>& 
 template <class S>
 inline void evaluate_jt_pd(const Model<S>& model, const ObjectModel<S>& obj, const Gains<S>& g,
                            const Data<S>& data, const Desired<S>& des, const LawInput<S>& in, LawOutput<S>& out) {
-  const Eigen::Index n = model.nq;
-  out.e = des.x - in.obj_pose.template head<2>();
-  out.e_dot = des.x_dot - in.obj_rate.template head<2>();
-  out.x_ddot_cmd = des.x_ddot;
-  out.fe_req.setZero(2 * obj.n_grasp);
-  out.fe_model.noalias() = obj.Gp * (obj.G * in.fe_meas);
-  task_errors(model, data, des, out);
-  out.qt_f.setZero(n);
-  out.qt_react.setZero(n);
-  out.xt_ddot_cmd.setZero(n);
+  model_free_errors(model, obj, data, des, in, out);
+  out.xt_ddot_cmd.setZero(model.nq);
   out.qt_app = g.kp * out.et + g.kd * out.et_dot;
   out.qt_m = out.qt_app;
   out.Q.noalias() = data.Jc.transpose() * out.qt_app;
