@@ -339,7 +339,8 @@ def model_error_table(results: list[dict]) -> list[str]:
     ok = [r for r in results if r.get("status") == "ok"]
     per = {l: [r for r in ok if r["params"][LAW_KEY] == l] for l in LAWS}
     if not ok:
-        return ["not run"]
+        return ["Not run yet: `make compare` runs it (400 lockstep runs of 20 s, about 1.5 h on a 2-core VM); "
+                "`COMPARE_MC_RUNS=N make compare` runs the first N (N / 4 paired samples per law)."]
 
     def rms_err(r):
         vals = []
