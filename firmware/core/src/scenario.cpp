@@ -674,18 +674,17 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
   if (const toml::table* t = rd.table("controller")) {
     const std::string tn = "controller";
     const std::string law = rd.string(*t, tn, "law");
-    if (law == "mic") {
-      c.law = Law::kMic;
-    } else if (law == "oic") {
-      c.law = Law::kOic;
-    } else if (law == "decentralized") {
-      c.law = Law::kDecentralized;
-    } else if (law == "jt_pd") {
-      c.law = Law::kJtPd;
-    } else if (!rd.failed()) {
-      rd.fail(t->get("law"), tn, "law",
-              "expected \"mic\", \"oic\", \"decentralized\" or \"jt_pd\", got \"" + law + "\"");
+    bool known_law = false;
+    std::string law_names;
+    for (const Law l : kLaws) {
+      law_names += std::string(law_names.empty() ? "" : ", ") + "\"" + to_string(l) + "\"";
+      if (law == to_string(l)) {
+        c.law = l;
+        known_law = true;
+      }
     }
+    if (!known_law && !rd.failed())
+      rd.fail(t->get("law"), tn, "law", "expected one of " + law_names + ", got \"" + law + "\"");
     c.rate_Hz = rd.positive(*t, tn, "rate_Hz");
     c.desired_mass_kg = rd.positive(*t, tn, "desired_mass_kg");
     c.stiffness_N_per_m = rd.positive(*t, tn, "stiffness_N_per_m");

@@ -187,7 +187,7 @@ struct ContinuousLaw {
       : plant(p), law(c.law_kind()), g(c.gains()), tr(c.trajectory()), f_int(c.internal_force()) {
     d.resize(p.model);
     in.fe_meas.setZero(2 * p.model.n_manip);
-    ws.resize(p.model.nq);
+    ws.resize(p.model);
   }
   PlantInput operator()(const PlantState& s, double ts) const {
     compute_all(plant.model, d, s.q, s.qd);

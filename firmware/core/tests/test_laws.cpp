@@ -13,8 +13,6 @@
 namespace mic::test {
 namespace {
 
-const Law kLaws[] = {Law::kMic, Law::kOic, Law::kDecentralized, Law::kJtPd};
-
 /// Largest |r_i| / (1 + scale_i) seen.
 struct Worst {
   double v = 0.0;

@@ -53,7 +53,7 @@ TEST(NoMalloc, PaperScenarioDouble) {
 }
 
 TEST(NoMalloc, EveryLaw) {
-  for (const Law law : {Law::kMic, Law::kOic, Law::kDecentralized, Law::kJtPd}) {
+  for (const Law law : kLaws) {
     ControllerConfig cfg = load_or_die("base");
     cfg.law = law;
     cfg.internal_force_N = 5.0;

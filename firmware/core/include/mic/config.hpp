@@ -28,6 +28,9 @@ enum class Law : std::uint8_t {
   kJtPd = 3,           ///< task-space PD mapped by Jc^T, no model
 };
 
+/// Every law, in the order of its value.
+inline constexpr Law kLaws[] = {Law::kMic, Law::kOic, Law::kDecentralized, Law::kJtPd};
+
 /// The scenario's name of a law ("mic", "oic", "decentralized", "jt_pd").
 inline const char* to_string(Law l) {
   switch (l) {

@@ -156,8 +156,9 @@ class Controller {
     if (!(cfg.thrust_limit_N[0] > 0.0) || !(cfg.thrust_limit_N[1] > 0.0))
       return "base.thrust_limit_N must be > 0";
     if (!(cfg.base_torque_limit_Nm > 0.0)) return "base.torque_limit_Nm must be > 0";
-    if (cfg.law != Law::kMic && cfg.law != Law::kOic && cfg.law != Law::kDecentralized && cfg.law != Law::kJtPd)
-      return "controller.law must be mic, oic, decentralized or jt_pd";
+    bool known_law = false;
+    for (const Law l : kLaws) known_law = known_law || l == cfg.law;
+    if (!known_law) return "controller.law must be mic, oic, decentralized or jt_pd";
     if (!std::isfinite(cfg.internal_force_N)) return "controller.internal_force_N must be finite";
     law_kind_ = cfg.law;
     f_int_ = static_cast<S>(cfg.internal_force_N);
@@ -226,7 +227,7 @@ class Controller {
     law_.xt_ddot_cmd.setZero(n);
     law_.fe_req.setZero(2 * model_.n_manip);
     law_.fe_model.setZero(2 * model_.n_manip);
-    ws_.resize(n);
+    ws_.resize(model_);
     configured_ = true;
     reset_state(Reason::kConfigured);
     return nullptr;
@@ -326,13 +327,9 @@ class Controller {
     desired_trajectory(model_, obj_, tr_, static_cast<S>(t_s), des_);
     estimate(static_cast<S>(period_s));
     if (gov_.enabled) govern(static_cast<S>(period_s));
-    if (gov_.enabled && gov_state_.inertia != S(1)) {
-      Gains<S> g = gains_;
-      g.m_des *= gov_state_.inertia;
-      evaluate_any(law_kind_, model_, obj_, g, f_int_, data_, des_, in_, ws_, law_);
-    } else {
-      evaluate_any(law_kind_, model_, obj_, gains_, f_int_, data_, des_, in_, ws_, law_);
-    }
+    Gains<S> g = gains_;
+    if (gov_.enabled && gov_state_.inertia != S(1)) g.m_des *= gov_state_.inertia;
+    evaluate_any(law_kind_, model_, obj_, g, f_int_, data_, des_, in_, ws_, law_);
     map_actuators(out);
     last_x_ddot_cmd_ = law_.x_ddot_cmd;
     if (!finite_command(out)) {

@@ -35,9 +35,12 @@ struct LawWorkspace {
   MatN<S> A;
   VecN<S> rhs, z, acc, qt_known, fr;
   Eigen::PartialPivLU<MatN<S>> lu;
-  std::array<bool, kMaxDof> acc_given{};  // row fixed by its acceleration (else by its force)
+  std::array<bool, kMaxDof> acc_given{};  // row fixed by its acceleration: the end-effectors'
 
-  void resize(Eigen::Index n) {
+  /// Sizes the workspace for the model; the rows fixed by their acceleration are the
+  /// manipulators' (OIC and the decentralized law), the others (base, antennas) by their force.
+  void resize(const Model<S>& model) {
+    const Eigen::Index n = model.nq;
     A.setZero(n, n);
     rhs.setZero(n);
     z.setZero(n);
@@ -46,6 +49,11 @@ struct LawWorkspace {
     fr.setZero(n);
     lu = Eigen::PartialPivLU<MatN<S>>(n);
     acc_given.fill(false);
+    for (int ia = 0; ia < model.n_app; ++ia) {
+      const auto& a = model.app[static_cast<std::size_t>(ia)];
+      if (a.role == Role::kManipulator)
+        for (int k = 0; k < 2; ++k) acc_given[static_cast<std::size_t>(a.out_row + k)] = true;
+    }
   }
 };
 
@@ -70,8 +78,7 @@ inline void solve_mixed(const Model<S>& model, const Data<S>& data, const Vec3<S
       ws.qt_known.template head<3>() -= data.Jc.row(r).template head<3>().transpose() * ws.qt_known(r);
     }
   }
-  for (Eigen::Index r = 0; r < 3; ++r) ws.acc(r) = S(0);
-  for (Eigen::Index r = 3; r < n; ++r)
+  for (Eigen::Index r = 0; r < n; ++r)
     if (!ws.acc_given[static_cast<std::size_t>(r)]) ws.acc(r) = S(0);
   ws.rhs = ws.qt_known - data.Ctilde - ws.fr;
   ws.rhs.noalias() -= data.Htilde * ws.acc;
@@ -107,7 +114,6 @@ inline Vec3<S> base_and_antenna_pd(const Model<S>& model, const Gains<S>& g, Law
   for (int ia = 0; ia < model.n_app; ++ia) {
     const auto& a = model.app[static_cast<std::size_t>(ia)];
     if (a.role != Role::kAntenna) continue;
-    ws.acc_given[static_cast<std::size_t>(a.out_row)] = false;
     ws.qt_known(a.out_row) = g.kp * out.et(a.out_row) + g.kd * out.et_dot(a.out_row);
   }
   return Vec3<S>(g.kp * out.et.template head<3>() + g.kd * out.et_dot.template head<3>());
@@ -143,7 +149,6 @@ inline void evaluate_oic(const Model<S>& model, const ObjectModel<S>& obj, const
   for (int ia = 0; ia < model.n_app; ++ia) {
     const auto& a = model.app[static_cast<std::size_t>(ia)];
     if (a.role != Role::kManipulator) continue;
-    for (int k = 0; k < 2; ++k) ws.acc_given[static_cast<std::size_t>(a.out_row + k)] = true;
     ws.acc.template segment<2>(a.out_row) = out.x_ddot_cmd;  // rigid grasp: the EE moves with the object
     ws.fr.template segment<2>(a.out_row) = out.fe_req.template segment<2>(2 * a.manipulator);
     out.qt_f.template segment<2>(a.out_row) = out.fe_req.template segment<2>(2 * a.manipulator);
@@ -181,7 +186,6 @@ inline void evaluate_decentralized(const Model<S>& model, const ObjectModel<S>& 
   for (int ia = 0; ia < model.n_app; ++ia) {
     const auto& a = model.app[static_cast<std::size_t>(ia)];
     if (a.role != Role::kManipulator) continue;
-    for (int k = 0; k < 2; ++k) ws.acc_given[static_cast<std::size_t>(a.out_row + k)] = true;
     ws.acc.template segment<2>(a.out_row) =
         des.xt_ddot.template segment<2>(a.out_row) +
         minv * (g.kd * out.et_dot.template segment<2>(a.out_row) + g.kp * out.et.template segment<2>(a.out_row));
