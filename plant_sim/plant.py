@@ -32,6 +32,8 @@ from .native import Sampler, load_plugin
 from .scenario import Scenario
 
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+UNSTABLE_WARNINGS = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                           mujoco.mjtWarning.mjWARN_BADQACC))
 
 # MuJoCo 4 times every stage of a step with clock_gettime (mjData.timer, statistics only). Where
 # that is a real system call (user-mode Linux has no vDSO: ~100-200 us a call, 5-9 ms a step;
@@ -154,6 +156,12 @@ class Plant:
     @property
     def t_s(self) -> float:
         return self._k * self.dt
+
+    @property
+    def diverged(self) -> bool:
+        """MuJoCo found a NaN, Inf or huge position, velocity or acceleration and reset the state to
+        qpos0: what follows is not the robot's (the native node ends its run there)."""
+        return any(self.data.warning[w].number > 0 for w in UNSTABLE_WARNINGS)
 
     def set_velocity(self, qvel: Sequence[float]) -> None:
         """Set the model's qvel directly (tests: free-floating runs with random velocities)."""

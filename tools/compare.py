@@ -68,10 +68,11 @@ IMPEDANCE = ("imp_base", "imp_ee1", "imp_ee2", "imp_object")
 
 
 def survived(m: dict) -> bool:
-    """A run the law survived: still in run at the end, the object's CM never beyond the wall
+    """A run the law survived: still in run at the end, the simulation never diverged (the plant
+    ends such a run), the object's CM never beyond the wall
     (the plant's wall acts on one object point only, so an object that turns round passes it),
     and the contact held (>= 90 % of the time after it began) when there was one."""
-    if m.get("final_mode") != "run":
+    if m.get("final_mode") != "run" or m.get("physics_diverged_at_s") is not None:
         return False
     past = m.get("object_cm_past_wall_m")
     if past is not None and past > 0:

@@ -537,7 +537,7 @@ def inside(a) -> int:
     print(f"run_stack: outputs in {run_dir}:")
     for p in sorted(run_dir.iterdir()):
         print(f"  {p.name:20s} {p.stat().st_size:>10d} B")
-    print(f"run_stack: {run_verdict(status['summary'])}")
+    print(f"run_stack: {run_verdict(status['summary'], plant_summary)}")
     for line in realtime_verdict(a.mode, status["summary"], plant_summary):
         print(f"run_stack: {line}", file=sys.stderr)
     if interrupted:
@@ -550,15 +550,19 @@ def inside(a) -> int:
 DEADLINE_SHARE_OK = 0.9   # below this a real-time run does not show the controller's behaviour
 
 
-def run_verdict(ctl: dict | None) -> str:
+def run_verdict(ctl: dict | None, plant: dict | None = None) -> str:
     """The one line every run ends with: the controller's final mode and the reason it entered
-    it, the sensor-deadline share, the final object error and the clipped sensor frames."""
+    it, the sensor-deadline share, the final object error and the clipped sensor frames; first,
+    when the plant's simulation diverged (and ended the run), the plant time it did."""
+    diverged = (plant or {}).get("physics_diverged_at_s")
+    head = (f"verdict: the plant's simulation diverged at t = {diverged:.4f} s (MuJoCo: NaN, Inf or huge "
+            f"state; the run ended there); " if diverged is not None else "verdict: ")
     if not ctl:
-        return "verdict: no controller summary (the controller did not end cleanly: see controller.log)"
+        return head + "no controller summary (the controller did not end cleanly: see controller.log)"
     share = ctl.get("deadline_share_met")
     err = ctl.get("final_error_m") or [float("nan")] * 2
     reason = ctl.get("final_reason")
-    return (f"verdict: final mode {ctl.get('final_mode')}" + (f" ({reason})" if reason else "") +
+    return (head + f"final mode {ctl.get('final_mode')}" + (f" ({reason})" if reason else "") +
             (f", sensor deadline met in {share:.2%} of {ctl.get('cycles')} cycles" if share is not None else "") +
             f", final object error ({err[0]:+.4g}, {err[1]:+.4g}) m, "
             f"clipped sensor frames {ctl.get('saturated_sensor_frames', 0)}")

@@ -1,5 +1,5 @@
 """System tests of issue 4: the real controller (build/firmware/app/mic_controller) and the real
-plant node (python -m plant_sim run) as separate processes on one bus, started by
+plant node (build/firmware/plant/mic_plant) as separate processes on one bus, started by
 tools/run_stack.py (the `make run` orchestrator) inside a private network namespace."""
 from __future__ import annotations
 
@@ -31,7 +31,8 @@ def netns_unavailable() -> str | None:
 @pytest.fixture(scope="session")
 def stack():
     """run(scenario, mode, duration, run_dir, extra=(run_stack options)) -> run_dir: one
-    tools/run_stack.py run; asserts that every child exited 0."""
+    tools/run_stack.py run; asserts that every child exited 0 (with ``expect_ok=False`` it
+    asserts nothing and leaves run_stack's stdout and stderr in run_dir/run_stack.out)."""
     why = netns_unavailable()
     if why:
         pytest.skip(why)
@@ -39,7 +40,7 @@ def stack():
 
     def run(scenario: str, mode: str, duration: float, run_dir: Path, bus: str = "udp",
             plots: bool = False, rate_hz: float | None = None, controller: Path | None = None,
-            extra: tuple[str, ...] = ()) -> Path:
+            extra: tuple[str, ...] = (), expect_ok: bool = True) -> Path:
         cmd = [str(PY), str(REPO / "tools" / "run_stack.py"), "--scenario", scenario, "--mode", mode,
                "--duration", str(duration), "--bus", bus, "--run-dir", str(run_dir)]
         if not plots:
@@ -51,6 +52,10 @@ def stack():
         cmd += list(extra)
         env = dict(os.environ, MIC_BUILD_DIR=str(BUILD))
         r = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=600)
+        if not expect_ok:
+            run_dir.mkdir(parents=True, exist_ok=True)
+            (run_dir / "run_stack.out").write_text(f"exit {r.returncode}\n{r.stdout}{r.stderr}")
+            return run_dir
         info = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
         assert r.returncode == 0 and all(c == 0 for c in info.get("exit_codes", {"?": 1}).values()), (
             f"run_stack failed ({r.returncode}): {info.get('exit_codes')}\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")

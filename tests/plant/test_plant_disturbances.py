@@ -68,3 +68,17 @@ def test_disabled_disturbances_never_switch_on(make_plant):
     assert g["q"][0] > 1.5
     assert not g["disturbance"]["base"]["active"] and not g["disturbance"]["arm"]["active"]
     assert np.linalg.norm(g["linear_momentum_Ns"] - [72.0, 0.0]) < 1e-9
+
+
+def test_a_torque_past_mujocos_acceleration_bound_is_reported_as_divergence(make_plant):
+    """MuJoCo resets a state whose acceleration exceeds 1e10 (mjMAXVAL) to qpos0 and warns;
+    Plant.diverged reports it (the native node ends its run there), and a sane torque does not."""
+    over = {"disturbance": {"base": {"enabled": True, "torque_Nm": 1e12, "force_N": [0.0, 0.0],
+                                     "trigger_base_x_m": -100.0}}}
+    p = make_plant(over)
+    p.step_to(1e-3)
+    assert p.diverged
+    sane = make_plant({"disturbance": {"base": {"enabled": True, "torque_Nm": 400.0,
+                                                "trigger_base_x_m": -100.0}}})
+    sane.step_to(1e-3)
+    assert not sane.diverged

@@ -5,7 +5,8 @@ Per paper claim of Sec. 4 (tools/paper_report.case_rows, one run's claims): ``pa
 expectation in the claim's tolerance units (empty where not a number). Then the figures a
 controller engineer looks at first: contact time, final object errors, the share of cycles
 with each actuator group clipped, mode entries, the final mode and reason, and the deadline
-share and cycles per second of the controller's summary. Eq. 39's ratio needs two runs (a
+share and cycles per second of the controller's summary, and the plant time at which the
+simulation diverged (the run ended there) when it did. Eq. 39's ratio needs two runs (a
 disturbed case and its undisturbed twin): it is in `make paper`, not here.
 """
 from __future__ import annotations
@@ -51,7 +52,8 @@ def columns() -> list[str]:
     """Every metric column, in table order."""
     cols = ["contact_time_s", "final_ex_m", "final_ey_m", "max_abs_ey_before_contact_m", *LAW_METRICS,
             "sat_thrust_share", "sat_torque_share", "sat_joint_share", "hold_entries", "safe_entries",
-            "final_mode", "final_reason", "deadline_share_met", "cycles_per_s", "claims_passed", "claims_total"]
+            "final_mode", "final_reason", "physics_diverged_at_s", "deadline_share_met", "cycles_per_s",
+            "claims_passed", "claims_total"]
     for s in CLAIM_STEMS:
         cols += [f"pass_{s}", f"dev_{s}"]
     return cols
@@ -128,6 +130,8 @@ def extract(run_dir: Path, scenario_path: Path) -> dict:
         out[col] = int(np.sum((m[1:] == modes[name]) & (m[:-1] != modes[name]))) + int(len(m) > 0 and m[0] == modes[name])
     out["final_mode"] = cs.get("final_mode")
     out["final_reason"] = cs.get("final_reason")
+    # the plant's simulation diverged (MuJoCo reset it) and the run ended there: plant time, else None
+    out["physics_diverged_at_s"] = (info.get("plant_summary") or {}).get("physics_diverged_at_s")
     out["deadline_share_met"] = cs.get("deadline_share_met")
     out["cycles_per_s"] = cs.get("cycles_per_s")
     passed = total = 0

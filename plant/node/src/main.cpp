@@ -9,8 +9,9 @@
 // Start-up (may allocate; on error one line on stderr naming the file or flag, exit 2): flags,
 // library/header version check, plugin, model, bus, LCM, SCHED_FIFO + mlockall (real time). Then
 // the loop allocates nothing and throws nothing: driver receive/send, MuJoCo steps on a
-// preallocated mjData, lock-free telemetry queues. Exit 0 at the end of the run, 130 on
-// SIGINT/SIGTERM; a `summary {json}` line on stdout at exit.
+// preallocated mjData, lock-free telemetry queues. Exit 0 at the end of the run, 3 when the
+// simulation diverged (MuJoCo's instability warning; the run ends there, one line on stderr
+// names the plant time), 130 on SIGINT/SIGTERM; a `summary {json}` line on stdout at exit.
 #include <dlfcn.h>
 #include <pthread.h>
 #include <sched.h>
@@ -444,7 +445,7 @@ int main(int argc, char** argv) {
       "\"rejected\": %llu, \"rejected_by_kind\": {%s}, \"counter_gap\": %llu, \"rx_malformed\": %llu, "
       "\"own_frames_dropped\": %llu, \"watchdog_tripped\": %s, \"wall_watchdog_trips\": %llu, "
       "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
-      "\"physics_errors\": %llu, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
+      "\"physics_errors\": %llu, \"physics_diverged_at_s\": %s, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
       "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, "
       "\"steps\": {\"arrival\": %llu, \"burst\": %llu, \"late_sync\": %llu, \"idle\": %llu, \"rolled_back\": %llu}, "
       "\"rollbacks\": %llu, \"wakeups\": {\"frames\": %llu, \"deadlines\": %llu}, "
@@ -461,7 +462,7 @@ int main(int argc, char** argv) {
       node->command_timeout() ? "true" : "false", static_cast<unsigned long long>(c.wall_watchdog_trips),
       static_cast<unsigned long long>(c.wall_watchdog_resumed), static_cast<unsigned long long>(c.sync_missing_episodes),
       static_cast<unsigned long long>(c.sensor_saturated_frames), static_cast<unsigned long long>(c.physics_errors),
-      sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
+      node->diverged_at_s() < 0 ? "null" : std::to_string(node->diverged_at_s()).c_str(), sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
       o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(),
       static_cast<unsigned long long>(c.arrival_steps), static_cast<unsigned long long>(c.burst_steps),
       static_cast<unsigned long long>(c.late_sync_steps), static_cast<unsigned long long>(c.idle_steps),
@@ -474,5 +475,13 @@ int main(int argc, char** argv) {
   std::fflush(stdout);
   mj_deleteData(d);
   mj_deleteModel(m);
+  if (node->diverged_at_s() >= 0.0) {
+    std::fprintf(stderr,
+                 "mic_plant: the simulation diverged at plant time %.4f s (MuJoCo: NaN, Inf or huge "
+                 "position, velocity or acceleration; it reset the state): the run ends there, its "
+                 "physics after that point would not be the robot's\n",
+                 node->diverged_at_s());
+    return 3;
+  }
   return signalled ? 130 : 0;
 }

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 
+#include <limits>
 #include <vector>
 
 #include "mic/plant/node.hpp"
@@ -13,6 +14,7 @@ namespace {
 namespace db = mic::can::db;
 using mic::plant::NodeConfig;
 using mic::plant::PlantNode;
+using mic::can::NodeState;
 
 class Recorder final : public mic::bus::Driver {
  public:
@@ -365,4 +367,35 @@ TEST_F(Fixture, AfterSyncMissingOnlyALaterCycleStartsASessionAndTheHeartbeatSays
   EXPECT_EQ(n.last_cycle(), 42u);
   const auto si = static_cast<std::size_t>(db::message_index(db::sync::kId));
   EXPECT_EQ(n.monitor().stats(si).by_result[static_cast<std::size_t>(mic::bus::E2EResult::kStale)], 3u);
+}
+
+TEST_F(Fixture, ADivergedSimulationIsAPhysicsFaultThatEndsTheRunWithoutAnotherSample) {
+  // MuJoCo answers a non-finite velocity with a warning and a reset to qpos0: the state after it
+  // is not the robot's, so the node must not report it as a measurement
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(lockstep(), 2), "");
+  for (std::uint32_t k = 0; k < 3; ++k) {
+    feed(n, sync(k, 1e-3));
+    feed(n, cmd(k, 10.0));
+  }
+  ASSERT_EQ(bus.of(db::sensor_nav::kId).size(), 3u);
+  const auto hb_before = bus.of(db::hb_plant::kId).size();
+  EXPECT_LT(n.diverged_at_s(), 0.0);
+  EXPECT_FALSE(n.finished());
+  d->qvel[0] = std::numeric_limits<double>::quiet_NaN();
+  feed(n, sync(3, 1e-3));
+  EXPECT_EQ(bus.of(db::sensor_nav::kId).size(), 3u) << "no sensor frame from a reset state";
+  EXPECT_EQ(bus.of(db::sensor_arms::kId).size(), 3u);
+  EXPECT_EQ(sink.truth.size(), 3u) << "no ground truth from a reset state";
+  EXPECT_EQ(n.counters().physics_errors, 1u);
+  EXPECT_NEAR(n.diverged_at_s(), 2e-3 + n.dt(), 1e-12) << "the first step after SYNC 2's sample";
+  EXPECT_TRUE(n.finished()) << "the run ends at the divergence";
+  EXPECT_EQ(n.state(), NodeState::kFault);
+  const auto hbs = bus.of(db::hb_plant::kId);
+  ASSERT_EQ(hbs.size(), hb_before + 1) << "HB_PLANT at once, not at the next 100 ms";
+  mic_hb_plant_t h{};
+  mic_hb_plant_unpack(&h, hbs.back().data.data(), hbs.back().len);
+  EXPECT_EQ(h.physics_error, 1u);
+  EXPECT_EQ(h.state, static_cast<std::uint8_t>(NodeState::kFault));
+  EXPECT_EQ(h.last_cycle, 3u);
 }

@@ -24,6 +24,9 @@
 //                      plant-time watchdog, the end of the run, SyncMissing heartbeats, the 10 ms
 //                      truth while no SYNC comes); at such a wake-up the physics follows the wall
 //                      clock. It never wakes just to advance physics (tick() returns the deadline).
+//   divergence         MuJoCo's NaN / Inf / huge qpos, qvel or qacc warning (it resets the state
+//                      to qpos0): the stepping stops; the next SYNC gets no sensors but HB_PLANT
+//                      (state fault, physics_error) and the run ends (diverged_at_s()).
 //   watchdogs          plant time since the last command (both modes, at step boundaries); in
 //                      lockstep also wall time since the last command or SYNC while no SYNC comes,
 //                      undone when the next SYNC continues the cycle sequence (late, not lost).
@@ -176,8 +179,10 @@ class PlantNode {
 
   /// Back to t0 (keyframe, sampler seed, zero actuators).
   void reset() noexcept {
-    mj_resetDataKeyframe(m_, d_, key_);
+    mj_resetDataKeyframe(m_, d_, key_);  // also clears MuJoCo's warnings
     k_ = 0;
+    diverged_ = false;
+    diverged_at_s_ = -1.0;
     mic_sampler_reseed(&sampler_);
     std::fill(requested_.begin(), requested_.end(), 0.0);
     std::fill(applied_.begin(), applied_.end(), 0.0);
@@ -199,6 +204,8 @@ class PlantNode {
   std::uint32_t last_cycle() const noexcept { return cycle_; }
   NodeState state() const noexcept { return state_; }
   double max_lag_s() const noexcept { return max_lag_s_; }
+  /// MuJoCo reported the simulation unstable (and reset it); plant time of the step, else < 0.
+  double diverged_at_s() const noexcept { return diverged_ ? diverged_at_s_ : -1.0; }
 
   /// Handle one received frame (rx_ns: its reception time).
   void on_frame(const mic::bus::Frame& f, std::int64_t rx_ns) noexcept {
@@ -410,11 +417,22 @@ class PlantNode {
       if (!tripped_ && k_ < timeout_k) chunk = std::min(n, timeout_k - k_);
       // sensors are read only at sample time: skip them inside the steps (they do not feed back)
       m_mut_->opt.disableflags |= mjDSBL_SENSOR;
-      for (std::int64_t i = 0; i < chunk; ++i) mj_step(m_, d_);
+      for (std::int64_t i = 0; i < chunk && !diverged_; ++i) {
+        mj_step(m_, d_);
+        diverged_ = unstable_warnings() != 0;
+        if (diverged_) diverged_at_s_ = t_s() + static_cast<double>(i + 1) * dt();
+      }
       m_mut_->opt.disableflags &= ~mjDSBL_SENSOR;
-      k_ += chunk;
+      k_ += chunk;  // a diverged simulation keeps its clock, not its physics
       n -= chunk;
     }
+  }
+
+  /// MuJoCo's instability warnings (NaN, Inf or huge position, velocity or acceleration): each
+  /// one reset the state to the model's qpos0, so the physics after it is not the robot's.
+  int unstable_warnings() const noexcept {
+    return d_->warning[mjWARN_BADQPOS].number + d_->warning[mjWARN_BADQVEL].number +
+           d_->warning[mjWARN_BADQACC].number;
   }
 
   bool any_applied() const noexcept {
@@ -458,7 +476,9 @@ class PlantNode {
     mj_forward(m_, d_);
     mic_sampler_sample(&sampler_, m_, d_, values_.data());
     const double t = t_s();
-    bool finite = true;
+    // a diverged simulation sends no sensors: it sends HB_PLANT (state fault, physics_error) and
+    // ends the run (the binary exits 3, naming the plant time)
+    bool finite = !diverged_;
     for (int i = 0; i < n_sensor_; ++i) finite = finite && std::isfinite(values_[static_cast<std::size_t>(i)]);
     if (!finite) {
       ++c_.physics_errors;
@@ -471,10 +491,14 @@ class PlantNode {
       hb_every_ = static_cast<std::uint32_t>(
           std::max(1L, std::lround(db::hb_plant::kCycleTime_ms * 1e-3 / period_s_)));
     }
-    const bool hb = cyc % hb_every_ == 0;
+    const bool hb = cyc % hb_every_ == 0 || diverged_;
     if (hb) heartbeat(rx_ns, false);
     if (cfg_.telemetry && finite) publish_truth();
     if (hb) publish_health(rx_ns);
+    if (diverged_) {  // the run is over: its physics after this point is not the robot's
+      finish(rx_ns);
+      return;
+    }
     if (cfg_.lockstep) {
       if (t >= cfg_.duration_s - 1e-9) {
         finish(rx_ns);
@@ -767,7 +791,8 @@ class PlantNode {
   // run state
   std::int64_t k_ = 0, cmd_k_ = 0;
   bool tripped_ = false, cmd_seen_ = false, wall_watchdog_ = false, have_held_ = false, held_tripped_ = false;
-  bool sync_missing_ = false, finished_ = false, have_final_ = false;
+  bool sync_missing_ = false, finished_ = false, have_final_ = false, diverged_ = false;
+  double diverged_at_s_ = -1.0;
   bool e2e_flag_ = false, bus_flag_ = false, sat_flag_ = false;
   std::uint32_t cycle_ = 0, final_after_cmd_ = 0, hb_every_ = 0, health_bits_ = 0;
   double sync_grid_s_ = 0.0;           ///< real time: the last SYNC's release, plant time
