@@ -220,7 +220,8 @@ PLUGIN_INSTANCE = "forces"
 KEYFRAME = "t0"                  # the initial state
 NUSER_SENSOR = 9                 # (bias, noise std, quantum) x 3 components per sensor
 # <custom> numerics and texts the plant node reads (names "mic_" + key)
-CUSTOM_NUMERIC = ("seed", "command_timeout_s", "duration_s", "control_rate_Hz", "momentum_source_Nms")
+CUSTOM_NUMERIC = ("seed", "command_timeout_s", "duration_s", "control_rate_Hz", "momentum_source_Nms",
+                  "sensor_delay_cycles")
 CUSTOM_TEXT = ("scenario",)
 # components of the plugin's diagnostics sensor (not on the bus; ground truth)
 DIAG_COMPONENTS = ("rcc_dx_m", "rcc_dy_m", "rcc_vx_m_per_s", "rcc_vy_m_per_s",
@@ -320,7 +321,8 @@ def _write_plant_parts(scn: Scenario, w) -> None:
     w('  <custom>')
     nums = {"seed": scn.plant.seed, "command_timeout_s": scn.plant.command_timeout_s,
             "duration_s": scn.scenario.duration_s, "control_rate_Hz": scn.controller.rate_Hz,
-            "momentum_source_Nms": scn.object.momentum_source.angular_momentum_Nms}
+            "momentum_source_Nms": scn.object.momentum_source.angular_momentum_Nms,
+            "sensor_delay_cycles": scn.plant.sensor_delay_cycles}
     for k in CUSTOM_NUMERIC:
         w(f'    <numeric name="mic_{k}" data="{_f(nums[k])}"/>')
     w(f'    <text name="mic_scenario" data="{scn.scenario.name}"/>')

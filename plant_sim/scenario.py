@@ -173,6 +173,8 @@ SCHEMA: dict[str, Any] = {
         physics_rate_Hz=Key("float", rule=">0"),
         command_timeout_s=Key("float", rule=">0"),
         seed=Key("int", rule=">=0"),
+        sensor_delay_cycles=Key("int", rule=">=0",
+                                doc="measurement delay: SYNC k gets the sample of SYNC k - d (the node keeps 8)"),
     ),
     "plant_truth": _t(
         base_mass_scale=Key("float", rule=">0", doc="plant base mass / base.mass_kg"),
@@ -561,6 +563,7 @@ class PlantCfg:
     physics_rate_Hz: float
     command_timeout_s: float
     seed: int
+    sensor_delay_cycles: int
 
 
 @dataclass(frozen=True)

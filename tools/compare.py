@@ -34,7 +34,7 @@ CAMPAIGNS = REPO / "campaigns" / "compare"
 LAWS = ("mic", "oic", "decentralized", "jt_pd")
 LAW_KEY = "controller.law"
 #: experiments in report order
-EXPERIMENTS = ("figs", "disturbance", "stiffness", "wall", "rate", "model_error")
+EXPERIMENTS = ("figs", "disturbance", "stiffness", "wall", "rate", "delay", "model_error")
 
 #: rows of the per-experiment tables: (metric, label, better: "low" | "high" | None)
 ROWS = (
@@ -225,7 +225,8 @@ def where_mic_loses(points: dict[tuple, dict[str, dict]]) -> list[str]:
     return L
 
 
-def robustness(out: Path, name: str, results: list[dict], key: str, title: str) -> tuple[list[str], Path | None]:
+def robustness(out: Path, name: str, results: list[dict], key: str, title: str,
+               log: bool = True) -> tuple[list[str], Path | None]:
     """The largest or smallest value of one grid key each law survives, and a map of claims passed."""
     import matplotlib
     matplotlib.use("Agg")
@@ -249,7 +250,7 @@ def robustness(out: Path, name: str, results: list[dict], key: str, title: str) 
             axs[i][0].plot(xs, [np.mean([m["claims_passed"] for m in d[x]]) for x in xs], "o-", label=law)
             axs[i][1].plot(xs, [np.mean([survived(m) for m in d[x]]) for x in xs], "o-", label=law)
         for ax, yl in zip(axs[i], ("paper claims passed (mean)", "share of runs survived")):
-            ax.set_xscale("log")
+            ax.set_xscale("log" if log else "linear")
             ax.set_ylabel(yl)
             ax.set_title(scn, fontsize=9)
             ax.grid(True, alpha=0.3)
@@ -393,7 +394,7 @@ def write_report(out: Path, build: Path, measure_compute: bool = True) -> Path:
     L += (where_mic_loses(allpoints) or ["- MIC was best or tied on every metric in every cell."]) + [""]
     titles = {"figs": "Fig. 4 and Fig. 5: unsaturated, the paper's limits, the governor",
               "disturbance": "Disturbance sweep", "stiffness": "Flexible grasp: RCC stiffness",
-              "wall": "Flexible wall", "rate": "Control rate"}
+              "wall": "Flexible wall", "rate": "Control rate", "delay": "Measurement delay (cycles)"}
     if res["figs"]:
         L += ["## Figures: the four laws overlaid", ""]
         for scn in ("fig4_mdes_1_unsat", "fig5_mdes_0p15_unsat", "fig4_mdes_1"):
@@ -401,8 +402,9 @@ def write_report(out: Path, build: Path, measure_compute: bool = True) -> Path:
             if p:
                 L += [f"![{scn}]({p.name})", ""]
     maps = {"stiffness": "rcc.stiffness_N_per_m", "wall": "obstacle.stiffness_N_per_m",
-            "disturbance": "disturbance.base.force_N", "rate": "controller.rate_Hz"}
-    for name in ("figs", "disturbance", "stiffness", "wall", "rate"):
+            "disturbance": "disturbance.base.force_N", "rate": "controller.rate_Hz",
+            "delay": "plant.sensor_delay_cycles"}
+    for name in ("figs", "disturbance", "stiffness", "wall", "rate", "delay"):
         pts = by_point(res[name])
         if not pts:
             L += [f"## {titles[name]}", "", f"not run (`make compare` runs campaigns/compare/{name}.toml)", ""]
@@ -410,7 +412,7 @@ def write_report(out: Path, build: Path, measure_compute: bool = True) -> Path:
         L += [f"## {titles[name]}", "", f"campaign campaigns/compare/{name}.toml, report runs/compare/{name}/report.md. "
               "Paper claims passed, and whether the law survived the run:", ""] + summary(pts) + [""]
         if name in maps:
-            rows, p = robustness(out, name, res[name], maps[name], titles[name])
+            rows, p = robustness(out, name, res[name], maps[name], titles[name], log=name != "delay")
             L += [f"Robustness against {maps[name]} (each value: every run at it):", ""] + rows + [""]
             if p:
                 L += [f"![{name}]({p.name})", ""]

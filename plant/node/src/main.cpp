@@ -344,6 +344,8 @@ int main(int argc, char** argv) {
   cfg.command_timeout_s = custom_numeric(m, "mic_command_timeout_s", 0.0, &ok);
   if (!ok || !(cfg.command_timeout_s > 0)) return startup_error(o.model + ": custom numeric mic_command_timeout_s missing or <= 0");
   cfg.control_rate_Hz = custom_numeric(m, "mic_control_rate_Hz", 1000.0);
+  const double delay = custom_numeric(m, "mic_sensor_delay_cycles", 0.0);
+  cfg.sensor_delay_cycles = delay >= 0.0 && delay <= 1e6 ? static_cast<int>(delay) : -1;  // configure() names the range
   cfg.seed = static_cast<std::uint64_t>(custom_numeric(m, "mic_seed", 0.0, &ok));
   if (!ok) return startup_error(o.model + ": custom numeric mic_seed missing");
   cfg.telemetry = o.telemetry;

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 
+#include <cmath>
+#include <cstring>
 #include <limits>
 #include <vector>
 
@@ -398,4 +400,62 @@ TEST_F(Fixture, ADivergedSimulationIsAPhysicsFaultThatEndsTheRunWithoutAnotherSa
   EXPECT_EQ(h.physics_error, 1u);
   EXPECT_EQ(h.state, static_cast<std::uint8_t>(NodeState::kFault));
   EXPECT_EQ(h.last_cycle, 3u);
+}
+
+TEST_F(Fixture, AMeasurementDelayOfDCyclesSendsAtSyncKTheSampleOfSyncKMinusD) {
+  // two nodes on the same frames, one with plant.sensor_delay_cycles = 2: its sensor payloads are
+  // the undelayed node's of two cycles before (the same noise draws), Cycle its own SYNC's, and
+  // SampleTime_s the time of the sample; the first two SYNCs get the first sample
+  constexpr std::uint32_t kDelay = 2;
+  mjData* d2 = mj_makeData(m);
+  Recorder bus2;
+  Sink sink2;
+  PlantNode now_node(m, d, bus, &sink), late(m, d2, bus2, &sink2);
+  NodeConfig c = lockstep();
+  ASSERT_EQ(now_node.configure(c, 2), "");
+  c.sensor_delay_cycles = kDelay;
+  ASSERT_EQ(late.configure(c, 2), "");
+  for (std::uint32_t k = 0; k < 12; ++k) {
+    for (const auto& f : {sync(k, 1e-3), cmd(k, 20.0 * std::sin(0.5 * k))}) {
+      now += 100'000;
+      now_node.on_frame(f, now);
+      late.on_frame(f, now);
+    }
+  }
+  const auto a = bus.of(db::sensor_nav::kId), b = bus2.of(db::sensor_nav::kId);
+  const auto aa = bus.of(db::sensor_arms::kId), ba = bus2.of(db::sensor_arms::kId);
+  ASSERT_EQ(a.size(), 12u);
+  ASSERT_EQ(b.size(), 12u);
+  ASSERT_EQ(ba.size(), 12u);
+  // the sampler-filled signals of one frame equal (Cycle, SampleTime_s, Saturated are the node's)
+#define MIC_TEST_SAME(msg, field, Name)                                                              \
+  if (!mic::plant::is_frame_signal(#Name)) {                                                        \
+    EXPECT_EQ(lhs.field, rhs.field) << #Name << " of SYNC " << k << " = undelayed of " << src;     \
+  }
+  for (std::uint32_t k = 0; k < 12; ++k) {
+    const std::uint32_t src = k >= kDelay ? k - kDelay : 0;
+    {
+      mic_sensor_nav_t lhs{}, rhs{};
+      mic_sensor_nav_unpack(&lhs, a[src].data.data(), a[src].len);
+      mic_sensor_nav_unpack(&rhs, b[k].data.data(), b[k].len);
+      EXPECT_EQ(rhs.cycle, k) << "Cycle is the SYNC's";
+      EXPECT_EQ(rhs.sample_time_s, src * 1000u) << "SampleTime_s is the sample's";
+      MIC_CAN_SIGNALS_SENSOR_NAV(MIC_TEST_SAME)
+    }
+    {
+      mic_sensor_arms_t lhs{}, rhs{};
+      mic_sensor_arms_unpack(&lhs, aa[src].data.data(), aa[src].len);
+      mic_sensor_arms_unpack(&rhs, ba[k].data.data(), ba[k].len);
+      EXPECT_EQ(rhs.cycle, k);
+      MIC_CAN_SIGNALS_SENSOR_ARMS(MIC_TEST_SAME)
+    }
+  }
+#undef MIC_TEST_SAME
+  EXPECT_EQ(sink2.truth.size(), 12u) << "ground truth is not delayed";
+  EXPECT_EQ(sink2.truth[5].utime, sink.truth[5].utime);
+  EXPECT_EQ(sink2.truth[5].q[0], sink.truth[5].q[0]) << "the same physics";
+  mj_deleteData(d2);
+  PlantNode bad(m, d, bus, &sink);
+  c.sensor_delay_cycles = PlantNode::kMaxSensorDelay + 1;
+  EXPECT_NE(bad.configure(c, 2).find("plant.sensor_delay_cycles = 9"), std::string::npos);
 }

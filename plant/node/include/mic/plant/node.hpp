@@ -6,7 +6,8 @@
 //   SYNC (accepted)    lockstep: step to (SYNCs so far - 1) * Period_s; real time: the state is
 //                      ready (the command's burst ran to this SYNC's release on the grid); only
 //                      a SYNC of a later release steps the remainder, to that release. Sample, send
-//                      SENSOR_* (Cycle = the SYNC's, SampleTime_s = plant time), HB_PLANT every
+//                      SENSOR_* (Cycle = the SYNC's, SampleTime_s = the sample's plant time: that of
+//                      SYNC k - plant.sensor_delay_cycles, the measurement delay), HB_PLANT every
 //                      round(100 ms / T) cycles (Cycle % N == 0), then ground truth (every SYNC)
 //                      and health.
 //   CMD_ACTUATORS      real time (event-driven): step the held command to the arrival time, apply
@@ -84,6 +85,7 @@ struct NodeConfig {
   double duration_s = 20.0;
   double command_timeout_s = 0.02;
   double control_rate_Hz = 1000.0;   ///< used only when a SYNC carries Period_s = 0
+  int sensor_delay_cycles = 0;       ///< SYNC k gets the sample of SYNC k - d (<= kMaxSensorDelay)
   std::uint64_t seed = 1;
   bool telemetry = true;
 };
@@ -121,6 +123,7 @@ class PlantNode {
   static constexpr std::int64_t kEndWaitNs = 2'000'000'000;     ///< ... and after the last SYNC
   static constexpr int kMaxSignals = MIC_SAMPLER_MAX_SIGNALS;
   static constexpr int kMaxState = 1024;   ///< mjSTATE_INTEGRATION doubles kept for a restore
+  static constexpr int kMaxSensorDelay = 8;  ///< samples kept for the measurement delay (cycles)
 
   PlantNode(mjModel* m, mjData* d, mic::bus::Driver& bus, TelemetrySink* sink)
       : m_(m), m_mut_(m), d_(d), bus_(bus), sink_(sink) {}
@@ -129,6 +132,10 @@ class PlantNode {
   std::string configure(const NodeConfig& cfg, std::int8_t transport) {
     cfg_ = cfg;
     transport_ = transport;
+    if (cfg.sensor_delay_cycles < 0 || cfg.sensor_delay_cycles > kMaxSensorDelay)
+      return "plant.sensor_delay_cycles = " + std::to_string(cfg.sensor_delay_cycles) + ": the node keeps " +
+             std::to_string(kMaxSensorDelay) + " past samples (PlantNode::kMaxSensorDelay), so it must be in [0, " +
+             std::to_string(kMaxSensorDelay) + "]";
     n_sensor_ = 0;
     for (const char* n : kAllSensorSignals) {
       if (!is_frame_signal(n)) names_[static_cast<std::size_t>(n_sensor_++)] = n;
@@ -183,6 +190,7 @@ class PlantNode {
     k_ = 0;
     diverged_ = false;
     diverged_at_s_ = -1.0;
+    n_samples_ = 0;
     mic_sampler_reseed(&sampler_);
     std::fill(requested_.begin(), requested_.end(), 0.0);
     std::fill(applied_.begin(), applied_.end(), 0.0);
@@ -474,16 +482,24 @@ class PlantNode {
     }
     cmds_this_cycle_ = 0;
     mj_forward(m_, d_);
-    mic_sampler_sample(&sampler_, m_, d_, values_.data());
+    // the sample of this SYNC into the ring; the one sent is that of SYNC k - d (the measurement
+    // delay; the first d SYNCs get the first sample), with its own SampleTime_s
+    const auto slot = static_cast<std::size_t>(n_samples_ % (kMaxSensorDelay + 1));
+    mic_sampler_sample(&sampler_, m_, d_, ring_[slot].data());
+    ring_t_[slot] = t_s();
+    ++n_samples_;
+    const std::int64_t sent = std::max<std::int64_t>(0, n_samples_ - 1 - cfg_.sensor_delay_cycles);
+    const auto& values = ring_[static_cast<std::size_t>(sent % (kMaxSensorDelay + 1))];
+    const double t_sample = ring_t_[static_cast<std::size_t>(sent % (kMaxSensorDelay + 1))];
     const double t = t_s();
     // a diverged simulation sends no sensors: it sends HB_PLANT (state fault, physics_error) and
     // ends the run (the binary exits 3, naming the plant time)
     bool finite = !diverged_;
-    for (int i = 0; i < n_sensor_; ++i) finite = finite && std::isfinite(values_[static_cast<std::size_t>(i)]);
+    for (int i = 0; i < n_sensor_; ++i) finite = finite && std::isfinite(values[static_cast<std::size_t>(i)]);
     if (!finite) {
       ++c_.physics_errors;
     } else {
-      send_sensors(cyc, t);
+      send_sensors(cyc, t_sample, values);
     }
     sync_missing_ = false;
     if (state_ == NodeState::kInit) state_ = NodeState::kRun;
@@ -585,13 +601,13 @@ class PlantNode {
     }
   }
 
-  void send_sensors(std::uint32_t cyc, double t) noexcept {
+  void send_sensors(std::uint32_t cyc, double t, const std::array<double, kMaxSignals>& values) noexcept {
     int i = 0;
     bool sat_any = false;
 #define MIC_PLANT_FILL(msg, field, Name)                                                         \
   if (!is_frame_signal(#Name)) {                                                                 \
     msg.field = mic_##msg##_##field##_encode(                                                    \
-        mic::bus::saturate(values_[static_cast<std::size_t>(i++)], db::msg::k##Name, sat));      \
+        mic::bus::saturate(values[static_cast<std::size_t>(i++)], db::msg::k##Name, sat));       \
   }
     // one frame: its sampler-filled signals (saturated to the DBC range), cycle (and, in
     // SENSOR_NAV, the sample time of both)
@@ -772,7 +788,9 @@ class PlantNode {
   mic_sampler sampler_{};
   std::array<const char*, kMaxSignals> names_{};
   int n_sensor_ = 0;
-  std::array<double, kMaxSignals> values_{};
+  std::array<std::array<double, kMaxSignals>, kMaxSensorDelay + 1> ring_{};  ///< the last samples
+  std::array<double, kMaxSensorDelay + 1> ring_t_{};                         ///< their plant times
+  std::int64_t n_samples_ = 0;
   std::array<int, 16> act_{};
   int n_cmd_ = 0;
   std::array<double, 16> limit_{}, requested_{}, applied_{}, held_applied_{}, held_ctrl_{};
