@@ -337,6 +337,36 @@ def compute_per_step(build: Path, cycles=(1000, 3000)) -> list[str]:
     return L
 
 
+def compute_on_target(build: Path, seconds: float = 2.0) -> list[str]:
+    """Instructions per controller step on the Cortex-M7 under QEMU, per law (Fig. 4 M_des 1 with
+    the paper's limits, the law's own closed loop in the core's test plant): one cross build per
+    law (firmware/arm/report.py, the target is configured for one scenario), in build/arm-laws/LAW."""
+    from firmware.arm import report as arm
+
+    missing = [t for t in ("arm-none-eabi-g++", "qemu-system-arm") if shutil.which(t) is None]
+    if missing or not (build / "arm" / "mic_config_header").exists():
+        return [f"not measured: {', '.join(missing) or build / 'arm' / 'mic_config_header'} missing"]
+    L = ["| law | instructions per step, double: median (max) | float: median (max) | cycles in run | "
+         "double at 400 MHz, 1 IPC (max) |", "|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory() as td:
+        for law in LAWS:
+            scn = Path(td) / f"{law}.toml"
+            scn.write_text(f'extends = "{REPO / "scenarios" / "fig4_mdes_1.toml"}"\n[controller]\nlaw = "{law}"\n')
+            arm_build = build.parent / "arm-laws" / law
+            r = arm.cross_build(arm_build, scn, build)
+            if r.returncode != 0:
+                L.append(f"| {law} | cross build failed: {(r.stdout + r.stderr).strip().splitlines()[-1][:120]} | | | |")
+                continue
+            m = arm.instructions_on_target(arm_build, scn, build, Path(td) / law, seconds)
+            d, f = m["double"], m["float"]
+            if d is None or f is None:
+                L.append(f"| {law} | no cycle in run | | | |")
+                continue
+            L.append(f"| {law} | {d[0]:.0f} ({d[1]:.0f}) | {f[0]:.0f} ({f[1]:.0f}) | {d[2]} | "
+                     f"{d[0] / arm.CLOCK_HZ * 1e6:.1f} us ({d[1] / arm.CLOCK_HZ * 1e6:.1f}) |")
+    return L
+
+
 def model_error_table(results: list[dict]) -> list[str]:
     ok = [r for r in results if r.get("status") == "ok"]
     per = {l: [r for r in ok if r["params"][LAW_KEY] == l] for l in LAWS}
@@ -425,6 +455,10 @@ def write_report(out: Path, build: Path, measure_compute: bool = True) -> Path:
           "Instructions per step under callgrind (`mic_bench_core`, Fig. 4 M_des 1, the difference of 3000 and "
           "1000 steps): repeatable where wall times on this VM are not.", ""]
     L += (compute_per_step(build) if measure_compute else ["not measured (--no-compute)"]) + [""]
+    L += ["On the Cortex-M7 (firmware/arm: QEMU mps2-an500 with `-icount shift=0`, each step timed by SysTick, "
+          "+-40 instructions; Fig. 4 M_des 1 with the paper's limits, each law's own loop in the core's test "
+          "plant for 2 s; one cross build per law). An estimate, not a cycle count: firmware/arm/README.md.", ""]
+    L += (compute_on_target(build) if measure_compute else ["not measured (--no-compute)"]) + [""]
     p = out / "report.md"
     p.write_text("\n".join(L) + "\n")
     return p

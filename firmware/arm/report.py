@@ -134,6 +134,42 @@ def qemu_replay(elf: Path, meas: Path, out: Path, timeout: float = 600) -> dict:
     return {k: int(v) for k, v in vals.items()}
 
 
+def cross_build(arm_build: Path, scenario: Path, host_build: Path, jobs: int | None = None) -> subprocess.CompletedProcess:
+    """The target's two replay ELFs (mic_replay_{double,float}.elf) configured for one scenario (its
+    ControllerConfig as the header mic_config_header generates, law included) in ``arm_build``.
+    ``host_build``: build/firmware (for mic_config_header). The result's returncode says whether
+    it built; its stdout and stderr say why not."""
+    gen = Path(host_build) / "arm" / "mic_config_header"
+    cfg = subprocess.run(["cmake", "-S", ROOT / "firmware" / "arm" / "target", "-B", arm_build, "-G", "Ninja",
+                          f"-DCMAKE_TOOLCHAIN_FILE={ROOT / 'firmware/arm/target/toolchain-cortex-m7.cmake'}",
+                          f"-DMIC_CONFIG_HEADER_TOOL={gen}", f"-DMIC_SCENARIO_FILE={scenario}"],
+                         capture_output=True, text=True)
+    if cfg.returncode != 0:
+        return cfg
+    return subprocess.run(["cmake", "--build", arm_build] + ([f"-j{jobs}"] if jobs else []),
+                          capture_output=True, text=True)
+
+
+def instructions_on_target(arm_build: Path, scenario: Path, host_build: Path, work: Path,
+                           seconds: float = 2.0) -> dict:
+    """Instructions per controller step on the Cortex-M7 (QEMU -icount, SysTick) for one
+    scenario: the scenario's own closed loop in the core's test plant (mic_replay_record, the
+    scenario's law), replayed on both ELFs. -> {scalar: (median, max, cycles in run)}."""
+    work = Path(work)
+    work.mkdir(parents=True, exist_ok=True)
+    meas = work / "measurements.bin"
+    run([Path(host_build) / "arm" / "mic_replay_record", scenario, meas, seconds])
+    out = {}
+    for s in ("double", "float"):
+        cmds = work / f"commands_arm_{s}.bin"
+        qemu_replay(Path(arm_build) / f"mic_replay_{s}.elf", meas, cmds)
+        c = read_commands(cmds)
+        in_run = c.info[:, 0] == 1
+        insn = c.info[:, 2].astype(float)[in_run] * TICK_INSNS
+        out[s] = (statistics.median(insn), float(insn.max()), int(in_run.sum())) if in_run.any() else None
+    return out
+
+
 def elf_sizes(elf: Path) -> dict:
     out = run(["arm-none-eabi-size", "-A", "-d", elf]).stdout
     sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^(\.\S+)\s+(\d+)\s+\d+", out, re.M)}

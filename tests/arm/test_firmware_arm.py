@@ -49,11 +49,7 @@ def arm_build() -> Path:
     gen = HOST_BUILD / "arm" / "mic_config_header"
     if not gen.exists():
         pytest.fail(f"{gen} not built (make build)")
-    subprocess.run(["cmake", "-S", REPO / "firmware" / "arm" / "target", "-B", ARM_BUILD, "-G", "Ninja",
-                    f"-DCMAKE_TOOLCHAIN_FILE={REPO / 'firmware/arm/target/toolchain-cortex-m7.cmake'}",
-                    f"-DMIC_CONFIG_HEADER_TOOL={gen}", f"-DMIC_SCENARIO_FILE={SCENARIO}"],
-                   check=True, capture_output=True)
-    r = subprocess.run(["cmake", "--build", ARM_BUILD], capture_output=True, text=True)
+    r = report.cross_build(ARM_BUILD, SCENARIO, HOST_BUILD)
     assert r.returncode == 0, f"cross build failed:\n{r.stdout[-4000:]}\n{r.stderr[-4000:]}"
     return ARM_BUILD
 

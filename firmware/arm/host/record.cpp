@@ -8,50 +8,12 @@
 // the host and on the target (format: harness/replay_format.hpp).
 #include <cstdio>
 #include <cstdlib>
-#include <optional>
 #include <string>
-
-#define TOML_EXCEPTIONS 0
-#define TOML_HEADER_ONLY 1
-#include <toml++/toml.h>
 
 #include "plant.hpp"
 #include "replay_format.hpp"
 
 namespace {
-
-/// [obstacle] of the scenario, following `extends`: each key from the first file that sets it
-/// (x_m, stiffness_N_per_m, contact_point; load_scenario has checked the merged file against the
-/// schema already, contact_point's choices included).
-bool read_obstacle(std::string path, double& x_m, double& k, bool& at_cm) {
-  std::optional<double> x, s;
-  std::optional<std::string> cp;
-  for (int depth = 0; depth < 8; ++depth) {
-    toml::parse_result r = toml::parse_file(path);
-    if (!r) {
-      std::fprintf(stderr, "%s: %s\n", path.c_str(), std::string(r.error().description()).c_str());
-      return false;
-    }
-    const toml::table& t = r.table();
-    if (!x) x = t["obstacle"]["x_m"].value<double>();
-    if (!s) s = t["obstacle"]["stiffness_N_per_m"].value<double>();
-    if (!cp) cp = t["obstacle"]["contact_point"].value<std::string>();
-    if (x && s && cp) break;
-    const auto ext = t["extends"].value<std::string>();
-    if (!ext) break;
-    const std::size_t slash = path.find_last_of('/');
-    path = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + *ext;
-  }
-  if (!(x && s && cp)) {
-    std::fprintf(stderr, "%s: key 'obstacle.x_m' / 'obstacle.stiffness_N_per_m' / 'obstacle.contact_point' not found\n",
-                 path.c_str());
-    return false;
-  }
-  x_m = *x;
-  k = *s;
-  at_cm = *cp == "cm";
-  return true;
-}
 
 void put(FILE* f, double v) { std::fwrite(&v, sizeof v, 1, f); }
 
@@ -74,9 +36,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "mic_replay_record: SECONDS must be > 0 (or the scenario's duration_s)\n");
     return 2;
   }
-  double xw = 0, kw = 0;
-  bool at_cm = false;
-  if (!read_obstacle(argv[1], xw, kw, at_cm)) return 1;
+  const double xw = sc.obstacle.x_m, kw = sc.obstacle.stiffness_N_per_m;
+  const bool at_cm = sc.obstacle.at_cm;
   const ControllerConfig& cfg = sc.config;
   TestPlant plant(cfg);
   PlantState s = plant.initial(cfg);

@@ -528,6 +528,12 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     if (t->get("duration_s") != nullptr) r.duration_s = rd.positive(*t, "scenario", "duration_s");
   }
 
+  if (const toml::table* t = rd.table("obstacle")) {
+    r.obstacle.x_m = rd.number(*t, "obstacle", "x_m");
+    r.obstacle.stiffness_N_per_m = rd.positive(*t, "obstacle", "stiffness_N_per_m");
+    r.obstacle.at_cm = rd.string(*t, "obstacle", "contact_point") == "cm";  // the schema checked the choices
+  }
+
   if (const toml::table* t = rd.table("base")) {
     c.base_mass_kg = rd.positive(*t, "base", "mass_kg");
     c.base_inertia_kgm2 = rd.positive(*t, "base", "inertia_kgm2");

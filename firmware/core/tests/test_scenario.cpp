@@ -52,6 +52,21 @@ std::string derived(const std::string& body) {
   return "extends = \"" + std::string(MIC_SCENARIO_DIR) + "/base.toml\"\n" + body;
 }
 
+TEST(Scenario, TheObstacleComesFromTheMergedFileWithItsExtendsResolved) {
+  // [obstacle] is read for the core's test plant and the replay recorder; an absolute `extends`
+  // path and a derived file that sets only some of its keys
+  const ScenarioResult base = load_scenario(scenario_path("base"));
+  ASSERT_TRUE(base.ok) << base.error;
+  const ScenarioResult r = load_scenario(write_tmp("wall.toml", derived("[obstacle]\nx_m = 2.5\ncontact_point = \"cm\"\n")));
+  ASSERT_TRUE(r.ok) << r.error;
+  EXPECT_DOUBLE_EQ(r.obstacle.x_m, 2.5);
+  EXPECT_TRUE(r.obstacle.at_cm);
+  EXPECT_FALSE(base.obstacle.at_cm) << "base.toml: grasp2";
+  EXPECT_GT(base.obstacle.stiffness_N_per_m, 0.0);
+  EXPECT_DOUBLE_EQ(r.obstacle.stiffness_N_per_m, base.obstacle.stiffness_N_per_m) << "from the base";
+  EXPECT_NE(r.obstacle.x_m, base.obstacle.x_m);
+}
+
 TEST(Scenario, ErrorsNameFileAndKey) {
   {  // wrong type
     const auto p = write_tmp("wrong_type.toml", derived("[controller]\ndesired_mass_kg = \"one\"\n"));

@@ -21,6 +21,13 @@ struct ScenarioResult {
                             // unless its --duration flag is given)
   ControllerConfig config{};
   std::array<std::string, kMaxAppendages> appendage_name{};
+  /// [obstacle]: not the controller's (it has no wall model); read for the core's test plant and
+  /// the replay recorder (firmware/arm/host/record.cpp), which model the wall
+  struct Obstacle {
+    double x_m = 0.0;
+    double stiffness_N_per_m = 0.0;
+    bool at_cm = false;  ///< contact_point = "cm" (else "grasp2")
+  } obstacle{};
 };
 
 /// Loads the scenario at `path` (a file path; `extends` is resolved relative
