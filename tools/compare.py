@@ -483,6 +483,7 @@ def main(argv=None) -> int:
         print(f"compare: --only: unknown experiment(s) {bad}; known: {', '.join(EXPERIMENTS)}", file=sys.stderr)
         return 2
     a.out.mkdir(parents=True, exist_ok=True)
+    runner.interruptible()
     failed = False
     if not a.report_only:
         for n in names:

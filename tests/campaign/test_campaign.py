@@ -248,25 +248,24 @@ def test_dask_local_cluster_gives_the_same_table(small, local_run):
     assert table(out) == table(local_run[0])
 
 
-def test_interrupted_campaign_resumes_to_the_same_table(small, local_run):
-    """SIGINT while the second run is going: exit 130, the finished run kept; the same command
-    again runs only the rest, and the table equals the uninterrupted one."""
-    out = small.parent / "resume"
-    # Ctrl-C reaches a campaign started from a terminal; one started as a background job of a
-    # non-interactive shell (`make test &`) inherits SIGINT ignored, and Python keeps it
-    # ignored: the campaign then ran to its end (exit 1) in a fresh-clone run started that way.
-    # The child starts with SIGINT at its default, as from a terminal.
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupted_campaign_resumes_to_the_same_table(small, local_run, sig):
+    """SIGINT or SIGTERM while the second run is going: exit 130, the finished run kept; the same
+    command again runs only the rest, and the table equals the uninterrupted one."""
+    out = small.parent / f"resume_{sig.name}"
+    # The campaign starts as a background job of a non-interactive shell does (`make compare &`,
+    # nohup): with SIGINT inherited ignored, which Python keeps unless told (runner.interruptible)
     p = subprocess.Popen([str(PY), "-m", "tools.campaign", str(small), "--out", str(out), "--executor", "serial"],
                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)),
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     first = out / "small" / "runs" / "r0000" / "result.json"
     second = out / "small" / "runs" / "r0001" / "run_stack.out"
     t0 = time.monotonic()
     while not (first.exists() and second.exists()) and time.monotonic() - t0 < 120 and p.poll() is None:
         time.sleep(0.05)
     assert p.poll() is None, "the campaign ended before it could be interrupted: " + p.communicate()[1]
-    p.send_signal(signal.SIGINT)
+    p.send_signal(sig)
     so, se = p.communicate(timeout=120)
     assert p.returncode == 130, se
     assert "interrupted" in se

@@ -8,7 +8,8 @@ The executor defaults to $DASK_SCHEDULER when set (a Dask scheduler address), el
 a time. ``--check`` validates the file and lists the runs without running them. ``--again``
 measures every finished run again from its kept logs (after a change of the metrics) and runs
 again those whose logs were not kept. Exit 0 when
-every run finished ok, 1 when a run failed, 2 for a bad campaign file, 130 when interrupted.
+every run finished ok, 1 when a run failed, 2 for a bad campaign file, 130 when interrupted
+(SIGINT or SIGTERM, also for a campaign started in the background).
 """
 from __future__ import annotations
 
@@ -55,6 +56,7 @@ def main(argv=None) -> int:
         except ValueError:
             print(f"campaign: --only {a.only!r}: comma-separated run numbers or ranges (0,3,10-19)", file=sys.stderr)
             return 2
+    runner.interruptible()
     t0 = time.monotonic()
     res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only, again=a.again)
     info = dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor=a.executor, interrupted=res["interrupted"])

@@ -114,6 +114,14 @@ def run_one(task: dict) -> dict:
     return done(status="ok", metrics=m, exit_codes=info.get("exit_codes"), run_stack_rc=rc)
 
 
+def interruptible() -> None:
+    """SIGINT and SIGTERM stop a campaign as Ctrl-C does (running runs stopped, queued ones
+    cancelled, exit 130, resumable), also when it was started as a background job of a
+    non-interactive shell, which inherits SIGINT ignored (Python then never raises for it)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
 def interrupt_children() -> int:
     """SIGINT to every running run_stack of this process (each stops its stack and cleans up)."""
     _stopping.set()
