@@ -33,6 +33,7 @@ import numpy as np
 
 from tools import lcmlog
 from tools import run_analysis as ra
+from tools import telemetry_types as tt
 
 LOG_NAME = "telemetry.lcmlog"
 AXES = "xy"
@@ -61,7 +62,8 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
                "undecodable": dict(log.undecodable),
                "duration_s": float(t[-1] - t[0]) if len(t) > 1 else 0.0,
                "cycles": ra.cycle_stats(rd.cycle), "final_window_s": ra.FINAL_WINDOW_S,
-               "modes": {str(int(m)): int(np.sum(rd.mode == m)) for m in np.unique(rd.mode)}}
+               "modes": {_mode_name(m): int(np.sum(rd.mode == m)) for m in np.unique(rd.mode)}}
+    s["mode_changes"] = mode_changes(rd)
     s["object_error_m"] = {a: _stat(rd.obj_err[:, i], t) for i, a in enumerate(AXES)}
     s["object_error_rate_m_per_s"] = {a: _stat(rd.obj_err_rate[:, i], t) for i, a in enumerate(AXES)}
     s["task_error"] = {n: _stat(rd.task_err[:, i], t) for i, n in enumerate(ra.TASK_NAMES)}
@@ -91,12 +93,50 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
     s["saturation_share"] = {n: float(np.mean((rd.sat_ctrl >> b) & 1))
                              for b, n in enumerate(("Fx", "Fy", "base_torque", "th11", "th12", "th21",
                                                     "th22", "th31"))}
+    if tc is not None:
+        after = rd.t >= tc
+        s["saturation_share_after_contact"] = {
+            "thrust": float(np.mean((rd.sat_ctrl[after] & 0b011) != 0)) if after.any() else None,
+            "base_torque": float(np.mean((rd.sat_ctrl[after] & 0b100) != 0)) if after.any() else None,
+            "joints": float(np.mean((rd.sat_ctrl[after] >> 3) != 0)) if after.any() else None}
+    else:
+        s["saturation_share_after_contact"] = None
     s["impedance_fit"] = _impedance_summary(rd, threshold_N)
     tm = ra.timing_stats(rd)
     s["timing"] = tm
     for k in ("overruns", "e2e_failures", "sensor_timeouts", "deadline_met_share", "telemetry_overflows"):
         s[k] = tm.get(k)
     return s
+
+
+def _mode_name(m) -> str:
+    names = {v: k for k, v in tt.node_states().items()}
+    return names.get(int(m), str(int(m)))
+
+
+def mode_changes(rd: ra.RunData, limit: int = 20) -> list[dict]:
+    """The controller's mode changes, in order: plant time, the new mode by name, the reason
+    (REASON_* by name) and, for an entry into safe, the errors of the last cycle before it (the
+    object error, the task errors X~ and the base rate of the plant truth): what the supervisor
+    judged. At most ``limit`` changes (a bus that flaps between run and hold makes thousands)."""
+    reasons = tt.mode_reasons()
+    m = np.asarray(rd.mode, int)
+    idx = np.flatnonzero(np.diff(m) != 0) + 1
+    out = []
+    for i in idx[:limit]:
+        ch = {"t_s": float(rd.t[i]), "mode": _mode_name(m[i]),
+              "reason": reasons.get(int(rd.mode_reason[i]), str(int(rd.mode_reason[i])))
+              if rd.mode_reason is not None else None}
+        if ch["mode"] == "SAFE":
+            ch["before"] = {"object_error_m": [float(v) for v in rd.obj_err[i - 1]],
+                            "task_error": [float(v) for v in rd.task_err[i - 1]]}
+            if rd.truth is not None and len(rd.truth["t"]):
+                k = int(np.clip(np.searchsorted(rd.truth["t"], rd.t[i - 1]), 0, len(rd.truth["t"]) - 1))
+                ch["before"]["base_rate_rad_per_s"] = float(rd.truth["qdot"][k][2])
+        out.append(ch)
+    if len(idx) > limit:
+        out.append({"more": int(len(idx) - limit)})
+    return out
 
 
 def _impedance_summary(rd: ra.RunData, threshold_N: float) -> dict:

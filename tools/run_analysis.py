@@ -68,6 +68,7 @@ class RunData:
     fc_est: np.ndarray                 # (n, 2) [N]
     sat_ctrl: np.ndarray               # (n,) int mask
     cmd: dict[str, np.ndarray]         # actuator commands after limiting
+    mode_reason: np.ndarray | None = None   # (n,) REASON_* of the last mode change
     truth: dict[str, np.ndarray] | None = None      # plant truth fields + "t"
     timing: dict[str, np.ndarray] | None = None     # task timing fields + "t"
     health: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
@@ -87,7 +88,8 @@ def extract(log) -> RunData:
         task_err=st["task_error"], task_err_rate=st["task_error_rate"],
         fc_est=st["contact_force_est_N"], sat_ctrl=st["saturation_mask"].astype(int),
         cmd={"base_force_N": st["base_force_cmd_N"], "base_torque_Nm": st["base_torque_cmd_Nm"],
-             "joint_torque_Nm": st["joint_torque_cmd_Nm"]})
+             "joint_torque_Nm": st["joint_torque_cmd_Nm"]},
+        mode_reason=st["mode_reason"])
     if "MIC_PLANT_TRUTH" in log:
         pt = log["MIC_PLANT_TRUTH"]
         rd.truth = dict(pt.fields)

@@ -538,6 +538,11 @@ def inside(a) -> int:
     for p in sorted(run_dir.iterdir()):
         print(f"  {p.name:20s} {p.stat().st_size:>10d} B")
     print(f"run_stack: {run_verdict(status['summary'], plant_summary)}")
+    if plot_rc == 0 and (run_dir / "summary.json").exists():
+        scn_json = run_dir / "scenario.json"
+        for line in control_lines(json.loads((run_dir / "summary.json").read_text()),
+                                  json.loads(scn_json.read_text()) if scn_json.exists() else None):
+            print(f"run_stack: {line}")
     for line in realtime_verdict(a.mode, status["summary"], plant_summary):
         print(f"run_stack: {line}", file=sys.stderr)
     if interrupted:
@@ -548,6 +553,62 @@ def inside(a) -> int:
 
 
 DEADLINE_SHARE_OK = 0.9   # below this a real-time run does not show the controller's behaviour
+
+
+def control_lines(summary: dict | None, scn: dict | None) -> list[str]:
+    """What the run did as control, from its summary.json (tools/plot_run.py, the telemetry log)
+    and its resolved scenario (scenario.json): the contact (time, axis), the steady contact force
+    against the impedance's Kp e + Kd e' (Eq. 27 at rest), the clipped share of each actuator
+    group after contact, the object's largest attitude change; then each entry into safe with its
+    time, reason and the supervisor bound its last cycle was beyond. Empty without a summary."""
+    if not summary:
+        return []
+    c = summary.get("contact") or {}
+    parts = []
+    if c.get("time_s") is None:
+        parts.append("no contact")
+    else:
+        parts.append(f"contact at {c['time_s']:.3f} s on {c.get('axis')}")
+        st = summary.get("steady_contact")
+        ctl = (scn or {}).get("controller") or {}
+        if st and ctl.get("stiffness_N_per_m") is not None:
+            imp = ctl["stiffness_N_per_m"] * st["error_m"] + ctl["damping_Ns_per_m"] * st["error_rate_m_per_s"]
+            parts.append(f"at the end F_c = {st['force_N']:+.1f} N against -(Kp e + Kd e') = {-imp:+.1f} N "
+                         f"(Eq. 27 at rest; e = {st['error_m']:+.3f} m)")
+        elif not st:
+            parts.append("not in contact at the end")
+        sat = summary.get("saturation_share_after_contact") or {}
+        if sat:
+            parts.append("clipped after contact: " + ", ".join(
+                f"{k.replace('_', ' ')} {v:.1%}" for k, v in sat.items() if v is not None))
+    o = summary.get("orientation_error_rad") or {}
+    if o.get("max_abs") is not None:
+        parts.append(f"object attitude changed by at most {o['max_abs']:.2f} rad")
+    out = ["control: " + "; ".join(parts)]
+    sup = (scn or {}).get("supervisor") or {}
+    for ch in summary.get("mode_changes") or []:
+        if ch.get("mode") != "SAFE":
+            continue
+        line = f"safe at t = {ch['t_s']:.3f} s ({ch.get('reason')})"
+        b = ch.get("before") or {}
+        beyond = []
+        for i, e in enumerate(b.get("object_error_m") or []):
+            if sup.get("object_error_max_m") and abs(e) > sup["object_error_max_m"]:
+                beyond.append(f"object e_{'xy'[i]} {e:+.3f} m beyond {sup['object_error_max_m']:g}")
+        from tools.run_analysis import TASK_NAMES
+        for name, e in zip(TASK_NAMES, b.get("task_error") or []):
+            angle = name.startswith(("psi", "phi"))
+            lim = sup.get("task_angle_error_max_rad" if angle else "task_position_error_max_m")
+            if lim and abs(e) > lim:
+                beyond.append(f"X~ {name} {e:+.3f} {'rad' if angle else 'm'} beyond {lim:g}")
+        r = b.get("base_rate_rad_per_s")
+        if r is not None and sup.get("base_rate_max_rad_per_s") and abs(r) > sup["base_rate_max_rad_per_s"]:
+            beyond.append(f"base rate {r:+.3f} rad/s beyond {sup['base_rate_max_rad_per_s']:g}")
+        if ch.get("reason") == "loss_of_control":
+            line += ": in its last run cycle " + (", ".join(beyond) if beyond else "no bound was beyond (it was "
+                                                  "beyond for the cycles before)")
+        out.append(line)
+    return out
 
 
 def run_verdict(ctl: dict | None, plant: dict | None = None) -> str:

@@ -49,6 +49,13 @@ def node_states() -> dict[str, int]:
     return {str(name): int(num) for num, name in choices.items()}
 
 
+def mode_reasons() -> dict[int, str]:
+    """{number: name} of controller_status_t's REASON_* constants (lcm_types/), lower case
+    (``loss_of_control``): the mode_reason field's values, read from the generated type."""
+    cls = types()["controller_status_t"]
+    return {int(getattr(cls, n)): n[len("REASON_"):].lower() for n in dir(cls) if n.startswith("REASON_")}
+
+
 class TelemetryTypesError(RuntimeError):
     """The generated types or the channel list cannot be loaded."""
 

@@ -53,6 +53,12 @@ def test_plot_run_reads_only_the_log(tmp_path):
     sc = s["steady_contact"]   # Eq. 27 without the acceleration term: -F_c = Kp e + Kd e'
     assert -sc["force_N"] == pytest.approx(cfg.kp * sc["error_m"] + cfg.kd * sc["error_rate_m_per_s"], rel=0.005)
     assert s["impedance_fit"]["object_x"]["omega_n_rad_per_s"] == pytest.approx(ans["omega_n"], rel=0.01)
+    # modes by the DBC's names; the one change (INIT at cycle 0, then RUN) with its time and reason
+    assert s["modes"] == {"INIT": 1, "RUN": ans["n"] - 1}
+    assert [(c["mode"], c["reason"]) for c in s["mode_changes"]] == [("RUN", "none")]
+    assert 0.0 <= s["mode_changes"][0]["t_s"] <= 2e-3
+    sat = s["saturation_share_after_contact"]
+    assert set(sat) == {"thrust", "base_torque", "joints"} and all(0.0 <= v <= 1.0 for v in sat.values())
 
 
 def test_plot_run_missing_log_fails_with_the_path(tmp_path):
