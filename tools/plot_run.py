@@ -304,7 +304,8 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
         axs[1, 1].grid(True, lw=0.3)
         fig.suptitle(("LOCKSTEP run (wall-clock figures are the host's, not the loop's): " if lockstep else "timing: ")
                      + f"overruns {s['overruns']}, E2E failures {s['e2e_failures']}, "
-                     f"deadline met {100 * (s['deadline_met_share'] or 0):.3f} %")
+                     f"task deadline (no overrun) met in {100 * (s['deadline_met_share'] or 0):.3f} % of cycles; "
+                     f"sensor timeouts {s['sensor_timeouts']}")
     else:
         fig.suptitle("timing: no MIC_TASK_TIMING in the log")
     fig.tight_layout()
