@@ -667,6 +667,11 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
     for i, n in enumerate(names):
         if names.index(n) != i:
             ck.fail(("appendage", i, "name"), f"duplicate appendage name {n!r}")
+    for i, a in enumerate(apps):
+        if a["role"] == "manipulator" and a["end_effector"] == "none":
+            ck.fail(("appendage", i, "end_effector"), 'a manipulator needs "pivot" or "rcc"')
+        if a["role"] == "antenna" and a["end_effector"] != "none":
+            ck.fail(("appendage", i, "end_effector"), 'an antenna has end_effector "none"')
     for ee in ("pivot", "rcc"):
         idx = [i for i, a in enumerate(apps) if a["end_effector"] == ee]
         if len(idx) != 1:
@@ -683,9 +688,14 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
         ck.fail(("disturbance", "arm", "joint"), f"appendage {dist['appendage']} has {n} joints, "
                                                  f"got {dist['joint']}")
     c = data["controller"]
-    if c["safe_after_missed_cycles"] < c["hold_after_missed_cycles"]:
+    if not c["hold_after_missed_cycles"] <= c["safe_after_missed_cycles"] <= 1_000_000:
         ck.fail(("controller", "safe_after_missed_cycles"),
-                "must be >= hold_after_missed_cycles")
+                f"must be in [hold_after_missed_cycles, 1000000], got {c['safe_after_missed_cycles']}")
+    if c["contact_force_base_gain"] > 1.0:
+        ck.fail(("controller", "contact_force_base_gain"), f"must be in [0, 1], got {c['contact_force_base_gain']}")
+    if data["supervisor"]["violation_cycles"] > 100_000_000:
+        ck.fail(("supervisor", "violation_cycles"), f"must be in [1, 100000000], got "
+                                                   f"{data['supervisor']['violation_cycles']}")
     if c["governor_torque_share"] > 1.0:
         ck.fail(("controller", "governor_torque_share"), f"must be in (0, 1], got {c['governor_torque_share']}")
     if data["supervisor"]["max_holds"] > 256:

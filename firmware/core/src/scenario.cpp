@@ -734,7 +734,7 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
       rd.fail(t->get("hold_after_missed_cycles"), tn, "hold_after_missed_cycles", "must be >= 1");
     if (!rd.failed() && (safe < hold || safe > 1000000))
       rd.fail(t->get("safe_after_missed_cycles"), tn, "safe_after_missed_cycles",
-              "must be >= hold_after_missed_cycles");
+              "must be in [hold_after_missed_cycles, 1000000]");
     c.hold_after_missed_cycles = static_cast<int>(hold);
     c.safe_after_missed_cycles = static_cast<int>(safe);
     c.safe_joint_damping_Nms_per_rad = rd.non_negative(*t, tn, "safe_joint_damping_Nms_per_rad");
@@ -749,7 +749,7 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     c.supervisor_base_rate_max_rad_per_s = rd.non_negative(*t, tn, "base_rate_max_rad_per_s");
     const long cycles = rd.integer(*t, tn, "violation_cycles");
     if (!rd.failed() && (cycles < 1 || cycles > 100000000))
-      rd.fail(t->get("violation_cycles"), tn, "violation_cycles", "must be >= 1");
+      rd.fail(t->get("violation_cycles"), tn, "violation_cycles", "must be in [1, 100000000]");
     c.supervisor_violation_cycles = static_cast<int>(cycles);
     c.supervisor_hold_window_s = rd.non_negative(*t, tn, "hold_window_s");
     const long holds = rd.integer(*t, tn, "max_holds");
