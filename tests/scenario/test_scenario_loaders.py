@@ -63,3 +63,10 @@ def test_both_accept_the_shipped_scenarios(controller_exe, path):
     # accepted by the loader: the failure, if any, is the (deliberately missing) bus
     assert "scenario" not in r.stderr and path.name not in r.stderr, r.stderr
     assert "bus" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("path", GOOD, ids=[p.stem for p in GOOD])
+def test_a_shipped_scenarios_name_is_its_file_stem(path):
+    """[scenario] name is what SCENARIO= takes and what the reports print: it must be the file's
+    stem, or a report names a case the command line does not know."""
+    assert sc.load(path).scenario.name == path.stem
