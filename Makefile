@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare gallery test-vcan test-vcan-qemu \
+.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare gallery mcap test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
 
 help:  ## list the targets
@@ -135,6 +135,10 @@ CAMPAIGN ?= campaigns/mdes_sweep.toml
 compare: build-quiet  ## MIC vs OIC, decentralized, J^T PD: campaigns/compare/ -> runs/compare/report.md (COMPARE_ONLY=figs,.. COMPARE_MC_RUNS=N)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.compare \
 	  $(if $(COMPARE_ONLY),--only $(COMPARE_ONLY)) $(if $(COMPARE_MC_RUNS),--mc-runs $(COMPARE_MC_RUNS))
+
+mcap: setup  ## a run's telemetry as MCAP for Foxglove / PlotJuggler: RUN_DIR=runs/... -> RUN_DIR/telemetry.mcap (make run leaves one)
+	@test -n "$(RUN_DIR)" || { echo "make mcap: RUN_DIR=runs/<run> is required" >&2; exit 2; }
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.telemetry_mcap $(RUN_DIR)
 
 gallery: build-quiet  ## the README's figures, regenerated -> docs/gallery/ (a lockstep fig4_mdes_1_unsat run; make compare's laws figure when runs/compare has it)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.gallery

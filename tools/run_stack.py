@@ -16,8 +16,9 @@ Children (each with its stdout/stderr in a log file of the run dir):
 A live one-line status from the controller's `status ...` lines. The run ends when the
 controller and the plant have exited; a child that dies early is reported (exit code, tail of
 its log) and the others are stopped. Ctrl-C (SIGINT/SIGTERM): SIGINT to each child by PID, wait,
-SIGKILL after a timeout. Then run.json, `tools/plot_run.py RUN_DIR` when that file exists, and
-where the outputs are. Exit 0 (all children 0), 1 (a child failed), 2 (start-up), 130 (Ctrl-C).
+SIGKILL after a timeout. Then run.json, `tools/plot_run.py RUN_DIR` and `tools/telemetry_mcap.py
+RUN_DIR` (telemetry.mcap) when the telemetry log exists (not with --no-plots), and where the
+outputs are. Exit 0 (all children 0), 1 (a child failed), 2 (start-up), 130 (Ctrl-C).
 
 Bus: auto = vcan0 if that interface exists on this host, else udp. With vcan0 (any vcan*) the
 namespace gets its own (`ip link add vcan0 type vcan`); if the kernel cannot, a start-up error.
@@ -530,6 +531,12 @@ def inside(a) -> int:
                                      stderr=subprocess.STDOUT).returncode
         if plot_rc != 0:
             print(f"run_stack: tools/plot_run.py failed (exit {plot_rc}), see {run_dir / 'plot.log'}",
+                  file=sys.stderr)
+        with open(run_dir / "mcap.log", "w") as f:   # the telemetry for Foxglove / PlotJuggler
+            mcap_rc = subprocess.run([str(PY), "-m", "tools.telemetry_mcap", str(run_dir)], cwd=REPO, stdout=f,
+                                     stderr=subprocess.STDOUT).returncode
+        if mcap_rc != 0:
+            print(f"run_stack: tools/telemetry_mcap.py failed (exit {mcap_rc}), see {run_dir / 'mcap.log'}",
                   file=sys.stderr)
     if interrupted and not a.no_plots:
         print(f"run_stack: interrupted: plots and summary.json skipped; make them from the log with\n"
