@@ -175,6 +175,29 @@ def _mark_contact(ax, tc):
         ax.axvline(tc, color="0.5", lw=0.8, ls=":")
 
 
+def spans(t: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    """The time spans [t0, t1] where ``mask`` holds (t1: the first sample after the span, or the
+    last sample)."""
+    m = np.asarray(mask, bool)
+    if not m.any():
+        return []
+    d = np.diff(np.concatenate(([0], m.astype(np.int8), [0])))
+    starts, ends = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(starts, ends)]
+
+
+#: the modes shaded on every time plot, with their colours
+SHADED_MODES = (("HOLD", "gold"), ("SAFE", "tab:red"))
+SHADE_NOTE = "shaded: hold (yellow), safe (red)"
+
+
+def _shade_modes(ax, rd: ra.RunData) -> None:
+    states = tt.node_states()
+    for name, colour in SHADED_MODES:
+        for t0, t1 in spans(rd.t, np.asarray(rd.mode) == states[name]):
+            ax.axvspan(t0, t1, color=colour, alpha=0.15, lw=0)
+
+
 def error_panels(axs, rd: ra.RunData, tc, title: str | None = None, subsystems: bool = True):
     """Fill a column (3 axes) with the paper's panels a) b) c) for the object;
     and, when ``axs`` has a second column, the X~ errors beside them."""
@@ -194,6 +217,7 @@ def error_panels(axs, rd: ra.RunData, tc, title: str | None = None, subsystems: 
         col[0].set_title(title)
     for k, ax in enumerate(col):
         _mark_contact(ax, tc)
+        _shade_modes(ax, rd)
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=7, loc="best")
         ax.text(0.01, 0.92, "abc"[k] + ")", transform=ax.transAxes, fontsize=8, va="top")
@@ -210,6 +234,7 @@ def error_panels(axs, rd: ra.RunData, tc, title: str | None = None, subsystems: 
         c2[2].set_xlabel("t [s]")
         for ax in c2:
             _mark_contact(ax, tc)
+            _shade_modes(ax, rd)
             ax.grid(True, lw=0.3)
             ax.legend(fontsize=6, ncol=3, loc="best")
 
@@ -219,10 +244,26 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
     tc = s["contact"].get("time_s") if s.get("contact") else None
     files = []
 
-    fig, axs = plt.subplots(3, 2, figsize=(12, 9), sharex=True)
-    error_panels(axs, rd, tc, title="object (controller estimate)")
+    fig, axs = plt.subplots(4, 2, figsize=(12, 11.5), sharex=True)
+    error_panels(axs[:3], rd, tc, title="object (controller estimate)")
     axs[0, 1].set_title("base and end-effectors, X~ errors")
-    fig.suptitle(f"tracking errors ({out.name}); dotted: contact")
+    for ax in axs[2]:
+        ax.set_xlabel("")
+    # the object's position itself: desired, the controller's estimate, and the plant's truth,
+    # which goes on where the estimates stop (safe: the law no longer runs)
+    for i, a in enumerate(AXES):
+        ax = axs[3, i]
+        ax.plot(rd.t, rd.obj_des[:, i], lw=0.9, ls="--", label=f"{a}_des")
+        ax.plot(rd.t, rd.obj_pos[:, i], lw=0.9, label=f"{a} (estimate)")
+        if rd.truth is not None:
+            ax.plot(rd.truth["t"], np.asarray(rd.truth["object_position_m"])[:, i], lw=0.7, label=f"{a} (truth)")
+        ax.set_ylabel(f"object {a}_G [m]")
+        ax.set_xlabel("t [s]")
+        ax.grid(True, lw=0.3)
+        ax.legend(fontsize=7, loc="best")
+        _mark_contact(ax, tc)
+        _shade_modes(ax, rd)
+    fig.suptitle(f"tracking errors ({out.name}); dotted: contact; {SHADE_NOTE}")
     fig.tight_layout()
     files.append(out / "errors.png")
     fig.savefig(files[-1], dpi=110)
@@ -237,8 +278,9 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
         axs[i].grid(True, lw=0.3)
         axs[i].legend(fontsize=7)
         _mark_contact(axs[i], tc)
+        _shade_modes(axs[i], rd)
     axs[-1].set_xlabel("t [s]")
-    fig.suptitle("contact force on the object")
+    fig.suptitle(f"contact force on the object; {SHADE_NOTE}")
     fig.tight_layout()
     files.append(out / "contact.png")
     fig.savefig(files[-1], dpi=110)
@@ -260,11 +302,18 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
                 lim = float(np.max(np.abs(cmd[clipped, j])))
                 ax.axhline(lim, color=line.get_color(), lw=0.6, ls=":")
                 ax.axhline(-lim, color=line.get_color(), lw=0.6, ls=":")
+        group_clipped = np.zeros(len(rd.t), bool)
+        for b in bits:
+            group_clipped |= ((rd.sat_ctrl >> b) & 1).astype(bool)
+        for t0, t1 in spans(rd.t, group_clipped):
+            ax.axvspan(t0, t1, color="0.6", alpha=0.25, lw=0)
+        _shade_modes(ax, rd)
         ax.set_ylabel(lab)
         ax.grid(True, lw=0.3)
         ax.legend(fontsize=6, ncol=4)
     axs[-1].set_xlabel("t [s]")
-    fig.suptitle("actuator commands after limiting; dotted: clip level seen in the log")
+    fig.suptitle("actuator commands after limiting; dotted: clip level seen in the log; grey: a command of the "
+                 f"group clipped; {SHADE_NOTE}", fontsize=10)
     fig.tight_layout()
     files.append(out / "actuators.png")
     fig.savefig(files[-1], dpi=110)

@@ -229,3 +229,13 @@ def test_sweep_shares_count_only_run_cycles_after_the_disturbance_onset():
     assert mx < 500.0                      # the pre-onset 500 N m is not the demand
     c2 = _fake_case(t, np.full(n, ra.MODE_RUN, dtype=np.int8), sat, tau, 0.2)
     assert pr.left_run_at(c2) is None
+
+
+def test_spans_are_the_maximal_runs_of_a_mask():
+    """The shaded spans of the plots (hold, safe, a clipped actuator group): each maximal run of
+    samples where the mask holds, from its first sample to the first sample after it."""
+    from tools.plot_run import spans
+    t = np.arange(6) * 0.5
+    assert spans(t, [False, True, True, False, True, True]) == [(0.5, 1.5), (2.0, 2.5)]
+    assert spans(t, [True] * 6) == [(0.0, 2.5)]
+    assert spans(t, [False] * 6) == []
