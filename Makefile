@@ -79,7 +79,7 @@ paper: build-quiet  ## Sec. 4 in both readings + governor + Fig. 5 sweep -> runs
 spy: build  ## lcm-spy decoding every channel (needs a display; LCM_URL=, MIC_NETNS_PID=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) bash tools/spy.sh
 
-spy-shot: build  ## screenshot of lcm-spy on a running system (Xvfb) -> docs/lcm-spy.png
+spy-shot: build  ## screenshot of lcm-spy on the running stack, else on one it starts (Xvfb) -> runs/spy-shot/lcm-spy.png (OUT=docs/lcm-spy.png renews the README's)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) bash tools/spy_shot.sh
 
 # Timing benchmark (issue 6): runs what exists, writes runs/bench/report.md. Bounded (a few

@@ -237,10 +237,32 @@ def new_run_dir(parent: Path, stem: str) -> Path:
     die(f"{parent}: cannot find a free run folder name for {stem}-{stamp}")
 
 
+#: the running stacks, wherever their run folders are: one file per stack, named by the PID of a
+#: process of its namespace, holding the run folder (tools/join-stack and tools/spy.sh read them)
+LIVE_DIR = REPO / "runs" / ".live"
+
+
+def register_live(run_dir: Path, pid: int) -> None:
+    (run_dir / "netns.pid").write_text(f"{pid}\n")
+    LIVE_DIR.mkdir(parents=True, exist_ok=True)
+    (LIVE_DIR / str(pid)).write_text(f"{run_dir.resolve()}\n")
+
+
+def unregister_live(run_dir: Path) -> None:
+    f = run_dir / "netns.pid"
+    try:
+        pid = f.read_text().strip()
+    except OSError:
+        return
+    f.unlink(missing_ok=True)
+    if pid.isdigit():
+        (LIVE_DIR / pid).unlink(missing_ok=True)
+
+
 def cleanup_failed_start(run_dir: Path, created: bool) -> None:
     """After a failed run: the namespace is gone, so its netns.pid is stale (removed); a folder
     this run created and left empty is removed too."""
-    (run_dir / "netns.pid").unlink(missing_ok=True)
+    unregister_live(run_dir)
     if created and run_dir.is_dir() and [p.name for p in run_dir.iterdir()] == ["secoc.key"]:
         (run_dir / "secoc.key").unlink()       # the run's key, written before the start failed
     if created and run_dir.is_dir() and not any(run_dir.iterdir()):
@@ -285,8 +307,8 @@ def inside(a) -> int:
         die("--inside is only for the copy run by tools/netns-run")
     run_dir = Path(a.run_dir)
     # A process of this namespace, for tools that must join it (make spy, tools/monitor.py via
-    # nsenter): removed at the end of the run.
-    (run_dir / "netns.pid").write_text(f"{os.getpid()}\n")
+    # nsenter), also under runs/.live for a run folder anywhere: removed at the end of the run.
+    register_live(run_dir, os.getpid())
     bus = a.bus
     # the nodes' bus: with --faults, their drivers inject faults on reception (the logger's does not)
     node_bus = f"{bus}+faults={a.faults}" if a.faults else bus
@@ -523,7 +545,7 @@ def inside(a) -> int:
         (run_dir / "proc.json").write_text(json.dumps(proc_samples) + "\n")
         info["proc_samples"] = {"file": "proc.json", "period_s": a.proc_sample_s, "count": len(proc_samples)}
     (run_dir / "run.json").write_text(json.dumps(info, indent=2) + "\n")
-    (run_dir / "netns.pid").unlink(missing_ok=True)
+    unregister_live(run_dir)
     plot_rc = None
     if not a.no_plots and not interrupted and (run_dir / "telemetry.lcmlog").exists():
         with open(run_dir / "plot.log", "w") as f:

@@ -43,3 +43,37 @@ def test_failed_start_leaves_no_folder_and_no_stale_pid(tmp_path):
     assert "not found" in r.stderr, r.stderr
     assert not (run_dir / "netns.pid").exists(), "stale netns.pid after a failed start"
     assert not run_dir.exists(), "empty run folder left after a failed start"
+
+
+def test_a_stack_whose_run_folder_is_outside_runs_is_found_by_join_stack(tmp_path):
+    """make monitor / make spy join the newest running stack's network namespace: a stack started
+    with RUN_DIR anywhere registers under runs/.live while it runs, and join-stack runs its
+    command in that stack's namespace (not the host's); the entry goes with the run."""
+    import os
+    import time
+
+    why = netns_unavailable()
+    if why:
+        pytest.skip(why)
+    run_dir = tmp_path / "elsewhere"
+    p = subprocess.Popen([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--mode", "lockstep",
+                          "--bus", "udp", "--run-dir", str(run_dir), "--duration", "20", "--no-plots"],
+                         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        live = None
+        t0 = time.monotonic()
+        while live is None and time.monotonic() - t0 < 60 and p.poll() is None:
+            for f in (run_stack.LIVE_DIR.glob("*") if run_stack.LIVE_DIR.is_dir() else []):
+                if f.read_text().strip() == str(run_dir.resolve()):
+                    live = f
+            time.sleep(0.05)
+        assert live is not None, "the running stack did not register under runs/.live"
+        ns = os.readlink(f"/proc/{live.name}/ns/net")
+        assert ns != os.readlink("/proc/self/ns/net"), "the stack runs in its own namespace"
+        r = subprocess.run([str(REPO / "tools" / "join-stack"), "readlink", "/proc/self/ns/net"],
+                           capture_output=True, text=True, timeout=30, env=dict(os.environ, MIC_NETNS_PID=""))
+        assert r.returncode == 0 and r.stdout.strip() == ns, (r.stdout, r.stderr)
+        assert str(run_dir.resolve()) in r.stderr
+    finally:
+        p.wait(timeout=120)
+    assert not live.exists(), "runs/.live keeps a stack that ended"
