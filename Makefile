@@ -9,8 +9,11 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare gallery mcap test-vcan test-vcan-qemu \
+.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare gallery mcap test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
+
+version:  ## the project's version (VERSION; every binary's --version prints it)
+	@cat VERSION
 
 help:  ## list the targets
 	@grep -hE '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | expand -t 14

@@ -23,6 +23,15 @@ target_compile_options(mic_warnings INTERFACE
 set(MIC_REPO_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/..)
 set(MIC_SCENARIO_DIR ${MIC_REPO_ROOT}/scenarios)
 
+# The project's version, one source: VERSION at the root (pyproject.toml reads it too). The
+# binaries' --version prints it from this generated header.
+file(STRINGS ${MIC_REPO_ROOT}/VERSION MIC_SFFR_VERSION LIMIT_COUNT 1)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MIC_REPO_ROOT}/VERSION)
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/mic_version.h
+     CONTENT "// generated from VERSION by firmware/CMakeLists.txt\n#pragma once\n#define MIC_SFFR_VERSION \"@MIC_SFFR_VERSION@\"\n")
+add_library(mic_version INTERFACE)
+target_include_directories(mic_version INTERFACE ${CMAKE_BINARY_DIR}/generated)
+
 # LCM telemetry types (generated C++/Python/Java), before the parts that use them.
 if(EXISTS ${MIC_REPO_ROOT}/lcm_types/CMakeLists.txt)
   add_subdirectory(${MIC_REPO_ROOT}/lcm_types ${CMAKE_BINARY_DIR}/lcm_types)

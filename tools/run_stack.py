@@ -697,6 +697,8 @@ def _short(status_line: str) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--version", action="version",
+                    version=f"run_stack (mic-sffr {(REPO / 'VERSION').read_text().strip()})")
     ap.add_argument("--scenario", default="fig4_mdes_1")
     ap.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime",
                     help="realtime (default: the wall clock at the control rate, SCHED_FIFO; the run "

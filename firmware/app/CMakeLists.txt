@@ -15,7 +15,7 @@ target_link_libraries(mic_app PUBLIC mic_core mic_bus mic_telemetry PRIVATE mic_
 # (make run CONTROLLER=build/firmware/app/mic_controller_fixed).
 foreach(variant "" _float _fixed)
   add_executable(mic_controller${variant} src/main.cpp)
-  target_link_libraries(mic_controller${variant} PRIVATE mic_app mic_scenario mic_warnings Threads::Threads)
+  target_link_libraries(mic_controller${variant} PRIVATE mic_app mic_scenario mic_version mic_warnings Threads::Threads)
   target_compile_definitions(mic_controller${variant} PRIVATE MIC_SCENARIO_DIR="${MIC_SCENARIO_DIR}")
 endforeach()
 target_compile_definitions(mic_controller_float PRIVATE MIC_CONTROLLER_FLOAT)

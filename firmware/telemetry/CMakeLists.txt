@@ -24,7 +24,7 @@ set_tests_properties(telemetry_lcm_udpm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 6
 # The telemetry logger of run_stack (lcm-logger without the 30-message
 # subscription queue limit; see lcm_logger.cc).
 add_executable(mic_lcm_logger lcm_logger.cc)
-target_link_libraries(mic_lcm_logger PRIVATE mic_lcm_types_cpp Threads::Threads mic_warnings)
+target_link_libraries(mic_lcm_logger PRIVATE mic_lcm_types_cpp Threads::Threads mic_version mic_warnings)
 # A stop signal (SIGINT, SIGTERM) while it waits is the normal end: exit 0, log written
 add_test(NAME telemetry_logger_stops_on_signal
   COMMAND ${MIC_REPO_ROOT}/tools/netns-run bash ${CMAKE_CURRENT_SOURCE_DIR}/test_logger_stop.sh

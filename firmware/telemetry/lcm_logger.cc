@@ -32,6 +32,7 @@
 #include <thread>
 #include <vector>
 #include <sys/stat.h>
+#include "mic_version.h"
 
 namespace {
 
@@ -102,7 +103,7 @@ struct Recorder {
 
 int usage(const char* why) {
   std::fprintf(stderr,
-               "mic_lcm_logger: %s\nusage: mic_lcm_logger [-l URL] [-c CHANNEL_REGEX] [-f] [-m MB] FILE\n"
+               "mic_lcm_logger: %s\nusage: mic_lcm_logger [-l URL] [-c CHANNEL_REGEX] [-f] [-m MB] FILE | --version\n"
                "  -l URL    LCM URL (default: liblcm's default, LCM_DEFAULT_URL)\n"
                "  -c REGEX  channels to record (default .*)\n"
                "  -f        overwrite FILE if it exists\n"
@@ -132,6 +133,9 @@ int main(int argc, char** argv) {
       force = true;
     } else if (a == "-h" || a == "--help") {
       usage("records LCM traffic with no subscription queue limit");
+      return 0;
+    } else if (a == "--version") {
+      std::printf("mic_lcm_logger (mic-sffr %s)\n", MIC_SFFR_VERSION);
       return 0;
     } else if (!a.empty() && a[0] == '-') {
       return usage(("unknown option or missing value: " + a).c_str());

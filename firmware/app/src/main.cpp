@@ -30,6 +30,7 @@
 #include "mic/bus/factory.hpp"
 #include "mic/rt/cpu_latency.hpp"
 #include "mic/scenario.hpp"
+#include "mic_version.h"
 #include "publisher.h"
 
 #ifndef MIC_SCENARIO_DIR
@@ -123,6 +124,12 @@ int main(int argc, char** argv) {
   if (std::string err = parse_options(argc, argv, opt); !err.empty()) return startup_error(err);
   if (opt.help) {
     std::fputs(kUsage, stdout);
+    return 0;
+  }
+  if (opt.version) {
+    const char* self = argc > 0 && std::strrchr(argv[0], '/') ? std::strrchr(argv[0], '/') + 1
+                                                               : (argc > 0 ? argv[0] : "mic_controller");
+    std::printf("%s (mic-sffr %s, scalar %s)\n", self, MIC_SFFR_VERSION, kScalarName);
     return 0;
   }
   const std::string path = resolve_scenario_path(opt.scenario, MIC_SCENARIO_DIR);

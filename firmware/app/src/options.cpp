@@ -39,6 +39,8 @@ std::string parse_options(int argc, const char* const* argv, Options& o) {
     const char* v = nullptr;
     if (a == "--help" || a == "-h") {
       o.help = true;
+    } else if (a == "--version") {
+      o.version = true;
     } else if (a == "--scenario") {
       if ((err = value(v)).empty()) o.scenario = v;
     } else if (a == "--bus") {
@@ -74,7 +76,7 @@ std::string parse_options(int argc, const char* const* argv, Options& o) {
     }
     if (!err.empty()) return err;
   }
-  if (!o.help && o.scenario.empty()) return "--scenario: required (scenarios/NAME.toml)";
+  if (!o.help && !o.version && o.scenario.empty()) return "--scenario: required (scenarios/NAME.toml)";
   return {};
 }
 

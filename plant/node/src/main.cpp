@@ -38,6 +38,7 @@
 #include "mic/plant/node.hpp"
 #include "mic/rt/cpu_latency.hpp"
 #include "mic_lcm_channels.h"
+#include "mic_version.h"
 #include "spsc_queue.h"
 
 namespace {
@@ -47,7 +48,7 @@ extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); 
 
 constexpr const char* kUsage =
     "usage: mic_plant --model PLANT.xml [--plugin LIB] [--bus auto|udp|vcan0|IF] [--mode realtime|lockstep]\n"
-    "                 [--duration S] [--lcm-url URL] [--no-telemetry] [--rt-priority P] [--cpu N]\n"
+    "                 [--duration S] [--lcm-url URL] [--no-telemetry] [--rt-priority P] [--cpu N] [--version]\n"
     "  --model        the plant's MJCF, compiled from a scenario by `python -m plant_sim mjcf`\n"
     "  --plugin       the mic.forces plugin library (default: libmic_forces.so beside this binary)\n"
     "  --mode         realtime (default: plant time follows the wall clock) or lockstep\n"
@@ -79,6 +80,9 @@ std::string parse(int argc, char** argv, Options& o) {
     std::string v;
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
+      std::exit(0);
+    } else if (a == "--version") {
+      std::printf("mic_plant (mic-sffr %s, MuJoCo %s)\n", MIC_SFFR_VERSION, mj_versionString());
       std::exit(0);
     } else if (a == "--no-telemetry") {
       o.telemetry = false;

@@ -21,13 +21,14 @@ struct Options {
   int priority = 80;                    ///< --priority, SCHED_FIFO 1..99
   double status_period_s = 0.2;         ///< --status-period-s; 0 = no status lines
   bool help = false;
+  bool version = false;                 ///< --version
 };
 
 inline constexpr const char* kUsage =
     "usage: mic_controller --scenario scenarios/NAME.toml [--bus auto|udp|vcan0|IF]\n"
     "       [--mode realtime|lockstep] [--duration S] [--rate-hz HZ] [--lcm-url URL]\n"
     "       [--sensor-deadline-frac F] [--lockstep-timeout-s S] [--no-rt] [--priority P]\n"
-    "       [--status-period-s S]\n";
+    "       [--status-period-s S] [--version]\n";
 
 /// Parses argv into `out`. Returns an empty string on success, else one line
 /// naming the flag and the problem.
