@@ -90,8 +90,9 @@ def load_results(out: Path, name: str) -> list[dict]:
 
 
 def point_of(r: dict) -> tuple:
-    """The grid point of a run without the law: (scenario, other parameters)."""
-    p = {k: v for k, v in (r.get("params") or {}).items() if k != LAW_KEY and not k.startswith("plant")}
+    """The grid point of a run without the law and the Monte Carlo's random plant errors:
+    (scenario, other parameters)."""
+    p = {k: v for k, v in (r.get("params") or {}).items() if k != LAW_KEY and not k.startswith("plant_truth.")}
     return (r["scenario"], json.dumps(p, sort_keys=True))
 
 

@@ -111,3 +111,16 @@ def test_a_run_whose_object_passed_the_wall_is_not_survived():
     assert not compare.survived({"final_mode": "run", "contact_held_share": 1.0, "object_cm_past_wall_m": 0.2})
     assert not compare.survived({"final_mode": "safe", "contact_held_share": 1.0})
     assert not compare.survived({"final_mode": "run", "contact_held_share": 0.5})
+
+
+def test_a_grid_point_keeps_every_grid_axis_but_the_law_and_the_random_plant_errors():
+    """The report's cells: runs that differ only in the law share a cell; a plant key on the grid
+    (the measurement delay) makes cells of its own; the Monte Carlo's plant_truth draws do not."""
+    def run(law, delay, mass):
+        return {"status": "ok", "scenario": "fig4_mdes_1", "metrics": {},
+                "params": {"controller.law": law, "plant.sensor_delay_cycles": delay,
+                           "plant_truth.base_mass_scale": mass}}
+    pts = compare.by_point([run("mic", 0, 1.01), run("oic", 0, 0.95), run("mic", 1, 1.01), run("oic", 1, 1.07)])
+    assert len(pts) == 2 and all(set(laws) == {"mic", "oic"} for laws in pts.values())
+    assert sorted(compare.point_label(p) for p in pts) == ["fig4_mdes_1, plant.sensor_delay_cycles = 0",
+                                                          "fig4_mdes_1, plant.sensor_delay_cycles = 1"]
