@@ -667,9 +667,9 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
     for i, n in enumerate(names):
         if names.index(n) != i:
             ck.fail(("appendage", i, "name"), f"duplicate appendage name {n!r}")
+    # A manipulator without a grasp is a valid plant (the bench's N-arm trees, tools/bench/
+    # scaling.py); the controller refuses it (its grasp layout is two manipulators).
     for i, a in enumerate(apps):
-        if a["role"] == "manipulator" and a["end_effector"] == "none":
-            ck.fail(("appendage", i, "end_effector"), 'a manipulator needs "pivot" or "rcc"')
         if a["role"] == "antenna" and a["end_effector"] != "none":
             ck.fail(("appendage", i, "end_effector"), 'an antenna has end_effector "none"')
     for ee in ("pivot", "rcc"):
