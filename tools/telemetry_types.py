@@ -16,6 +16,7 @@ API: ``DEFAULT_URL``, ``channels()`` -> {channel: class}, ``types()`` ->
 """
 from __future__ import annotations
 
+import functools
 import importlib.util
 import os
 import sys
@@ -41,12 +42,18 @@ DEFAULT_URL = _default_url()
 def node_states() -> dict[str, int]:
     """The NodeState value table of firmware/can/mic.dbc, {name: number} (INIT, RUN, HOLD,
     SAFE, FAULT, STOPPED): the numbers of controller_status_t.mode (MODE_*), node_health_t.state
-    and the SYNC / heartbeat frames. Read with cantools, never retyped."""
+    and the SYNC / heartbeat frames. Read with cantools, never retyped; the DBC is read once per
+    process (a copy is returned)."""
+    return dict(_node_states())
+
+
+@functools.lru_cache(maxsize=1)
+def _node_states() -> tuple[tuple[str, int], ...]:
     import cantools
 
     db = cantools.database.load_file(str(REPO / "firmware" / "can" / "mic.dbc"))
     choices = db.get_message_by_name("SYNC").get_signal_by_name("Mode").choices
-    return {str(name): int(num) for num, name in choices.items()}
+    return tuple((str(name), int(num)) for num, name in choices.items())
 
 
 def mode_reasons() -> dict[int, str]:
