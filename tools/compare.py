@@ -310,6 +310,13 @@ def traces(out: Path, figs: list[dict], scenario: str) -> Path | None:
     return p
 
 
+def law_scenario(folder: Path, base: str, law: str) -> Path:
+    """folder/LAW.toml: scenarios/BASE.toml with [controller] law = LAW."""
+    scn = folder / f"{law}.toml"
+    scn.write_text(f'extends = "{REPO / "scenarios" / f"{base}.toml"}"\n[controller]\nlaw = "{law}"\n')
+    return scn
+
+
 def compute_per_step(build: Path, cycles=(1000, 3000)) -> list[str]:
     """Instructions per controller step under callgrind, per law (Fig. 4 M_des 1): the difference
     of two runs of mic_bench_core, so start-up cancels."""
@@ -319,8 +326,7 @@ def compute_per_step(build: Path, cycles=(1000, 3000)) -> list[str]:
     L = ["| law | instructions per step (double) | float |", "|---|---|---|"]
     with tempfile.TemporaryDirectory() as td:
         for law in LAWS:
-            scn = Path(td) / f"{law}.toml"
-            scn.write_text(f'extends = "{REPO / "scenarios" / "fig4_mdes_1_unsat.toml"}"\n[controller]\nlaw = "{law}"\n')
+            scn = law_scenario(Path(td), "fig4_mdes_1_unsat", law)
             per = []
             for scalar in ("double", "float"):
                 ir = []
@@ -351,8 +357,7 @@ def compute_on_target(build: Path, seconds: float = 2.0) -> list[str]:
          "double at 400 MHz, 1 IPC (max) |", "|---|---|---|---|---|"]
     with tempfile.TemporaryDirectory() as td:
         for law in LAWS:
-            scn = Path(td) / f"{law}.toml"
-            scn.write_text(f'extends = "{REPO / "scenarios" / "fig4_mdes_1.toml"}"\n[controller]\nlaw = "{law}"\n')
+            scn = law_scenario(Path(td), "fig4_mdes_1", law)
             arm_build = build.parent / "arm-laws" / law
             r = arm.cross_build(arm_build, scn, build)
             if r.returncode != 0:

@@ -4,7 +4,7 @@
 #   LCM_URL   default tools/telemetry_types.py DEFAULT_URL (LCM's group, ttl=0)
 #   MIC_NETNS_PID  run inside the network namespace of this process, via
 #             nsenter; default: the namespace of the newest live `make run`
-#             (runs/.live/PID, wherever its run folder is), else this host's namespace
+#             (tools/join-stack), else this host's namespace
 #   MIC_BUILD_DIR  build folder holding lcm_types/mic_lcm_types.jar
 # lcm-spy is a Swing GUI: it needs a display (DISPLAY, or Xvfb). Without one
 # use the terminal monitor: .venv/bin/python -m tools.monitor
@@ -26,17 +26,8 @@ if [ -z "${DISPLAY:-}" ]; then
 fi
 echo "spy: lcm-spy on $url with $jar (needs a display: DISPLAY=$DISPLAY)"
 cmd=(env CLASSPATH="$jar" "$spy" --lcm-url="$url")
-if [ -z "${MIC_NETNS_PID:-}" ] && [ "${MIC_NETNS:-}" != 1 ]; then
-  for f in $(ls -t "$top"/runs/.live/* 2>/dev/null); do
-    pid=$(basename "$f")
-    if kill -0 "$pid" 2>/dev/null; then
-      MIC_NETNS_PID=$pid
-      echo "spy: joining the network namespace of the running stack ($(cat "$f"))"
-      break
-    fi
-  done
-fi
-if [ -n "${MIC_NETNS_PID:-}" ]; then
-  exec nsenter -t "$MIC_NETNS_PID" -n "${cmd[@]}"
+# the running stack's namespace (or MIC_NETNS_PID's) through tools/join-stack, else this host's
+if [ "${MIC_NETNS:-}" != 1 ] && "$top"/tools/join-stack true 2>/dev/null; then
+  exec "$top"/tools/join-stack "${cmd[@]}"
 fi
 exec "${cmd[@]}"
