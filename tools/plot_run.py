@@ -96,9 +96,9 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
     if tc is not None:
         after = rd.t >= tc
         s["saturation_share_after_contact"] = {
-            "thrust": float(np.mean((rd.sat_ctrl[after] & 0b011) != 0)) if after.any() else None,
-            "base_torque": float(np.mean((rd.sat_ctrl[after] & 0b100) != 0)) if after.any() else None,
-            "joints": float(np.mean((rd.sat_ctrl[after] >> 3) != 0)) if after.any() else None}
+            name: float(np.mean((rd.sat_ctrl[after] & bits) != 0)) if after.any() else None
+            for name, bits in (("thrust", ra.SAT_THRUST), ("base_torque", ra.SAT_BASE_TORQUE),
+                               ("joints", ra.SAT_JOINTS))}
     else:
         s["saturation_share_after_contact"] = None
     s["impedance_fit"] = _impedance_summary(rd, threshold_N)

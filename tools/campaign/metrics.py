@@ -121,9 +121,9 @@ def extract(run_dir: Path, scenario_path: Path) -> dict:
     if rd.truth is not None:
         out.update(truth_metrics(rd.truth, out["contact_time_s"], case.scn.obstacle.x_m))
     sat = rd.sat_ctrl
-    out["sat_thrust_share"] = float(np.mean((sat & 0b011) != 0))
-    out["sat_torque_share"] = float(np.mean((sat & 0b100) != 0))
-    out["sat_joint_share"] = float(np.mean((sat >> 3) != 0))
+    out["sat_thrust_share"] = float(np.mean((sat & ra.SAT_THRUST) != 0))
+    out["sat_torque_share"] = float(np.mean((sat & ra.SAT_BASE_TORQUE) != 0))
+    out["sat_joint_share"] = float(np.mean((sat & ra.SAT_JOINTS) != 0))
     modes = tt.node_states()
     m = np.asarray(rd.mode, dtype=int)
     for name, col in (("HOLD", "hold_entries"), ("SAFE", "safe_entries")):
