@@ -459,3 +459,41 @@ TEST_F(Fixture, AMeasurementDelayOfDCyclesSendsAtSyncKTheSampleOfSyncKMinusD) {
   c.sensor_delay_cycles = PlantNode::kMaxSensorDelay + 1;
   EXPECT_NE(bad.configure(c, 2).find("plant.sensor_delay_cycles = 9"), std::string::npos);
 }
+
+TEST_F(Fixture, RealTimeAnswersEachSyncWithTheSampleLockstepTakesWhenCommandsComeWithTheirSync) {
+  // Each command arriving with its SYNC puts it in force over the same plant-time steps in both
+  // modes (ZOH from k T to (k+1) T). Lockstep runs the SYNC's forward pass at the SYNC; real time
+  // runs it at the end of the command's burst, before the SYNC comes (off its critical path).
+  // The sensor payloads must be the same bytes: the early forward is the SYNC's own.
+  mjData* d2 = mj_makeData(m);
+  Recorder bus2;
+  Sink sink2;
+  PlantNode rt(m, d, bus, &sink);
+  PlantNode ls(m, d2, bus2, &sink2);
+  ASSERT_EQ(rt.configure(realtime(), 2), "");
+  ASSERT_EQ(ls.configure(lockstep(), 2), "");
+  const std::int64_t t0 = now;
+  for (std::uint32_t k = 0; k < 60; ++k) {
+    const std::int64_t at = t0 + static_cast<std::int64_t>(k) * 1000 * kUs;
+    const mic::bus::Frame s = sync(k, 1e-3), c = cmd(k, 40.0 * std::sin(0.3 * k));
+    rt.on_frame(s, at);
+    ls.on_frame(s, at);
+    rt.on_frame(c, at);
+    ls.on_frame(c, at);
+    rt.tick(at + 10 * kUs);
+    ls.tick(at + 10 * kUs);
+  }
+  EXPECT_EQ(rt.counters().burst_steps, 600u) << "real time: every step in a command's burst";
+  EXPECT_EQ(rt.counters().idle_steps + rt.counters().late_sync_steps + rt.counters().arrival_steps, 0u);
+  for (const std::uint32_t id : {db::sensor_nav::kId, db::sensor_arms::kId}) {
+    const auto a = bus.of(id), b = bus2.of(id);
+    ASSERT_EQ(a.size(), 60u);
+    ASSERT_EQ(b.size(), 60u);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].len, b[i].len);
+      EXPECT_EQ(std::memcmp(a[i].data.data(), b[i].data.data(), a[i].len), 0)
+          << "frame 0x" << std::hex << id << std::dec << " of SYNC " << i;
+    }
+  }
+  mj_deleteData(d2);
+}

@@ -198,6 +198,7 @@ class PlantNode {
     tripped_ = false;
     have_snap_ = false;
     mj_forward(m_, d_);
+    forwarded_ = false;
   }
 
   double dt() const noexcept { return m_->opt.timestep; }
@@ -394,6 +395,7 @@ class PlantNode {
   }
 
   void restore_snapshot() noexcept {
+    forwarded_ = false;
     mj_setState(m_, d_, snap_.state.data(), kStateSig);
     requested_ = snap_.requested;
     applied_ = snap_.applied;
@@ -404,6 +406,7 @@ class PlantNode {
 
   // ------------------------------------------------------------------ physics
   void zero_actuators() noexcept {
+    forwarded_ = false;
     std::fill(applied_.begin(), applied_.end(), 0.0);
     for (int i = 0; i < m_->nu; ++i) d_->ctrl[i] = 0.0;
   }
@@ -415,6 +418,7 @@ class PlantNode {
 
   /// n physics steps; the plant-time watchdog at step boundaries (as plant_sim/plant.py).
   void advance(std::int64_t n) noexcept {
+    if (n > 0) forwarded_ = false;
     const std::int64_t timeout_k = timeout_step();
     while (n > 0) {
       if (!tripped_ && k_ >= timeout_k && any_applied()) {
@@ -454,6 +458,7 @@ class PlantNode {
   void on_sync(std::uint32_t cyc, double period, std::int64_t rx_ns) noexcept {
     ++c_.syncs;
     if (wall_watchdog_ && have_held_ && c_.syncs > 1 && cyc == cycle_ + 1u) {
+      forwarded_ = false;
       applied_ = held_applied_;  // late, not lost: the held command again
       for (int i = 0; i < m_->nu; ++i) d_->ctrl[i] = held_ctrl_[static_cast<std::size_t>(i)];
       tripped_ = held_tripped_;
@@ -481,7 +486,7 @@ class PlantNode {
       step_counted(sync_grid_s_, c_.late_sync_steps);
     }
     cmds_this_cycle_ = 0;
-    mj_forward(m_, d_);
+    if (!forwarded_) mj_forward(m_, d_);  // real time: done at the end of the command's burst
     // the sample of this SYNC into the ring; the one sent is that of SYNC k - d (the measurement
     // delay; the first d SYNCs get the first sample), with its own SampleTime_s
     const auto slot = static_cast<std::size_t>(n_samples_ % (kMaxSensorDelay + 1));
@@ -556,6 +561,7 @@ class PlantNode {
   if (!streq(#Name, "Cycle")) requested_[static_cast<std::size_t>(act_[static_cast<std::size_t>(i++)])] = mic_##msg##_##field##_decode(c.field);
     MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_CMD)
 #undef MIC_PLANT_CMD
+    forwarded_ = false;
     for (int a = 0; a < m_->nu; ++a) {
       const double v = requested_ctrl(a);
       d_->ctrl[a] = v;  // MuJoCo clamps to ctrlrange
@@ -576,6 +582,12 @@ class PlantNode {
       // so that SYNC finds its state ready
       save_snapshot();
       step_counted(sync_grid_s_ + period_s_, c_.burst_steps);
+      // the next SYNC's forward pass (kinematics, forces, sensors) now, off its critical path:
+      // the state and command stand until that SYNC unless something steps or changes them,
+      // which clears forwarded_ (the SYNC then runs it itself). The same function of the same
+      // state, so the sample is the one the SYNC would have taken.
+      mj_forward(m_, d_);
+      forwarded_ = true;
     }
   }
 
@@ -817,6 +829,7 @@ class PlantNode {
   std::uint32_t cmds_this_cycle_ = 0;  ///< commands applied since the last SYNC
   Snapshot snap_{};                    ///< real time: the state when the last command was applied
   bool have_snap_ = false;
+  bool forwarded_ = false;             ///< mj_forward ran on the current state and command
   double period_s_ = 0.0, max_lag_s_ = 0.0;
   std::int64_t t0_ns_ = 0, last_sync_ns_ = 0, last_cmd_ns_ = 0, final_wait_ns_ = 0;
   std::int64_t next_missing_hb_ns_ = 0, next_idle_truth_ns_ = 0, peer_hb_ns_ = 0;
