@@ -19,6 +19,7 @@
 #include <lcm/lcm-cpp.hpp>
 
 #include <cerrno>
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <cstring>
@@ -42,6 +43,15 @@ void on_signal(int) { g_stop = 1; }
 // The handler only copies the event into memory; a writer thread writes the file, so a disk
 // that stalls (a build running, a slow card) does not stall the LCM handler. (liblcm's own
 // receive buffer holds ~2000 messages; a handler stalled behind it loses messages.)
+//
+// Both threads work in batches: the main thread handles what liblcm's receive thread has queued
+// every kHandlePeriod, the writer writes what has queued every kWritePeriod (or at once past
+// kWakeBytes). The events carry liblcm's receive stamps, so batching changes no timestamp; it
+// saves two wake-ups per message (at 1 kHz, ~4000 a second: each a host context switch in
+// user-mode Linux, where this logger shares the one vCPU with both nodes).
+constexpr auto kHandlePeriod = std::chrono::milliseconds(5);
+constexpr auto kWritePeriod = std::chrono::milliseconds(20);
+constexpr std::size_t kWakeBytes = 1 << 20;
 struct Event {
   int64_t utime;
   std::string channel;
@@ -71,32 +81,47 @@ struct Recorder {
     queue.push_back(Event{rbuf->recv_utime, channel, std::vector<uint8_t>(p, p + rbuf->data_size)});
     queued_bytes += rbuf->data_size;
     if (queued_bytes > peak_queued_bytes) peak_queued_bytes = queued_bytes;
-    cv.notify_one();
+    if (queued_bytes >= kWakeBytes) cv.notify_one();
   }
 
   void writer() {
     std::unique_lock<std::mutex> lk(mu);
+    std::deque<Event> batch;
     for (;;) {
-      cv.wait(lk, [this] { return done || !queue.empty(); });
-      if (queue.empty()) return;  // done and drained
-      Event ev = std::move(queue.front());
-      queue.pop_front();
-      queued_bytes -= ev.data.size();
+      cv.wait_for(lk, kWritePeriod, [this] { return done || queued_bytes >= kWakeBytes; });
+      if (queue.empty()) {
+        if (done) return;  // done and drained
+        continue;
+      }
+      batch.swap(queue);
       lk.unlock();
-      lcm::LogEvent le{};
-      le.timestamp = ev.utime;
-      le.channel = ev.channel;
-      le.datalen = static_cast<int32_t>(ev.data.size());
-      le.data = ev.data.data();
-      const bool ok = log->writeEvent(&le) == 0;
-      const int err = errno;
+      std::size_t bytes = 0;
+      int err = 0;
+      bool ok = true;
+      std::map<std::string, long long> written;
+      for (const Event& ev : batch) {
+        lcm::LogEvent le{};
+        le.timestamp = ev.utime;
+        le.channel = ev.channel;
+        le.datalen = static_cast<int32_t>(ev.data.size());
+        le.data = const_cast<uint8_t*>(ev.data.data());
+        if (log->writeEvent(&le) != 0) {
+          ok = false;
+          err = errno;
+          break;
+        }
+        bytes += ev.data.size();
+        ++written[ev.channel];
+      }
+      batch.clear();
       lk.lock();
+      queued_bytes -= bytes;
+      for (const auto& [ch, n] : written) counts[ch] += n;
       if (!ok) {
         write_failed = true;
         write_errno = err;
         return;
       }
-      ++counts[ev.channel];
     }
   }
 };
@@ -184,15 +209,19 @@ int main(int argc, char** argv) {
       if (rec.write_failed) break;
     }
     if (g_stop) break;
-    // A signal interrupts the wait (EINTR): not a failure. The loop's g_stop test then ends it.
-    // errno, not g_stop alone: under ThreadSanitizer the handler runs deferred, after the
-    // interrupted select has returned, so g_stop was still 0 here (make test-tsan: exit 1 on stop)
-    const int r = lc.handleTimeout(100);
+    // everything liblcm has received, then a nap (kHandlePeriod). A signal interrupts either
+    // (EINTR): not a failure; the loop's g_stop test then ends it. errno, not g_stop alone: under
+    // ThreadSanitizer the handler runs deferred, after the interrupted call has returned, so
+    // g_stop was still 0 here (make test-tsan: exit 1 on stop)
+    int r = 0;
+    while ((r = lc.handleTimeout(0)) > 0) {
+    }
     const int e = errno;
     if (r < 0 && e != EINTR && !g_stop) {
       lcm_failed = true;
       break;
     }
+    std::this_thread::sleep_for(kHandlePeriod);
   }
   while (!lcm_failed && lc.handleTimeout(0) > 0) {
   }  // what was already received is written too
