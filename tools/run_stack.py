@@ -131,10 +131,23 @@ class Child:
                                      stderr=subprocess.STDOUT, text=True, start_new_session=True)
         self.rc = None
         self.killed = False
+        self.cpu = None   # {"user_s", "system_s"}: the child's CPU time (its rusage, when reaped)
+
+    def _reap(self, flags: int) -> None:
+        """Reap with wait4 so the child's rusage (CPU time of all its threads) is kept."""
+        try:
+            pid, status, ru = os.wait4(self.proc.pid, flags)
+        except ChildProcessError:   # reaped already (not by us): the exit code without the CPU
+            self.rc = self.proc.poll()
+            return
+        if pid == 0:
+            return
+        self.rc = self.proc.returncode = os.waitstatus_to_exitcode(status)
+        self.cpu = {"user_s": round(ru.ru_utime, 4), "system_s": round(ru.ru_stime, 4)}
 
     def poll(self):
         if self.rc is None:
-            self.rc = self.proc.poll()
+            self._reap(os.WNOHANG)
         return self.rc
 
     def interrupt(self):
@@ -145,15 +158,16 @@ class Child:
                 pass
 
     def wait(self, timeout: float):
-        try:
-            self.rc = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
+        end = time.monotonic() + timeout
+        while self.poll() is None and time.monotonic() < end:
+            time.sleep(0.01)
+        if self.rc is None:
             self.killed = True
             try:
                 os.kill(self.proc.pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-            self.rc = self.proc.wait()
+            self._reap(0)
         return self.rc
 
     def tail(self, n: int = 15) -> str:
@@ -535,6 +549,9 @@ def inside(a) -> int:
             "ended": dt.datetime.now().isoformat(timespec="seconds"), "interrupted": interrupted,
             "failed_child": failed,
             "exit_codes": {n: c.rc for n, c in children.items()},
+            "cpu": cpu_load({n: c.cpu for n, c in children.items()},
+                            sum((x or {}).get("cycles") or 0 for x in summaries + [status["summary"]]),
+                            (status["summary"] or {}).get("period_s"), os.cpu_count()),
             "killed_after_timeout": [n for n, c in children.items() if c.killed],
             "commands": {n: c.cmd for n, c in children.items()},
             "controller_summary": status["summary"], "plant_summary": plant_summary,
@@ -572,7 +589,7 @@ def inside(a) -> int:
         for line in control_lines(json.loads((run_dir / "summary.json").read_text()),
                                   json.loads(scn_json.read_text()) if scn_json.exists() else None):
             print(f"run_stack: {line}")
-    for line in realtime_verdict(a.mode, status["summary"], plant_summary):
+    for line in realtime_verdict(a.mode, status["summary"], plant_summary, info["cpu"]):
         print(f"run_stack: {line}", file=sys.stderr)
     if interrupted:
         return 130
@@ -658,10 +675,29 @@ def run_verdict(ctl: dict | None, plant: dict | None = None) -> str:
             f"clipped sensor frames {ctl.get('saturated_sensor_frames', 0)}")
 
 
-def realtime_verdict(mode: str, ctl: dict | None, plant: dict | None) -> list[str]:
+def cpu_load(cpu: dict, cycles: int, period_s: float | None, cpus: int | None) -> dict:
+    """The CPU each child used (its rusage when reaped: every thread, user + system), per control
+    cycle the controller ran, and their sum against what the machine has per cycle (period x
+    CPUs): a sum near or above it means the stack needs more CPU than the machine has at this
+    rate, so no scheduling can hold it (one vCPU of user-mode Linux, section 7 of make bench)."""
+    out = {"per_child_s": cpu, "cycles": cycles, "cpus": cpus, "per_cycle_us": None,
+           "total_per_cycle_us": None, "capacity_per_cycle_us": None, "share_of_capacity": None}
+    known = {n: c["user_s"] + c["system_s"] for n, c in cpu.items() if c}
+    if not cycles or not known:
+        return out
+    out["per_cycle_us"] = {n: round(v / cycles * 1e6, 1) for n, v in known.items()}
+    out["total_per_cycle_us"] = round(sum(known.values()) / cycles * 1e6, 1)
+    if period_s and cpus:
+        out["capacity_per_cycle_us"] = round(period_s * cpus * 1e6, 1)
+        out["share_of_capacity"] = round(out["total_per_cycle_us"] / out["capacity_per_cycle_us"], 4)
+    return out
+
+
+def realtime_verdict(mode: str, ctl: dict | None, plant: dict | None, cpu: dict | None = None) -> list[str]:
     """Lines that say, after a real-time run, that the machine did not keep the loop's timing
     (so the maneuver it shows is that of a loop missing its sensor deadline), with the figures
-    and what to do. Empty when the deadline was met or the run was not real time."""
+    and what to do. Empty when the deadline was met or the run was not real time. With `cpu`
+    (cpu_load), the CPU per cycle of each process against the machine's."""
     if mode != "realtime" or not ctl or ctl.get("deadline_share_met") is None:
         return []
     share = float(ctl["deadline_share_met"])
@@ -681,6 +717,14 @@ def realtime_verdict(mode: str, ctl: dict | None, plant: dict | None) -> list[st
         out.append(f"  plant: CPU {plant.get('cpu_per_sync_ms', float('nan')):.3f} ms per SYNC, SYNC to "
                    f"sensors sent p50/p99 {s2s.get('p50')}/{s2s.get('p99')} us, worst lag behind the wall "
                    f"clock {plant.get('realtime_lag_max_ms')} ms")
+    if cpu and cpu.get("total_per_cycle_us") is not None:
+        parts = ", ".join(f"{n} {v:g}" for n, v in cpu["per_cycle_us"].items())
+        cap = cpu.get("capacity_per_cycle_us")
+        out.append(f"  CPU per control cycle: {parts} us; {cpu['total_per_cycle_us']:g} us in all" +
+                   (f" of the {cap:g} us the machine has ({cpu['cpus']} CPU x the period: "
+                    f"{cpu['share_of_capacity']:.0%})" if cap else "") +
+                   ("; the stack needs more CPU than this machine has at this rate" if
+                    (cpu.get("share_of_capacity") or 0) >= 0.9 else ""))
     out.append("  MODE=lockstep runs the same binaries over the same bus "
                "deterministically; `make bench` measures this machine's timer latency "
                "(cyclictest) beside the loop's; `tools/run_stack.py --rate-hz` lowers the control rate.")

@@ -59,3 +59,19 @@ def test_rates_go_down_when_the_first_does_not_hold_until_one_holds():
     """A UML vCPU that cannot hold 1 kHz: the report still names the highest rate that holds."""
     assert _walk({250, 100}) == [1000, 500, 250]
     assert _walk(set()) == [1000, 500, 250, 100], "none down to 100 Hz: every rate tried"
+
+
+def test_section7_gives_each_rates_cpu_per_cycle_against_the_period(tmp_path):
+    """The report's vcan table: the stack's CPU per cycle (all processes, run_stack cpu_load) and
+    its share of the guest's one vCPU per period, and the per-process split below it."""
+    import json
+    from tools.bench import report
+    cpu = {"per_cycle_us": {"plant": 717.5, "controller": 274.7}, "total_per_cycle_us": 992.2,
+           "capacity_per_cycle_us": 1000.0, "share_of_capacity": 0.9922, "cpus": 1}
+    rt = [{"rate_hz": 1000.0, "sensor_deadline_share_met": 0.34, "deadline_budget_us": 600.0,
+           "cyclictest_late_share": 0.0013, "holds": False, "lateness": {"p99": 110.0},
+           "sync_to_last_sensor": {"median": 432.0}, "cpu": cpu}]
+    (tmp_path / "vcan.json").write_text(json.dumps({"measured": True, "in_uml": True, "realtime": rt}))
+    text = "\n".join(report.section7(tmp_path, tmp_path))
+    assert "| 1000 Hz | 34.00 % | 600 us | 0.13 % | False | 110.00 us | 432.00 us | 992 us | 99 % |" in text
+    assert "1000 Hz: plant 717.5 us, controller 274.7 us" in text

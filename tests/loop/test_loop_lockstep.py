@@ -208,3 +208,22 @@ def test_paper_contact_force_estimate_tracks_true_force(runs):
     print(f"contact force: true {true_fx[m].mean():.2f} N (delayed {delayed.mean():.2f} N), "
           f"estimate {est_fx.mean():.2f} N, max rel. dev. {rel:.3f} (delay {delay * 1e3:.0f} ms)")
     assert rel <= 0.05
+
+
+def test_each_childs_cpu_is_kept_and_bounded_by_what_it_measured_itself(runs):
+    """run.json `cpu` (run_stack's wait4 rusage of each child, every thread): present for all
+    four children; the plant's covers the CPU its own loop thread measured (a process's CPU is at
+    least one thread's) and no child used more than the run's wall time on every CPU; per cycle
+    is the CPU over the controller's cycles."""
+    import json
+    info = json.loads((runs[0] / "run.json").read_text())
+    cpu = info["cpu"]
+    assert set(cpu["per_child_s"]) == {"bus_logger", "lcm_logger", "plant", "controller"}
+    plant = info["plant_summary"]
+    total = {n: c["user_s"] + c["system_s"] for n, c in cpu["per_child_s"].items()}
+    assert total["plant"] >= plant["process_cpu_s"] - 0.01, (total, plant["process_cpu_s"])
+    assert all(v <= plant["wall_s"] * cpu["cpus"] + 1.0 for v in total.values()), total
+    cycles = info["controller_summary"]["cycles"]
+    assert cpu["cycles"] == cycles
+    assert cpu["per_cycle_us"]["plant"] == pytest.approx(total["plant"] / cycles * 1e6, abs=0.1)
+    assert cpu["total_per_cycle_us"] == pytest.approx(sum(total.values()) / cycles * 1e6, abs=0.5)

@@ -6,7 +6,7 @@ error, clipped sensor frames; then the control lines (control_lines): contact, E
 clipping after contact, the object's attitude, and each entry into safe with the bound it crossed."""
 import pytest
 
-from tools.run_stack import DEADLINE_SHARE_OK, control_lines, realtime_verdict, run_verdict
+from tools.run_stack import DEADLINE_SHARE_OK, control_lines, cpu_load, realtime_verdict, run_verdict
 
 CTL = {"deadline_share_met": 0.185, "final_mode": "safe", "overruns": 7119, "sensor_timeouts": 9993,
        "period_s": 0.001, "lateness_us": {"p50": 115, "p99": 1247},
@@ -71,3 +71,20 @@ def test_an_entry_into_safe_names_its_time_reason_and_the_bound_it_crossed(befor
     line = control_lines(summary, SCN)[1]
     assert line.startswith("safe at t = 13.826 s (loss_of_control): in its last run cycle ")
     assert named in line and line.count("beyond") == 1, line
+
+
+def test_cpu_per_cycle_is_each_childs_cpu_over_the_cycles_against_period_times_cpus():
+    """cpu_load: per cycle = (user + system) / cycles; capacity = period x CPUs; a child that was
+    not reaped by run_stack (no rusage) is left out, not counted as 0."""
+    cpu = {"plant": {"user_s": 5.0, "system_s": 1.53}, "controller": {"user_s": 2.0, "system_s": 0.5},
+           "bus_logger": None}
+    load = cpu_load(cpu, 9101, 0.001, 1)
+    assert load["per_cycle_us"] == {"plant": pytest.approx(717.5, abs=0.1), "controller": pytest.approx(274.7, abs=0.1)}
+    assert load["total_per_cycle_us"] == pytest.approx(992.2, abs=0.1)
+    assert load["capacity_per_cycle_us"] == 1000.0 and load["share_of_capacity"] == pytest.approx(0.9922)
+    assert cpu_load(cpu, 9101, 0.001, 2)["share_of_capacity"] == pytest.approx(0.4961)
+    assert cpu_load(cpu, 0, 0.001, 1)["per_cycle_us"] is None          # no cycle ran
+    text = "\n".join(realtime_verdict("realtime", CTL, PLANT, load))
+    assert "plant 717.5, controller 274.7 us; 992.2 us in all of the 1000 us" in text
+    assert "needs more CPU than this machine has" in text
+    assert "needs more CPU" not in "\n".join(realtime_verdict("realtime", CTL, PLANT, cpu_load(cpu, 9101, 0.001, 2)))

@@ -337,18 +337,30 @@ def section7(d: Path, out: Path) -> list[str]:
     rt = r.get("realtime") or []
     if rt:
         L += ["", "| rate | sensor deadline met | budget | cyclictest later than budget | holds (b) | "
-                  "lateness p99 | SYNC -> last sensor median |", "|---|---|---|---|---|---|---|"]
+                  "lateness p99 | SYNC -> last sensor median | CPU per cycle, all processes | of the period |",
+              "|---|---|---|---|---|---|---|---|---|"]
         for x in rt:
             cl = x.get("cyclictest_late_share")
+            cpu = x.get("cpu") or {}
+            share = cpu.get("share_of_capacity")
             L.append(f"| {x['rate_hz']:g} Hz | {100 * x['sensor_deadline_share_met']:.2f} % | "
                      f"{_f(x.get('deadline_budget_us'), 0)} us | {'-' if cl is None else f'{100 * cl:.2f} %'} | "
                      f"{x.get('holds')} | {_f((x.get('lateness') or {}).get('p99'))} us | "
-                     f"{_f((x.get('sync_to_last_sensor') or {}).get('median'))} us |"
+                     f"{_f((x.get('sync_to_last_sensor') or {}).get('median'))} us | "
+                     f"{_f(cpu.get('total_per_cycle_us'), 0)} us | {'-' if share is None else f'{100 * share:.0f} %'} |"
                      if x.get("sensor_deadline_share_met") is not None else
-                     f"| {x.get('rate_hz')} Hz | not measured: {x.get('reason') or x.get('telemetry_error')} | | | | | |")
+                     f"| {x.get('rate_hz')} Hz | not measured: {x.get('reason') or x.get('telemetry_error')} | | | | | | | |")
         hz = r.get("highest_rate_holding_hz")
         L += ["", f"Highest rate at which the real-time loop holds on vcan0: "
                   f"{f'{hz:g} Hz' if hz else 'none of those tried'}."]
+        per = [(x["rate_hz"], (x.get("cpu") or {}).get("per_cycle_us")) for x in rt]
+        per = [(hz_, p) for hz_, p in per if p]
+        if per:
+            L += ["", "CPU per control cycle of each process inside the guest (its rusage over the cycles the "
+                      "controller ran, every thread; run_stack `cpu_load`): "
+                  + "; ".join(f"{hz_:g} Hz: " + ", ".join(f"{n} {v:g} us" for n, v in p.items()) for hz_, p in per)
+                  + ". A sum at or above the period means the one vCPU cannot run every release, whatever the "
+                    "scheduling."]
     ls = r.get("lockstep") or {}
     if ls.get("real_time_factor") is not None:
         host = ls.get("host_udp_real_time_factor")

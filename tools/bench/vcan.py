@@ -179,6 +179,7 @@ def _realtime(info: dict, cyclic: dict, rate_hz: float) -> dict:
     run_dir = Path(info["run_dir"])
     cs = info.get("controller_summary") or {}
     res = dict(rate_hz=rate_hz, run_dir=str(run_dir), command=info["_command"], exit_codes=info.get("exit_codes"),
+               cpu=info.get("cpu"),   # run_stack's per-child CPU per cycle against period x CPUs
                controller_summary={k: cs.get(k) for k in ("deadline_share_met", "sensor_deadline_frac", "cycles",
                                                           "overruns", "skipped_releases", "final_mode",
                                                           "sched_fifo", "realtime_factor")})
