@@ -44,11 +44,12 @@ void on_signal(int) { g_stop = 1; }
 // that stalls (a build running, a slow card) does not stall the LCM handler. (liblcm's own
 // receive buffer holds ~2000 messages; a handler stalled behind it loses messages.)
 //
-// Both threads work in batches: the main thread handles what liblcm's receive thread has queued
-// every kHandlePeriod, the writer writes what has queued every kWritePeriod (or at once past
-// kWakeBytes). The events carry liblcm's receive stamps, so batching changes no timestamp; it
-// saves two wake-ups per message (at 1 kHz, ~4000 a second: each a host context switch in
-// user-mode Linux, where this logger shares the one vCPU with both nodes).
+// Both threads work in batches: the main thread waits for a message, handles it and everything
+// liblcm's receive thread has queued behind it, then naps kHandlePeriod; the writer waits for an
+// event, lets more gather for kWritePeriod (less past kWakeBytes) and writes them all. Idle, both
+// sleep until traffic comes. The events carry liblcm's receive stamps, so batching changes no
+// timestamp; at 1 kHz it saves two wake-ups per message (~4000 a second: each a host context
+// switch in user-mode Linux, where this logger shares the one vCPU with both nodes).
 constexpr auto kHandlePeriod = std::chrono::milliseconds(5);
 constexpr auto kWritePeriod = std::chrono::milliseconds(20);
 constexpr std::size_t kWakeBytes = 1 << 20;
@@ -81,18 +82,16 @@ struct Recorder {
     queue.push_back(Event{rbuf->recv_utime, channel, std::vector<uint8_t>(p, p + rbuf->data_size)});
     queued_bytes += rbuf->data_size;
     if (queued_bytes > peak_queued_bytes) peak_queued_bytes = queued_bytes;
-    if (queued_bytes >= kWakeBytes) cv.notify_one();
+    if (queue.size() == 1 || queued_bytes >= kWakeBytes) cv.notify_one();  // the first, or a full batch
   }
 
   void writer() {
     std::unique_lock<std::mutex> lk(mu);
     std::deque<Event> batch;
     for (;;) {
+      cv.wait(lk, [this] { return done || !queue.empty(); });
+      if (queue.empty()) return;  // done and drained
       cv.wait_for(lk, kWritePeriod, [this] { return done || queued_bytes >= kWakeBytes; });
-      if (queue.empty()) {
-        if (done) return;  // done and drained
-        continue;
-      }
       batch.swap(queue);
       lk.unlock();
       std::size_t bytes = 0;
@@ -209,19 +208,22 @@ int main(int argc, char** argv) {
       if (rec.write_failed) break;
     }
     if (g_stop) break;
-    // everything liblcm has received, then a nap (kHandlePeriod). A signal interrupts either
-    // (EINTR): not a failure; the loop's g_stop test then ends it. errno, not g_stop alone: under
-    // ThreadSanitizer the handler runs deferred, after the interrupted call has returned, so
-    // g_stop was still 0 here (make test-tsan: exit 1 on stop)
-    int r = 0;
-    while ((r = lc.handleTimeout(0)) > 0) {
+    // a message (or 100 ms), everything liblcm has received behind it, then a nap
+    // (kHandlePeriod). A signal interrupts the wait (EINTR): not a failure; the loop's g_stop
+    // test then ends it. errno, not g_stop alone: under ThreadSanitizer the handler runs
+    // deferred, after the interrupted select has returned, so g_stop was still 0 here (make
+    // test-tsan: exit 1 on stop)
+    int r = lc.handleTimeout(100);
+    if (r > 0) {
+      while ((r = lc.handleTimeout(0)) > 0) {
+      }
     }
     const int e = errno;
     if (r < 0 && e != EINTR && !g_stop) {
       lcm_failed = true;
       break;
     }
-    std::this_thread::sleep_for(kHandlePeriod);
+    if (r == 0 && !g_stop) std::this_thread::sleep_for(kHandlePeriod);
   }
   while (!lcm_failed && lc.handleTimeout(0) > 0) {
   }  // what was already received is written too
