@@ -39,7 +39,7 @@ test-cpp: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
 test-py: build
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q tests
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q --durations=15 tests
 
 test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 1 s lockstep closed loop; skips, saying why, without UML
 	bash tools/vcan/setup.sh uml || echo "test-vcan: Debian packages missing; the UML tests will skip"
