@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from tools import lcmlog
+from tools import obstacle_reach
 from tools import run_analysis as ra
 from tools import telemetry_types as tt
 
@@ -383,6 +384,7 @@ def run(run_dir, log_name: str = LOG_NAME, threshold_N: float = ra.CONTACT_THRES
         raise ValueError(f"{run_dir / log_name}: no MIC_CONTROLLER_STATUS messages; nothing to plot")
     rd = ra.extract(log)
     s = summarize(rd, log, threshold_N)
+    s["past_obstacle"] = obstacle_reach.for_run(run_dir, log["MIC_PLANT_TRUTH"] if "MIC_PLANT_TRUTH" in log else None)
     files = plot_all(rd, s, run_dir)
     s["figures"] = [f.name for f in files]
     (run_dir / "summary.json").write_text(json.dumps(s, indent=2, default=_json_default) + "\n")

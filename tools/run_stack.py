@@ -606,7 +606,8 @@ def control_lines(summary: dict | None, scn: dict | None) -> list[str]:
     and its resolved scenario (scenario.json): the contact (time, axis), the steady contact force
     against the impedance's Kp e + Kd e' (Eq. 27 at rest), the clipped share of each actuator
     group after contact, the object's largest attitude change; then each entry into safe with its
-    time, reason and the supervisor bound its last cycle was beyond. Empty without a summary."""
+    time, reason and the supervisor bound its last cycle was beyond; then the bodies that passed
+    the wall unopposed (tools/obstacle_reach.py). Empty without a summary."""
     if not summary:
         return []
     c = summary.get("contact") or {}
@@ -654,6 +655,10 @@ def control_lines(summary: dict | None, scn: dict | None) -> list[str]:
             line += ": in its last run cycle " + (", ".join(beyond) if beyond else "no bound was beyond (it was "
                                                   "beyond for the cycles before)")
         out.append(line)
+    from tools.obstacle_reach import verdict_line
+    past = verdict_line(summary.get("past_obstacle"))
+    if past:
+        out.append(past)
     return out
 
 

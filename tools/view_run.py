@@ -42,19 +42,14 @@ def main() -> int:
     m = mujoco.MjModel.from_xml_path(str(model))
     d = mujoco.MjData(m)
     truth = lcmlog.read(log)["MIC_PLANT_TRUTH"]
-    q_sensors = [i for i in range(m.nsensor) if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_JOINTPOS]
-    qadr = [int(m.jnt_qposadr[m.sensor_objid[i]]) for i in q_sensors]          # q order (DBC order)
-    piv = int(m.jnt_qposadr[m.joint("object_pivot").id])
-    tendon = m.tendon("object_angle")
-    others = [int(m.jnt_qposadr[m.wrap_objid[tendon.adr[0] + k]]) for k in range(int(tendon.num[0]))
-              if int(m.jnt_qposadr[m.wrap_objid[tendon.adr[0] + k]]) != piv]
+    from tools.obstacle_reach import pose_setter
+    set_pose = pose_setter(m)
     with mujoco.viewer.launch_passive(m, d) as v:
         t0 = time.monotonic()
         for k in range(truth.n):
             if not v.is_running():
                 break
-            d.qpos[qadr] = truth["q"][k]
-            d.qpos[piv] = truth["object_angle_rad"][k] - sum(d.qpos[j] for j in others)
+            set_pose(d, truth["q"][k], truth["object_angle_rad"][k])
             mujoco.mj_forward(m, d)
             v.sync()
             wait = truth["utime"][k] * 1e-6 / a.speed - (time.monotonic() - t0)
