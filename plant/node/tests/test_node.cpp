@@ -497,3 +497,55 @@ TEST_F(Fixture, RealTimeAnswersEachSyncWithTheSampleLockstepTakesWhenCommandsCom
   }
   mj_deleteData(d2);
 }
+
+TEST_F(Fixture, TruthMomentumChangesByTheThrustImpulseAndJointTorquesLeaveItUnchanged) {
+  // The plant's ground truth (publish_truth: momentum body by body from MuJoCo's com-based
+  // velocities) against Newton-Euler for the whole system: 20 N of base thrust along the base's
+  // x axis (body-fixed thrusters: the site's frame, docs/design.md) for 50 ms changes the linear
+  // momentum by the impulse, 20 N x the base axis's direction integrated over the logged base
+  // angle; then joint torques only (internal: the arms push on the base) for 100 ms change
+  // neither the linear momentum nor the angular momentum about the origin (no external force, no
+  // torque; the RCC spring is internal too). Lockstep: the command of cycle k acts over
+  // [k T, (k+1) T].
+  PlantNode n(m, d, bus, &sink);
+  ASSERT_EQ(n.configure(lockstep(), 2), "");
+  auto command = [&](std::uint32_t k, double fx, double tau11, double tau21) {
+    mic_cmd_actuators_t c{};
+    c.cycle = k;
+    c.base_fx_n = mic_cmd_actuators_base_fx_n_encode(fx);
+    c.tau_th11_nm = mic_cmd_actuators_tau_th11_nm_encode(tau11);
+    c.tau_th21_nm = mic_cmd_actuators_tau_th21_nm_encode(tau21);
+    mic::bus::Frame f;
+    EXPECT_TRUE(mic::bus::pack_frame(f, db::cmd_actuators::kId, c, mic_cmd_actuators_pack, ctl));
+    return f;
+  };
+  for (std::uint32_t k = 0; k <= 150; ++k) {
+    feed(n, sync(k, 1e-3));
+    if (k < 50) feed(n, command(k, 20.0, 0.0, 0.0));
+    else feed(n, command(k, 0.0, 5.0, -3.0));
+  }
+  ASSERT_EQ(sink.truth.size(), 151u);
+  const auto& t0 = sink.truth[0];
+  const auto& t50 = sink.truth[50];
+  EXPECT_NEAR(t0.linear_momentum_Ns[0], 0.0, 1e-12) << "the maneuver starts at rest";
+  double ix = 0.0, iy = 0.0;  // the impulse: the base angle trapezoidal over each 1 ms cycle
+  for (std::size_t k = 0; k < 50; ++k) {
+    const double psi = 0.5 * (sink.truth[k].q[2] + sink.truth[k + 1].q[2]);
+    ix += 20.0 * 1e-3 * std::cos(psi);
+    iy += 20.0 * 1e-3 * std::sin(psi);
+  }
+  EXPECT_GT(std::fabs(iy), 1e-6) << "the base turned: the thrust had a y component";
+  EXPECT_NEAR(t50.linear_momentum_Ns[0] - t0.linear_momentum_Ns[0], ix, 1e-10);
+  EXPECT_NEAR(t50.linear_momentum_Ns[1] - t0.linear_momentum_Ns[1], iy, 1e-3 * std::fabs(iy));
+  EXPECT_GT(std::fabs(t50.angular_momentum_Nms - t0.angular_momentum_Nms), 1e-3)
+      << "thrust off the origin's line changes the angular momentum about it";
+  double moved = 0.0;
+  for (std::size_t k = 51; k <= 150; ++k) {
+    const auto& t = sink.truth[k];
+    EXPECT_NEAR(t.linear_momentum_Ns[0], t50.linear_momentum_Ns[0], 1e-9) << "cycle " << k;
+    EXPECT_NEAR(t.linear_momentum_Ns[1], t50.linear_momentum_Ns[1], 1e-9) << "cycle " << k;
+    EXPECT_NEAR(t.angular_momentum_Nms, t50.angular_momentum_Nms, 1e-7) << "cycle " << k;
+    moved = std::max(moved, std::fabs(t.q[3] - t50.q[3]));
+  }
+  EXPECT_GT(moved, 1e-3) << "the joint torques moved the arm (the test is not of a robot at rest)";
+}
