@@ -95,3 +95,17 @@ def test_every_rate_gets_figures_a_b_and_d(tmp_path):
         mine = [r for r in rows if hz in r[0]]
         assert [r[0][:2] for r in mine] == ["a.", "b.", "d."], hz
         assert mine[0][4].startswith("PASS") and mine[1][4] == "PASS" and mine[2][4].startswith("MISS (1.50x)")
+
+
+def test_figure_c_is_also_given_against_the_exchange_without_the_plant(tmp_path):
+    """c' (report): SYNC -> last sensor over the same exchange on the bus with nothing between
+    (ping-pong with two 64-byte answers), and the difference as the plant's share."""
+    import json
+    (tmp_path / "bus_latency.json").write_text(json.dumps({"sync_to_last_sensor": {"median": 46.5}}))
+    (tmp_path / "pingpong.json").write_text(json.dumps({"rtt": {"median": 15.2}}))
+    (tmp_path / "pingpong_sensors.json").write_text(json.dumps({"rtt": {"median": 24.0}}))
+    rows = {r[0][:3]: r for r in pr.figures(tmp_path)["rows"]}
+    assert rows["c. "][4] == "MISS (3.06x)"
+    c2 = rows["c'."]
+    assert "SYNC -> 2 x 64 B echoes median 24" in c2[2] and "ping-pong RTT x 1.58" in c2[2]
+    assert c2[4].startswith("1.94x; the plant's share 22.5")

@@ -80,3 +80,28 @@ def test_candump_log_decodes_with_cantools_and_counters_have_no_gaps(netns, bus_
     for msg in can.LogReader(str(log)):
         assert codec.check(msg).result == E2EResult.OK
     assert codec.monitor.rejected() == 0
+
+
+def test_pingpong_with_two_answers_waits_for_both_64_byte_echoes(netns, bus_build, tmp_path):
+    """mic_bus_pingpong --answers 2 --answer-len 64 (make bench's floor of the SYNC -> sensor
+    frames exchange): every SYNC gets two echoes of 64 bytes under the two bench IDs, each with
+    the SYNC's bytes in front and zeros after (the bus log of a third process); ping counts a
+    round trip per SYNC; a length CAN FD cannot carry is refused, naming it."""
+    b, log = bus_build, tmp_path / "bus.log"
+    r = netns(f"{b / 'mic_bus_logger'} --bus udp -o {log} & L=$!; sleep 0.3; "
+              f"{b / 'mic_bus_pingpong'} --bus udp pong --timeout-s 1 --answers 2 --answer-len 64 & P=$!; sleep 0.3; "
+              f"{b / 'mic_bus_pingpong'} --bus udp ping --count 50 --answers 2; wait $P; sleep 0.2; kill -INT $L; wait $L",
+              timeout=30)
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout.splitlines()[-2])      # ping's line; the pong's {"echoed"} is last
+    assert res["answers"] == 2 and res["round_trips"] == 50 and res["lost"] == 0, res
+    frames = [(int(ln.split()[2].split("#")[0], 16), ln.split()[2].split("##")[1][1:]) for ln in log.read_text().splitlines()]
+    syncs = [d for i, d in frames if i == 0x080]
+    echoes = {0x712: [d for i, d in frames if i == 0x712], 0x713: [d for i, d in frames if i == 0x713]}
+    assert len(syncs) >= 50 and all(len(e) == len(syncs) for e in echoes.values())
+    for k, sync in enumerate(syncs):
+        for e in echoes.values():
+            assert len(e[k]) == 128 and e[k].startswith(sync) and set(e[k][len(sync):]) == {"0"}, (k, sync, e[k])
+    bad = subprocess.run([str(b / "mic_bus_pingpong"), "pong", "--answer-len", "50"],
+                         capture_output=True, text=True, timeout=10)
+    assert bad.returncode == 1 and "--answer-len 50 is not a CAN FD length" in bad.stderr

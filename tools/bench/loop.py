@@ -213,29 +213,36 @@ def parse_pingpong(stdout: str) -> dict:
                          min=r.get("min"), count=obj.get("round_trips")))
 
 
-def run_pingpong(exe: Path, count: int = 20000, priority: int | None = 80, timeout_s: float = 120.0) -> dict:
+def run_pingpong(exe: Path, count: int = 20000, priority: int | None = 80, timeout_s: float = 120.0,
+                 answers: int = 1, answer_len: int = 0) -> dict:
     """pong (SCHED_OTHER, like the plant) + ping (SCHED_FIFO ``priority`` via chrt when allowed,
-    like the controller) on udp_multicast inside a private netns (tools/netns-run)."""
+    like the controller) on udp_multicast inside a private netns (tools/netns-run). With
+    ``answers`` > 1 the pong echoes each SYNC that many times (``answer_len`` bytes each) and the
+    round trip ends at the last: the loop's SYNC -> sensor frames exchange without the plant's
+    work."""
     import shlex
     import shutil
     import subprocess
     if not exe.exists():
         raise LoopError(f"{exe} not built (make build)")
     chrt = shutil.which("chrt") if priority else None
-    ping = [str(exe), "--bus", "udp", "ping", "--count", str(count)]
+    ping = [str(exe), "--bus", "udp", "ping", "--count", str(count), "--answers", str(answers)]
+    pong_opts = f" --answers {answers}" + (f" --answer-len {answer_len}" if answer_len else "")
     policy = "SCHED_OTHER"
     if chrt and subprocess.run([chrt, "-f", str(priority), "true"], capture_output=True).returncode == 0:
         ping = [chrt, "-f", str(priority)] + ping
         policy = f"SCHED_FIFO {priority}"
-    script = (f"{shlex.quote(str(exe))} --bus udp pong --timeout-s 2 & sleep 0.3; "
+    script = (f"{shlex.quote(str(exe))} --bus udp pong --timeout-s 2{pong_opts} & sleep 0.3; "
               f"{' '.join(shlex.quote(x) for x in ping)}; rc=$?; wait; exit $rc")
     cmd = [str(REPO / "tools" / "netns-run"), "bash", "-c", script]
     p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, cwd=REPO)
     if p.returncode != 0:
         raise LoopError(f"ping-pong failed (rc {p.returncode}): {p.stderr.strip()[-300:]}")
     r = parse_pingpong(p.stdout)
-    r.update(command=" ".join(ping) + "  (pong: " + f"{exe.name} --bus udp pong, SCHED_OTHER; tools/netns-run)",
-             ping_policy=policy, measures="round trip: ping sends SYNC, pong echoes it, ping's rx time - tx time")
+    r.update(command=" ".join(ping) + "  (pong: " + f"{exe.name} --bus udp pong{pong_opts}, SCHED_OTHER; tools/netns-run)",
+             ping_policy=policy, answers=answers, answer_len=answer_len or None,
+             measures="round trip: ping sends SYNC, pong echoes it" + (f" {answers} times" if answers > 1 else "")
+             + ", ping's rx time of the last echo - tx time")
     return r
 
 

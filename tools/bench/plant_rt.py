@@ -184,6 +184,13 @@ def figures(d: Path) -> dict:
         s2s = (bus.get("sync_to_last_sensor") or {}).get("median")
         rtt = (pp.get("rtt") or {}).get("median")
         rows.append(ratio_row("c. SYNC -> last sensor, median (us)", s2s, rtt, "ping-pong RTT median", 1.5))
+        floor = (load("pingpong_sensors.json") or {}).get("rtt") or {}
+        if floor.get("median") and s2s is not None:
+            # the same exchange on the bus with nothing in between: what of c is the bus's own
+            rows.append(("c'. SYNC -> last sensor against the exchange without the plant (us)", _n(s2s),
+                         f"SYNC -> 2 x 64 B echoes median {_n(floor['median'])} (ping-pong RTT x "
+                         f"{floor['median'] / rtt:.2f})" if rtt else f"SYNC -> 2 x 64 B echoes median {_n(floor['median'])}",
+                         "report", f"{s2s / floor['median']:.2f}x; the plant's share {_n(s2s - floor['median'])}"))
     if ls:
         rows.append(lockstep_row(ls, benches.get("1000") or {}, load("core.json") or {}, pp or {}, ph or {}))
     held = [int(float(k)) for k, v in rates.items() if isinstance(v, dict) and v.get("holds")]

@@ -157,6 +157,16 @@ def main(argv=None) -> int:
         print(f"bench: ping-pong RTT median {r['median']} us, p99 {r['p99']} us, max {r['max']} us ({res['ping_policy']})")
     failed["pingpong"] = _step(f"2 ping-pong baseline ({a.pingpong_count} round trips)", pingpong)
 
+    # 2b. the loop's exchange without the plant's work: one SYNC in, two 64-byte echoes out
+    def pingpong_sensors():
+        res = loop.run_pingpong(a.build_dir / "bus" / "mic_bus_pingpong", a.pingpong_count, a.priority,
+                                answers=2, answer_len=64)
+        _write(out, "pingpong_sensors.json", res)
+        r = res["rtt"]
+        print(f"bench: SYNC -> 2 x 64 B echoes median {r['median']} us, p99 {r['p99']} us")
+    failed["pingpong_sensors"] = _step("2 the SYNC -> sensor frames exchange without the plant (ping-pong, 2 answers)",
+                                       pingpong_sensors)
+
     # 3. compute: core bench (when its CLI exists) and Pinocchio
     def core():
         from tools.bench.scaling import bench_core
@@ -266,6 +276,7 @@ def main(argv=None) -> int:
             files = {"busload": ["busload.json"], "cyclictest": ["cyclictest.json"], "core": ["core.json"],
                      "pinocchio": ["pinocchio.json"], "physics": ["physics.json"], "scaling": ["scaling.json"],
                      "realtime": ["lateness.json", "bus_latency.json"], "pingpong": ["pingpong.json"],
+                     "pingpong_sensors": ["pingpong_sensors.json"],
                      "lockstep": ["lockstep.json"], "plant_rt": ["plant_rt.json"], "vcan": ["vcan.json"],
                      "instructions": ["instructions.json"], "secoc": ["secoc.json"],
                      "campaign_rate": ["campaign_rate.json"]}[k]
