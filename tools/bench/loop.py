@@ -172,11 +172,11 @@ def bus_latency_result(series: dict[str, np.ndarray] | None, bus_log: Path | Non
                          summary=jitter.summary(series["execution_ns"].astype(np.int64))))
     if bus_log is not None and bus_log.exists():
         b = bus_latencies(*parse_candump(bus_log.read_text(errors="replace")))
-        rows.append(dict(label="SYNC -> last sensor frame (bus.log, logger's kernel rx timestamps)",
+        rows.append(dict(label="SYNC -> last sensor frame (bus.log, logger's receive stamps)",
                          key="bus_sync_to_last_sensor", source="bus.log", summary=jitter.summary(b["sync_to_last_sensor"]),
                          syncs=b["syncs"], cycles_with_both_sensors=b["both_sensors"],
                          logged_before_sync=b["noncausal_sync_to_last_sensor"]))
-        rows.append(dict(label="SYNC -> command frame (bus.log, logger's kernel rx timestamps)",
+        rows.append(dict(label="SYNC -> command frame (bus.log, logger's receive stamps)",
                          key="bus_sync_to_command", source="bus.log", summary=jitter.summary(b["sync_to_command"]),
                          syncs=b["syncs"], cycles_with_command=b["commands"],
                          logged_before_sync=b["noncausal_sync_to_command"]))
