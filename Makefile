@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare gallery mcap test-vcan test-vcan-qemu \
+.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare compare-runs gallery mcap test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
 
 version:  ## the project's version (VERSION; every binary's --version prints it)
@@ -138,6 +138,10 @@ CAMPAIGN ?= campaigns/mdes_sweep.toml
 compare: build-quiet  ## MIC vs OIC, decentralized, J^T PD: campaigns/compare/ -> runs/compare/report.md (COMPARE_ONLY=figs,.. COMPARE_MC_RUNS=N)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.compare \
 	  $(if $(COMPARE_ONLY),--only $(COMPARE_ONLY)) $(if $(COMPARE_MC_RUNS),--mc-runs $(COMPARE_MC_RUNS))
+
+compare-runs: setup  ## two runs side by side: figures, truth distance by cycle, status bit-identity, overlay -> runs/compare-runs/A_vs_B (A=RUN_DIR B=RUN_DIR)
+	@test -n "$(A)" -a -n "$(B)" || { echo "make compare-runs: give two run folders: A=runs/... B=runs/..."; exit 2; }
+	$(PY) -m tools.compare_runs $(A) $(B)
 
 mcap: setup  ## a run's telemetry as MCAP for Foxglove / PlotJuggler: RUN_DIR=runs/... -> RUN_DIR/telemetry.mcap (make run leaves one)
 	@test -n "$(RUN_DIR)" || { echo "make mcap: RUN_DIR=runs/<run> is required" >&2; exit 2; }

@@ -15,7 +15,7 @@ lcm_types/channels.txt are decoded when their fingerprint is one of ours
 (``Log.unlisted``), else counted in ``Log.undecodable`` {channel: count};
 ``strict=True`` makes either an error naming the file, event and channel.
 
-Command line: ``python -m tools.lcmlog LOG [--npz OUT.npz]`` prints a summary
+Command line: ``python -m tools.lcmlog LOG [--npz OUT.npz] [--csv DIR]`` prints a summary
 per channel (count, mean rate, cycle gaps) and optionally saves the arrays.
 """
 from __future__ import annotations
@@ -135,6 +135,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("log", help="LCM log file (telemetry.lcmlog)")
     ap.add_argument("--npz", help="also save every channel's arrays to this .npz (keys CHANNEL.field)")
+    ap.add_argument("--csv", metavar="DIR", help="also write one CSV per channel into DIR (CHANNEL.csv: "
+                    "log_utime, then every field, arrays as field[i] / field[i][j] columns)")
     ap.add_argument("--strict", action="store_true", help="fail on unlisted or undecodable events")
     a = ap.parse_args(argv)
     try:
@@ -147,7 +149,40 @@ def main(argv=None) -> int:
         np.savez(a.npz, **{f"{ch}.{k}": v for ch, c in log.channels.items()
                            for k, v in list(c.fields.items()) + [("log_utime", c.log_utime)]})
         print(f"wrote {a.npz}")
+    if a.csv:
+        for f in write_csv(log, Path(a.csv)):
+            print(f"wrote {f}")
     return 1 if log.undecodable else 0
+
+
+def csv_columns(c: Channel) -> tuple[list[str], np.ndarray]:
+    """A channel as a table: its column names (log_utime first, then every field, an array field
+    as one column per element: name[i], name[i][j]) and its rows (n x columns, float64; strings,
+    which the telemetry types do not have, would not fit)."""
+    names, cols = ["log_utime"], [c.log_utime.astype(np.float64)[:, None]]
+    for k, v in c.fields.items():
+        v = np.asarray(v)
+        if v.dtype.kind not in "biuf":
+            raise ValueError(f"{c.name}.{k}: {v.dtype} values do not fit a numeric CSV column")
+        flat = v.reshape(v.shape[0], -1).astype(np.float64)
+        if v.ndim == 1:
+            names.append(k)
+        else:
+            names += [k + "".join(f"[{i}]" for i in idx) for idx in np.ndindex(*v.shape[1:])]
+        cols.append(flat)
+    return names, np.hstack(cols) if cols else np.zeros((c.n, 0))
+
+
+def write_csv(log: Log, out: Path) -> list[Path]:
+    """One CHANNEL.csv per channel of the log in `out` (created); the files written."""
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    for ch, c in sorted(log.channels.items()):
+        names, rows = csv_columns(c)
+        f = out / f"{ch}.csv"
+        np.savetxt(f, rows, delimiter=",", header=",".join(names), comments="", fmt="%.17g")
+        files.append(f)
+    return files
 
 
 if __name__ == "__main__":

@@ -227,3 +227,15 @@ def test_each_childs_cpu_is_kept_and_bounded_by_what_it_measured_itself(runs):
     assert cpu["cycles"] == cycles
     assert cpu["per_cycle_us"]["plant"] == pytest.approx(total["plant"] / cycles * 1e6, abs=0.1)
     assert cpu["total_per_cycle_us"] == pytest.approx(sum(total.values()) / cycles * 1e6, abs=0.5)
+
+
+def test_compare_runs_finds_two_lockstep_runs_identical(runs, tmp_path):
+    """make compare-runs on the two lockstep runs of one scenario: every controller status field
+    of every cycle and every truth position equal (tools/compare_runs.py), report and overlay
+    written."""
+    from tools import compare_runs
+    r = compare_runs.compare(runs[0], runs[1], tmp_path / "cmp")
+    assert r["status"]["identical"] and r["truth"]["identical"], r
+    assert r["truth"]["paired"] >= DURATION_S / PERIOD_S and r["truth"]["object_max_m"] == 0.0
+    assert r["headline"].startswith("identical")
+    assert (tmp_path / "cmp" / "report.md").is_file() and (tmp_path / "cmp" / "overlay.png").stat().st_size > 10000
