@@ -215,9 +215,18 @@ def outer(a) -> int:
     if a.lockstep_timeout_s is not None:
         argv += ["--lockstep-timeout-s", str(a.lockstep_timeout_s)]
     netns = REPO / "tools" / "netns-run"
-    # Ctrl-C reaches the whole foreground group: the inner run_stack handles it; we just wait
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Ctrl-C reaches the whole foreground group, a `kill -INT` / `kill -TERM` of this process only
+    # this process: both are passed on to the inner run_stack (netns-run execs it: its PID is
+    # p's), which stops its children and ends with 130; we wait for it
     p = subprocess.Popen([str(netns), *argv])
+
+    def forward(signum, frame):
+        try:
+            p.send_signal(signum)
+        except ProcessLookupError:
+            pass
+    signal.signal(signal.SIGINT, forward)
+    signal.signal(signal.SIGTERM, forward)
     rc = None
     if not is_udp(bus) and not is_virtual(bus):
         rc = move_interface(bus, run_dir / "netns.pid", p)
@@ -320,6 +329,14 @@ def inside(a) -> int:
     if os.environ.get("MIC_NETNS") != "1":
         die("--inside is only for the copy run by tools/netns-run")
     run_dir = Path(a.run_dir)
+    # Ctrl-C or SIGTERM from here on, even during the start-up's imports: the run stops cleanly
+    # (whatever has started is stopped, run.json written, exit 130), never a traceback
+    stop = {"flag": False}
+
+    def on_signal(signum, frame):
+        stop["flag"] = True
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     # A process of this namespace, for tools that must join it (make spy, tools/monitor.py via
     # nsenter), also under runs/.live for a run folder anywhere: removed at the end of the run.
     register_live(run_dir, os.getpid())
@@ -376,12 +393,6 @@ def inside(a) -> int:
     if a.rate_hz is not None:
         ctl += ["--rate-hz", str(a.rate_hz)]
     env_py = [str(PY)]
-    stop = {"flag": False}
-
-    def on_signal(signum, frame):
-        stop["flag"] = True
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
 
     t_start = dt.datetime.now().isoformat(timespec="seconds")
     t_mono0 = time.monotonic()

@@ -75,5 +75,7 @@ def test_a_stack_whose_run_folder_is_outside_runs_is_found_by_join_stack(tmp_pat
         assert r.returncode == 0 and r.stdout.strip() == ns, (r.stdout, r.stderr)
         assert str(run_dir.resolve()) in r.stderr
     finally:
+        p.send_signal(__import__("signal").SIGINT)   # Ctrl-C: the stack stops its children and ends
         p.wait(timeout=120)
+    assert p.returncode == 130, p.stderr.read()[-2000:]
     assert not live.exists(), "runs/.live keeps a stack that ended"
