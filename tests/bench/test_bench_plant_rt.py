@@ -109,3 +109,20 @@ def test_figure_c_is_also_given_against_the_exchange_without_the_plant(tmp_path)
     c2 = rows["c'."]
     assert "SYNC -> 2 x 64 B echoes median 24" in c2[2] and "ping-pong RTT x 1.58" in c2[2]
     assert c2[4].startswith("1.94x; the plant's share 22.5")
+
+
+def test_figure_a_has_its_instruction_count_beside_the_cpu_time(tmp_path):
+    """a' (report): the node's instructions per cycle in the lockstep loop over the physics
+    alone's at the same rate (callgrind: what of a is the node's own code, free of machine noise)."""
+    import json
+    rates = {"2000": dict(rate_hz=2000.0, miss_share=0.0, cyclictest_late_share=0.0, budget_us=300.0, holds=True,
+                          plant_cycle_cpu_us={"p50": 234.5, "p99": 351.5}, controller_lateness_us={"p99": 30.0},
+                          cyclictest={"p99": 20.0})}
+    (tmp_path / "plant_rt.json").write_text(json.dumps({
+        "rates": rates, "plant_bench_by_rate": {"2000": {"cpu_us": {"median": 68.9, "p99": 125.6},
+                                                         "instructions_per_cycle": 660580.0}},
+        "loop_instructions": {"2000": {"measured": True, "per_cycle": 670020.6}}}))
+    rows = [r for r in pr.figures(tmp_path)["rows"] if "2000 Hz" in r[0]]
+    assert [r[0][:3] for r in rows] == ["a. ", "a'.", "b. ", "d. "]
+    assert rows[0][4].startswith("MISS (3.40x")
+    assert rows[1][1] == "loop: 0.670 M" and rows[1][2] == "no bus: 0.661 M" and rows[1][4].startswith("1.014x")

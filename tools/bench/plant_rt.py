@@ -3,7 +3,9 @@ its baseline measured in the same `make bench` run.
 
 | figure | measured | baseline (same run) | target |
 |---|---|---|---|
-| a. plant CPU per cycle, at 1, 2 and 4 kHz | mic_plant summary cycle_cpu_us of each real-time loop; callgrind instructions per cycle at 1 kHz | mic_plant_bench on the run's MJCF at the same rate (the same physics, no bus) | median <= 1.25x, p99 <= 2x |
+| a. plant CPU per cycle, at 1, 2 and 4 kHz | mic_plant summary cycle_cpu_us of each real-time loop | mic_plant_bench on the run's MJCF at the same rate (the same physics, no bus) | median <= 1.25x, p99 <= 2x |
+| a'. plant instructions per cycle, at 1, 2 and 4 kHz | callgrind of the node in a lockstep loop (two lengths: start-up cancels; loop_instructions) | callgrind of mic_plant_bench at the same rate | reported: the node's own code beyond the physics, which machine noise does not move |
+| c'. SYNC to last sensor frame, median | as c | the same exchange with nothing between (ping-pong with 2 answers of 64 B) | reported |
 | b. share of cycles missing the sensor deadline, at 1, 2 and 4 kHz | 1 - the controller's deadline_share_met | cyclictest's share of wake-ups later than the deadline budget (0.6 T), same priority and period | <= baseline + 0.1 point |
 | c. SYNC to last sensor frame, median | bus_latency.json | ping-pong round trip median | <= 1.5x |
 | d. controller wake-up lateness p99, at 1, 2 and 4 kHz | lateness.json (1 kHz), each loop's controller summary | cyclictest p99 at the same period | <= 1.25x |
@@ -23,6 +25,8 @@ from pathlib import Path
 
 from tools.bench import cyclictest as ct
 from tools.bench import loop
+
+REPO = Path(__file__).resolve().parents[2]
 
 DEADLINE_FRAC = 0.6           # mic_controller's default sensor deadline, a fraction of T
 
@@ -130,6 +134,49 @@ def fig4_agreement(out: Path, seconds: float = 20.0, scenario: str = "fig4_mdes_
                 final_modes={m: r["summary"].get("final_mode") for m, r in runs.items()})
 
 
+LOOP_INSTRUCTIONS_SCRIPT = r"""
+# inside a private netns: the plant node under callgrind in lockstep, the controller at RATE
+valgrind --tool=callgrind --callgrind-out-file=/dev/null "$PLANT" --model "$MODEL" --bus udp --mode lockstep \
+    --duration "$DUR" --no-telemetry > "$LOG" 2>&1 &
+P=$!
+for i in $(seq 1 300); do grep -q listening "$LOG" && break; sleep 0.1; done
+"$CTL" --scenario "$SCN" --bus udp --mode lockstep --duration "$DUR" --rate-hz "$RATE" --lockstep-timeout-s 5 \
+    > "$LOG.controller" 2>&1
+wait $P
+"""
+
+
+def loop_instructions(build: Path, run_dir: Path, scenario: Path, rate_hz: float,
+                      seconds: tuple[float, float] = (0.3, 0.6)) -> dict:
+    """The plant node's instructions per cycle in the closed loop (lockstep over udp, callgrind):
+    the difference of two runs of different length, so start-up cancels. Beside the physics alone
+    (plant_bench's instructions per cycle at the same rate) it says what the bus, the sample and
+    the truth cost in instructions, which no machine noise moves: the part of figure a that is
+    the node's own code."""
+    import os
+    from tools.bench import instructions as ins
+    why = ins.valgrind_missing()
+    if why:
+        return {"measured": False, "reason": why}
+    irs = []
+    for dur in seconds:
+        log = run_dir / f"loop_instructions_{rate_hz:g}_{dur:g}.log"
+        env = dict(os.environ, PLANT=str(build / "plant" / "mic_plant"), CTL=str(build / "app" / "mic_controller"),
+                   MODEL=str(run_dir / "plant.xml"), SCN=str(scenario), RATE=f"{rate_hz:g}", DUR=f"{dur:g}",
+                   LOG=str(log))
+        p = subprocess.run([str(REPO / "tools" / "netns-run"), "bash", "-c", LOOP_INSTRUCTIONS_SCRIPT],
+                           env=env, capture_output=True, text=True, timeout=900)
+        text = log.read_text(errors="replace") if log.exists() else ""
+        m = ins._COLLECTED.search(text)
+        if p.returncode != 0 or not m:
+            return {"measured": False, "reason": f"callgrind loop at {rate_hz:g} Hz, {dur:g} s: exit {p.returncode}, "
+                                                 f"{(p.stderr or text)[-300:]}"}
+        irs.append(int(m.group(1)))
+    cycles = (seconds[1] - seconds[0]) * rate_hz
+    return {"measured": True, "rate_hz": rate_hz, "seconds": list(seconds), "instructions": irs,
+            "per_cycle": (irs[1] - irs[0]) / cycles}
+
+
 def plant_bench(build: Path, run_dir: Path, cycles: int = 5000, rate_hz: float = 1000.0,
                 instructions: bool = True) -> dict:
     """mic_plant_bench on the run's MJCF at rate_hz: CPU per cycle without the bus; callgrind
@@ -168,6 +215,11 @@ def figures(d: Path) -> dict:
             continue
         hz = f"{float(key):g} Hz"
         rows.append(plant_cpu_row(hz, p.get("plant_cycle_cpu_us") or {}, benches.get(key) or {}))
+        li, bi = (pr.get("loop_instructions") or {}).get(key) or {}, (benches.get(key) or {}).get("instructions_per_cycle")
+        if li.get("measured") and bi:
+            rows.append((f"a'. plant instructions per cycle, {hz} (callgrind, lockstep loop)",
+                         f"loop: {li['per_cycle'] / 1e6:.3f} M", f"no bus: {bi / 1e6:.3f} M", "report",
+                         f"{li['per_cycle'] / bi:.3f}x: the node's own code beyond the physics"))
         rows.append((f"b. cycles missing the sensor deadline, {hz}", _pct(p.get("miss_share")),
                      f"cyclictest later than {p.get('budget_us'):g} us: {_pct(p.get('cyclictest_late_share'))}",
                      "<= baseline + 0.1 pt", "PASS" if p.get("holds") else "MISS"))

@@ -255,7 +255,11 @@ def main(argv=None) -> int:
         res["plant_bench"] = pr.plant_bench(a.build_dir, run1)
         # the same physics without the bus at each loop's rate (figure a's baseline per rate)
         res["plant_bench_by_rate"] = {
-            f"{r:g}": pr.plant_bench(a.build_dir, run1, rate_hz=r, instructions=False) for r in (2000.0, 4000.0)}
+            f"{r:g}": pr.plant_bench(a.build_dir, run1, rate_hz=r) for r in (2000.0, 4000.0)}
+        # figure a's noise-free half: the node's instructions per cycle in the loop at each rate
+        res["loop_instructions"] = {f"{r:g}": pr.loop_instructions(a.build_dir, run1, REPO / "scenarios" /
+                                                                    f"{a.scenario}.toml", r)
+                                    for r in (1000.0, 2000.0, 4000.0)}
         res["fig4"] = pr.fig4_agreement(out / "fig4_agreement", 20.0)
         _write(out, "plant_rt.json", res)
         for row in pr.figures(out)["rows"]:

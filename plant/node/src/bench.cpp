@@ -1,5 +1,6 @@
 // mic_plant_bench: the plant node's per-cycle physics without the bus, for `make bench`:
-// per control period, 10 RK4 steps (sensors off, as the node steps) + mj_forward + the sampler,
+// per control period, its RK4 steps (sensors off, as the node steps: up to plant time (k+1) T on
+// the step grid, so 2.5 steps a cycle at 4 kHz are 2 and 3 in turn) + mj_forward + the sampler,
 // on the compiled MJCF with its plugin, from the keyframe with a constant mid-range command.
 //
 //   mic_plant_bench --model PLANT.xml [--plugin LIB] [--cycles N] [--rate-hz 1000]
@@ -81,14 +82,16 @@ int main(int argc, char** argv) {
     return 2;
   }
   for (int a = 0; a < m->nu; ++a) d->ctrl[a] = 0.3 * m->actuator_ctrlrange[2 * a + 1];
-  const int steps = static_cast<int>(std::lround(1.0 / (rate * m->opt.timestep)));
+  // the node's rule (PlantNode::step_to): the step of plant time t is llround(t / dt)
+  auto step_of_cycle = [&](int k) { return static_cast<long long>(std::llround(k / rate / m->opt.timestep)); };
+  const double steps = static_cast<double>(step_of_cycle(cycles)) / cycles;
   std::vector<double> out(cn.size()), us(static_cast<size_t>(cycles));
   timespec w0{}, w1{};
   clock_gettime(CLOCK_MONOTONIC, &w0);
   for (int k = 0; k < cycles; ++k) {
     const long long c0 = cpu_ns();
     m->opt.disableflags |= mjDSBL_SENSOR;
-    for (int i = 0; i < steps; ++i) mj_step(m, d);
+    for (long long i = step_of_cycle(k); i < step_of_cycle(k + 1); ++i) mj_step(m, d);
     m->opt.disableflags &= ~mjDSBL_SENSOR;
     mj_forward(m, d);
     mic_sampler_sample(&s, m, d, out.data());
@@ -98,7 +101,7 @@ int main(int argc, char** argv) {
   std::vector<double> sorted = us;
   std::sort(sorted.begin(), sorted.end());
   auto q = [&](double f) { return sorted[std::min(sorted.size() - 1, static_cast<size_t>(f * static_cast<double>(sorted.size())))]; };
-  std::printf("{\"cycles\": %d, \"steps_per_cycle\": %d, \"signals\": %zu, \"cpu_us\": {\"median\": %.2f, \"p99\": %.2f, "
+  std::printf("{\"cycles\": %d, \"steps_per_cycle\": %g, \"signals\": %zu, \"cpu_us\": {\"median\": %.2f, \"p99\": %.2f, "
               "\"max\": %.2f}, \"wall_s\": %.4f, \"final_x0\": %.6f}\n",
               cycles, steps, cn.size(), q(0.5), q(0.99), sorted.back(),
               static_cast<double>(w1.tv_sec - w0.tv_sec) + 1e-9 * static_cast<double>(w1.tv_nsec - w0.tv_nsec), d->qpos[0]);
