@@ -308,3 +308,31 @@ def test_again_runs_again_the_runs_whose_logs_were_not_kept(small, local_run):
     r = run_cli(small, out, "--executor", "local", "--again")
     assert "0 finished before, 4 to run" in r.stderr, r.stderr
     assert table(out) == table(local_run[0])
+
+
+def test_a_partial_grid_gives_no_threshold_and_says_what_did_not_run():
+    """A threshold says 'from here on at every larger value': with a grid point missing for a
+    scenario there is none, and the report names the values not run; the grid table lists the
+    not-run point and a metric a run lacks as '-', never None."""
+    rows = [dict(scenario="a", status="ok", params={"k": v}, metrics={"pass_contact": 1, "claims_passed": None})
+            for v in (10, 20)]
+    th = report.thresholds(rows, "k", [10, 20, 30])
+    assert th["a"]["contact"] == "partial grid: not run at 30"
+    assert report.thresholds(rows, "k", [10, 20])["a"]["contact"] == 10
+    missing = dict(scenario="a", status="not run", params={"k": 30}, metrics=None)
+    table = "\n".join(report._grid_table(rows, "k", ["claims_passed"], [missing]))
+    assert "| a | 30 | not run |" in table and "None" not in table and "| a | 10 | - |" in table
+
+
+def test_only_runs_the_asked_runs_again_and_keeps_the_rest_of_the_grid(small, local_run):
+    """--only N: run N runs again (never silently reused), every other run keeps its earlier
+    result, so the report still covers the whole campaign; a run number the campaign lacks is
+    refused, naming the range."""
+    out, _ = local_run
+    before = table(out)
+    r = run_cli(small, out, "--only", "1")
+    assert "1 run(s) asked for, run again" in r.stderr, r.stderr
+    assert "campaign small: 4 runs, 3 finished before, 1 to run" in r.stderr, r.stderr
+    assert table(out) == before, "the same table: run 1 again is the same lockstep run, the others kept"
+    bad = run_cli(small, out, "--only", "99")
+    assert bad.returncode == 2 and "--only 99: no such run (the campaign has runs 0..3)" in bad.stderr

@@ -58,7 +58,11 @@ def main(argv=None) -> int:
             return 2
     runner.interruptible()
     t0 = time.monotonic()
-    res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only, again=a.again)
+    try:
+        res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only, again=a.again)
+    except spec.CampaignError as e:
+        print(f"campaign: {e}", file=sys.stderr)
+        return 2
     info = dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor=a.executor, interrupted=res["interrupted"])
     p = report.write_report(res["out"], c, res["results"], info)
     st = [r["status"] for r in res["results"]]

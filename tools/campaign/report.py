@@ -78,14 +78,22 @@ def _badness(r: dict) -> tuple:
             -max([d for d in devs if _num(d)] or [0.0]))
 
 
-def thresholds(results: list[dict], key: str) -> dict[str, dict[str, object]]:
+def thresholds(results: list[dict], key: str, grid: list | None = None) -> dict[str, dict[str, object]]:
     """{scenario: {claim: the smallest grid value from which the claim holds at every larger
-    value ('never' / the smallest value when it always holds)}} for one numeric grid key."""
+    value ('never' / the smallest value when it always holds)}} for one numeric grid key. With
+    `grid` (the key's values), a scenario that lacks a result at any of them gets no threshold but
+    'partial grid: not run at ...' (a threshold needs every larger value)."""
     out: dict[str, dict[str, object]] = {}
     for scn in sorted({r["scenario"] for r in results}):
         rs = sorted((r for r in results if r["scenario"] == scn and r["status"] == "ok"
                      and _num((r.get("params") or {}).get(key))), key=lambda r: r["params"][key])
         if not rs:
+            continue
+        missing = sorted(set(grid or []) - {r["params"][key] for r in rs})
+        if missing:
+            note = "partial grid: not run at " + ", ".join(_fmt(v) for v in missing)
+            out[scn] = {s: note for s in mt.CLAIM_STEMS
+                        if any((r["metrics"] or {}).get(f"pass_{s}") is not None for r in rs)}
             continue
         row = {}
         for s in mt.CLAIM_STEMS:
@@ -252,7 +260,7 @@ def write_report(out: Path, campaign, results: list[dict], info: dict) -> Path:
         L += [f"## Robustness map: against {k}", ""]
         if p:
             L += [f"![{k}]({p.name})", ""]
-        th = thresholds(ok, k)
+        th = thresholds(ok, k, list(campaign.grid[k]))
         stems = [s for s in mt.CLAIM_STEMS if any(s in row for row in th.values())]
         if th and stems:
             L += [f"Smallest {k} from which each claim holds at every larger value of the grid "
@@ -261,7 +269,7 @@ def write_report(out: Path, campaign, results: list[dict], info: dict) -> Path:
             for scn, row in th.items():
                 L.append(f"| {scn} | " + " | ".join(_fmt(row.get(s, "n/a")) for s in stems) + " |")
             L.append("")
-        L += _grid_table(ok, k, sel)
+        L += _grid_table(ok, k, sel, by["not run"] + by["failed"] + by["interrupted"])
     if campaign.random and ok:
         paths = _plot_random(out, ok, list(campaign.random), sel, campaign.name)
         L += ["## Monte Carlo", ""]
@@ -345,10 +353,16 @@ def _params(r: dict) -> str:
     return ", ".join(parts)
 
 
-def _grid_table(ok: list[dict], key: str, sel: list[str]) -> list[str]:
+def _grid_table(ok: list[dict], key: str, sel: list[str], others: list[dict] = ()) -> list[str]:
+    """One row per run against the key; a run without result (not run, failed, interrupted) as a
+    row that says so; a metric a run did not measure as '-'."""
     L = [f"| scenario | {key} | " + " | ".join(sel) + " |", "|---" * (len(sel) + 2) + "|"]
-    for r in sorted(ok, key=lambda r: (r["scenario"], r["params"].get(key))):
+    rows = [(r, None) for r in ok] + [(r, r["status"]) for r in others if r.get("params") is not None]
+    for r, status in sorted(rows, key=lambda rs: (rs[0]["scenario"], _num(rs[0]["params"].get(key)) and rs[0]["params"][key] or 0)):
+        if status:
+            L.append(f"| {r['scenario']} | {_fmt(r['params'].get(key))} | {status} |" + " |" * (len(sel) - 1))
+            continue
         m = r["metrics"]
         L.append(f"| {r['scenario']} | {_fmt(r['params'].get(key))} | "
-                 + " | ".join(_fmt(round(m[c], 6)) if _num(m.get(c)) else str(m.get(c)) for c in sel) + " |")
+                 + " | ".join(_fmt(round(m[c], 6)) if _num(m.get(c)) else "-" for c in sel) + " |")
     return L + [""]

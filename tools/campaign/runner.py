@@ -235,7 +235,10 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
                  workers: int | None = None, only: list[int] | None = None, again: bool = False) -> dict:
     """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
     executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address.
-    again: every finished run is measured again from its kept logs, or run again without them."""
+    again: every finished run is measured again from its kept logs, or run again without them.
+    only: run these run numbers, again if they finished before (asked for by number: never a
+    silent reuse); every other run of the grid keeps its earlier result, or is "not run", so the
+    report still covers the whole campaign and says what it lacks."""
     import tomli_w
 
     out = out_root / c.name
@@ -243,12 +246,23 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
     (out / "campaign.toml").write_text(c.path.read_text())
     runs = cs.expand(c)
     if only is not None:
-        runs = [r for r in runs if r.index in only]
-    tasks, finished = [], []
+        unknown = sorted(set(only) - {r.index for r in runs})
+        if unknown:
+            raise cs.CampaignError(f"{c.path}: --only {', '.join(map(str, unknown))}: no such run "
+                                   f"(the campaign has runs 0..{len(runs) - 1})")
+    tasks, finished, skipped = [], [], []
     for r in runs:
         rd = out / "runs" / r.run_id
         prev = rd / "result.json"
-        if prev.exists():
+        selected = only is None or r.index in only
+        if not selected:
+            pr = json.loads(prev.read_text()) if prev.exists() else {}
+            if pr.get("status") in ("ok", "failed") and pr.get("key") == r.key():
+                finished.append(pr)   # its earlier result, whatever it was
+            else:
+                skipped.append(r.run_id)
+            continue
+        if prev.exists() and only is None:
             try:
                 pr = json.loads(prev.read_text())
             except json.JSONDecodeError:
@@ -265,7 +279,10 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), scenario_toml=text, duration_s=c.duration_s,
                           run_dir=str(rd), keep_logs=c.keep_logs, build_dir=str(build_dir),
                           timeout_s=120 + 10 * (c.duration_s or 20.0)))
-    progress = Progress(len(runs), len(finished))
+    progress = Progress(len(runs) - len(skipped), len(finished))
+    if only is not None:
+        print(f"campaign {c.name}: --only: {len(tasks)} run(s) asked for, run again if they finished before; "
+              f"{len(skipped)} other run(s) have no result and stay 'not run'", file=sys.stderr, flush=True)
     print(f"campaign {c.name}: {len(runs)} runs, {len(finished)} finished before, {len(tasks)} to run on "
           f"{executor if executor != 'local' else f'local ({workers or os.cpu_count()} at a time)'}",
           file=sys.stderr, flush=True)
@@ -282,7 +299,8 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
     for r in runs:
         res = by_id.get(r.run_id)
         if res is None:
-            res = dict(run_id=r.run_id, key=r.key(), status="not run", error="interrupted before it started")
+            why = "not asked for (--only) and no earlier result" if r.run_id in skipped else "interrupted before it started"
+            res = dict(run_id=r.run_id, key=r.key(), status="not run", error=why)
         res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed,
                    replay=f"make run SCENARIO={out / 'runs' / r.run_id / 'scenario.toml'} MODE=lockstep"
                    + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
