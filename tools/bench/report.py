@@ -162,6 +162,15 @@ def section2(d: Path, out: Path) -> list[str]:
         for r in inc:
             L.append(f"\n{r['incomplete_cycles']} cycles had an incomplete sensor set at the drain deadline "
                      f"(not in the controller's SYNC -> last sensor row; the bus.log row includes late answers).")
+        logged = [r for r in bus["rows"] if r.get("source") == "bus.log" and (r.get("summary") or {}).get("median")]
+        if logged:
+            low = [r for r in logged if pps and pps.get("median") and r["summary"]["median"] < pps["median"]]
+            L.append("\nThe bus.log rows are the bus logger's read times: a SCHED_OTHER process that stamps each "
+                     "frame when it reads it (at SCHED_FIFO 50 it read every frame on arrival, but the loop's SYNC -> "
+                     "last sensor grew by about 25 us in an A/B here, so it stays an ordinary process). Scheduled "
+                     "late, it reads frames in batches" + (
+                         f": a median below the ping-pong round trip ({', '.join(_f(r['summary']['median']) for r in low)}"
+                         f" us here) is that, not the bus." if low else "; the controller-clock row is the loop's figure."))
     return L
 
 
