@@ -382,40 +382,41 @@ int main(int argc, char** argv) {
 
   // ---- the loop (no heap, no exceptions) ----
   auto sync_to_sensors = std::make_unique<Histogram>();
-  auto sync_cpu = std::make_unique<Histogram>();
   auto cycle_cpu = std::make_unique<Histogram>();  // the node's CPU from one SYNC to the next (whole cycle)
   const std::int64_t wall0 = mic::bus::monotonic_ns();
   const std::int64_t cpu0 = thread_cpu_ns();
   std::int64_t cpu_first_sync = -1, cpu_prev_sync = -1;
+  std::int64_t cpu_before_first = cpu0;
   std::int64_t deadline = wall0;
   mic::bus::Frame f;
   std::uint64_t frame_wakes = 0, deadline_wakes = 0;
   // event-driven (docs/cycle-contract.md): wait for the next frame until the node's next duty;
   // the physics runs inside on_frame (a command's burst) and at those duties, never on a timer.
-  // Between a SYNC's arrival and its answer the only clock read is the driver's receive time:
-  // the figures' clock reads come after the answer (each is a system call where the kernel has
-  // no vDSO: user-mode Linux, 100-200 us). sync_cpu: the thread's CPU from the end of the
-  // previous event's handling to the answer sent (the receive calls and the SYNC's handling).
-  std::int64_t cpu_mark = thread_cpu_ns();
+  // The clock is read once per SYNC, after its answer: the wall clock (sync_to_sensors, and the
+  // time of the duties that follow) and the thread's CPU (cycle_cpu, SYNC to SYNC); between a
+  // SYNC's arrival and its answer the only clock read is the driver's receive time. After other
+  // frames only the duties' wall clock. Each read is a system call where the kernel has no vDSO
+  // (user-mode Linux: about 30 us each, as much as a frame's send).
   while (!g_stop.load(std::memory_order_relaxed) && !node->finished()) {
     const mic::bus::Status st = bus->receive(f, deadline);
     ++(st == mic::bus::Status::kOk ? frame_wakes : deadline_wakes);
+    std::int64_t now = -1;
     if (st == mic::bus::Status::kOk) {
       const std::uint64_t syncs = node->counters().syncs;
       const std::int64_t rx = f.rx_time_ns != 0 ? f.rx_time_ns : mic::bus::monotonic_ns();
       node->on_frame(f, rx);
       if (node->counters().syncs != syncs) {
-        const std::int64_t done = mic::bus::monotonic_ns();
+        now = mic::bus::monotonic_ns();
         const std::int64_t c1 = thread_cpu_ns();
-        sync_to_sensors->add(done - rx);
-        sync_cpu->add(c1 - cpu_mark);
-        if (cpu_first_sync < 0) cpu_first_sync = cpu_mark;
+        sync_to_sensors->add(now - rx);
+        if (cpu_first_sync < 0) cpu_first_sync = cpu_before_first;
         if (cpu_prev_sync >= 0) cycle_cpu->add(c1 - cpu_prev_sync);
         cpu_prev_sync = c1;
+      } else if (cpu_first_sync < 0) {
+        cpu_before_first = thread_cpu_ns();  // before the first SYNC only: the run's CPU starts there
       }
     }
-    deadline = node->tick(mic::bus::monotonic_ns());
-    cpu_mark = thread_cpu_ns();
+    deadline = node->tick(now >= 0 ? now : mic::bus::monotonic_ns());
   }
   const bool signalled = g_stop.load(std::memory_order_relaxed) && !node->finished();
   node->stop(mic::bus::monotonic_ns());
@@ -451,7 +452,7 @@ int main(int argc, char** argv) {
       "\"rejected\": %llu, \"rejected_by_kind\": {%s}, \"counter_gap\": %llu, \"rx_malformed\": %llu, "
       "\"own_frames_dropped\": %llu, \"watchdog_tripped\": %s, \"wall_watchdog_trips\": %llu, "
       "\"wall_watchdog_resumed\": %llu, \"sync_missing_episodes\": %llu, \"sensor_saturated_frames\": %llu, "
-      "\"physics_errors\": %llu, \"physics_diverged_at_s\": %s, \"sync_to_sensors_us\": %s, \"sync_cpu_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
+      "\"physics_errors\": %llu, \"physics_diverged_at_s\": %s, \"sync_to_sensors_us\": %s, \"cycle_cpu_us\": %s, \"cpu_per_sync_ms\": %.4f, "
       "\"process_cpu_s\": %.3f, \"max_rss_kB\": %ld, \"realtime_lag_max_ms\": %s, "
       "\"steps\": {\"arrival\": %llu, \"burst\": %llu, \"late_sync\": %llu, \"idle\": %llu, \"rolled_back\": %llu}, "
       "\"rollbacks\": %llu, \"wakeups\": {\"frames\": %llu, \"deadlines\": %llu}, "
@@ -468,7 +469,7 @@ int main(int argc, char** argv) {
       node->command_timeout() ? "true" : "false", static_cast<unsigned long long>(c.wall_watchdog_trips),
       static_cast<unsigned long long>(c.wall_watchdog_resumed), static_cast<unsigned long long>(c.sync_missing_episodes),
       static_cast<unsigned long long>(c.sensor_saturated_frames), static_cast<unsigned long long>(c.physics_errors),
-      node->diverged_at_s() < 0 ? "null" : std::to_string(node->diverged_at_s()).c_str(), sync_to_sensors->json().c_str(), sync_cpu->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
+      node->diverged_at_s() < 0 ? "null" : std::to_string(node->diverged_at_s()).c_str(), sync_to_sensors->json().c_str(), cycle_cpu->json().c_str(), cpu_per_sync_ms, cpu_s, ru.ru_maxrss,
       o.lockstep ? "null" : std::to_string(node->max_lag_s() * 1e3).c_str(),
       static_cast<unsigned long long>(c.arrival_steps), static_cast<unsigned long long>(c.burst_steps),
       static_cast<unsigned long long>(c.late_sync_steps), static_cast<unsigned long long>(c.idle_steps),
