@@ -455,16 +455,17 @@ def test_loop_bus_logger_agrees_with_candump(loop):
     reorder a capture), taken when its receive returns. So a logger stamp is after candump's, less
     the drift of the two clocks since the logger started, which the kernel bounds by its largest
     frequency slew (500 ppm, adjtimex MAXFREQ): in the UML guest it reached 8 and 31 us by the last
-    frames of 20 s runs. Upper bound 5 s (one virtual CPU shared by both nodes, the loggers and
-    candump: scheduling stalls of 100 ms, and on 2026-12-16 of 1.2 s, were seen on a loaded host;
-    the bound only ties a stamp to its frame, latency is the bench's)."""
+    frames of 20 s runs. Upper bound 30 s (one virtual CPU shared by both nodes, the loggers and
+    candump: scheduling stalls of 100 ms and 1.2 s were seen on a loaded host, and one of 5.1 s
+    with the host about 4x slower than usual, when a 1 s lockstep loop took 83 s in the guest; the
+    bound only ties a stamp to its frame, latency is the bench's)."""
     logged = lc.parse_bus_log((loop["run"] / "bus.log").read_text())
     dumped = [(ts, ident, data) for ts, ident, _, _, _, data in loop["frames"]]
     assert len(logged) == len(dumped), f"bus.log {len(logged)} frames, candump {len(dumped)}"
     since_start = lambda ts: ts - dumped[0][0] + LOGGER_LEAD_S   # noqa: E731
     for i, (a, b) in enumerate(zip(logged, dumped)):
         drift = MAX_SLEW * since_start(b[0])
-        assert a[1:] == b[1:] and -(2e-6 + drift) < a[0] - b[0] < 5.0, f"frame {i}: bus.log {a}, candump {b}"
+        assert a[1:] == b[1:] and -(2e-6 + drift) < a[0] - b[0] < 30.0, f"frame {i}: bus.log {a}, candump {b}"
 
 
 def test_run_stack_sees_only_its_own_namespaces_interfaces(guest):
