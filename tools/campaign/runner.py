@@ -231,6 +231,14 @@ def remeasure(res: dict) -> dict | None:
     return res
 
 
+def _previous(result_json: Path) -> dict:
+    """A run's earlier result.json, {} when it has none or it cannot be read (cut short)."""
+    try:
+        return json.loads(result_json.read_text()) if result_json.exists() else {}
+    except json.JSONDecodeError:
+        return {}
+
+
 def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str = "local",
                  workers: int | None = None, only: list[int] | None = None, again: bool = False) -> dict:
     """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
@@ -256,17 +264,14 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         prev = rd / "result.json"
         selected = only is None or r.index in only
         if not selected:
-            pr = json.loads(prev.read_text()) if prev.exists() else {}
+            pr = _previous(prev)
             if pr.get("status") in ("ok", "failed") and pr.get("key") == r.key():
                 finished.append(pr)   # its earlier result, whatever it was
             else:
                 skipped.append(r.run_id)
             continue
-        if prev.exists() and only is None:
-            try:
-                pr = json.loads(prev.read_text())
-            except json.JSONDecodeError:
-                pr = {}
+        if only is None:
+            pr = _previous(prev)
             if pr.get("status") == "ok" and pr.get("key") == r.key():
                 pr = remeasure(dict(pr, run_dir=str(rd))) if again else pr
                 if pr is not None:
