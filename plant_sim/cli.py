@@ -7,6 +7,7 @@ import json
 import math
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -119,7 +120,6 @@ def _cmd_simulate(args) -> int:
 
 def _cmd_mjcf(args) -> int:
     """Write the plant's compiled MJCF (the native node's only input), checked by compiling it."""
-    from pathlib import Path
 
     import mujoco
 
@@ -145,7 +145,46 @@ def _cmd_mjcf(args) -> int:
     return 0
 
 
+def _cmd_resolve(args) -> int:
+    from .scenario import load, resolved_toml
+    text = resolved_toml(load(args.scenario))
+    if args.out == "-":
+        sys.stdout.write(text)
+    else:
+        Path(args.out).write_text(text)
+    return 0
+
+
+def _cmd_urdf_import(args) -> int:
+    import tomli_w
+
+    from .urdf import UrdfError, read
+    try:
+        rb = read(args.urdf)
+    except UrdfError as e:
+        print(f"plant_sim: error: {e}", file=sys.stderr)
+        return 2
+    sys.stdout.write(f"# the robot tables of {args.urdf} (python -m plant_sim urdf-import); a scenario "
+                     "takes them with robot = \"...urdf\"\n" + tomli_w.dumps(rb.tables))
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
+    r = sub.add_parser("resolve", help="write the scenario as one standalone TOML file (extends and robot applied)",
+                       description="Load and validate the scenario, apply its extends chain and its "
+                                   "robot URDF, and write the result as one TOML file with no extends "
+                                   "and no robot key: what the controller's loader reads when the "
+                                   "scenario names a URDF (make run does this itself).")
+    r.add_argument("--scenario", required=True, help="scenario name (scenarios/NAME.toml) or path")
+    r.add_argument("-o", "--out", default="-", help="output file ('-' = stdout, the default)")
+    r.set_defaults(func=_cmd_resolve)
+    u = sub.add_parser("urdf-import", help="print the robot tables a planar free-flyer URDF gives, as TOML",
+                       description="Read a URDF with MuJoCo's URDF parser as a planar free-flyer "
+                                   "(plant_sim/urdf.py, docs/robots.md) and print the base and "
+                                   "[[appendage]] tables it gives; a bad form is an error naming the "
+                                   "file and the link or joint.")
+    u.add_argument("urdf", help="the URDF file")
+    u.set_defaults(func=_cmd_urdf_import)
     x = sub.add_parser("mjcf", help="write the plant's compiled MJCF (the native plant node's input)",
                        description="Compile the scenario into the plant's one MJCF file: bodies, "
                                    "inertias, actuator ctrlrange, keyframe t0, sensors named after "

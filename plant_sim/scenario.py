@@ -280,8 +280,17 @@ def load_merged(path: Path, _chain: tuple = ()) -> tuple[dict, dict[tuple, str],
     data = _read_toml(path)
     disp = _display(path)
     parent = data.pop("extends", None)
+    robot = data.pop("robot", None)
     if parent is None:
-        return data, _origins(data, disp), [disp]
+        merged, origin, files = data, _origins(data, disp), [disp]
+    else:
+        merged, origin, files = _extend(path, disp, parent, data, _chain)
+    if robot is not None:
+        files = files[:-1] + [_apply_robot(path, disp, robot, data, merged, origin)] + files[-1:]
+    return merged, origin, files
+
+
+def _extend(path: Path, disp: str, parent: Any, data: dict, _chain: tuple) -> tuple[dict, dict, list]:
     if not isinstance(parent, str):
         raise ScenarioError(f"{disp}: extends: must be a string (file name), got {parent!r}")
     ppath = Path(parent if parent.endswith(".toml") else parent + ".toml")
@@ -294,6 +303,54 @@ def load_merged(path: Path, _chain: tuple = ()) -> tuple[dict, dict[tuple, str],
     origin = dict(porig)
     origin.update(_origins(data, disp))   # what the child sets (arrays: whole) comes from it
     return merged, origin, files + [disp]
+
+
+def _apply_robot(path: Path, disp: str, robot: Any, data: dict, merged: dict, origin: dict) -> str:
+    """``robot = "x.urdf"`` (top level): the URDF (plant_sim/urdf.py) sets the base's mass and
+    inertia and each appendage's geometry, mass properties and joint torque limits in ``merged``,
+    over whatever a parent file said. The file that names the robot may not set those keys
+    itself (one source), and its [[appendage]] entries (or its parents') must be the URDF's
+    chains, by name. Returns the URDF's display name (for the files list)."""
+    from . import urdf
+    if not isinstance(robot, str) or not robot.endswith(".urdf"):
+        raise ScenarioError(f"{disp}: robot: must be the file name of a URDF (*.urdf), got {robot!r}")
+    upath = Path(robot) if Path(robot).is_absolute() else path.parent / robot
+    try:
+        rb = urdf.read(upath)
+    except urdf.UrdfError as e:
+        raise ScenarioError(f"{disp}: robot: {e}") from None
+    udisp = _display(upath)
+    for k, v in rb.tables["base"].items():
+        if k in data.get("base", {}):
+            raise ScenarioError(f"{disp}: base.{k}: given by the robot {udisp}; remove it here")
+        merged.setdefault("base", {})[k] = v
+        origin[("base", k)] = udisp
+    apps = merged.get("appendage")
+    if not isinstance(apps, list) or not all(isinstance(a, dict) for a in apps):
+        raise ScenarioError(f"{disp}: appendage: the robot {udisp} has the chains {', '.join(rb.names)}; "
+                            "give each an [[appendage]] with its name, role, end_effector and "
+                            "initial_joint_angle_rad")
+    by_name = {a["name"]: a for a in rb.tables["appendage"]}
+    own = isinstance(data.get("appendage"), list)
+    for i, a in enumerate(apps):
+        where = disp if own else origin.get(("appendage",), disp)
+        name = a.get("name")
+        if name not in by_name:
+            raise ScenarioError(f"{where}: appendage[{i}].name: {name!r} is no chain of the robot {udisp} "
+                                f"(its chains, named after their first links: {', '.join(rb.names)})")
+        for k, v in by_name[name].items():
+            if k == "name":
+                continue
+            if own and k in a:
+                raise ScenarioError(f"{disp}: appendage[{i}].{k}: given by the robot {udisp}; remove it here")
+            a[k] = copy.deepcopy(v)
+            origin[("appendage", i, k)] = udisp
+    missing = [n for n in rb.names if n not in {a.get("name") for a in apps}]
+    if missing:
+        raise ScenarioError(f"{disp}: appendage: the robot {udisp} has the chain(s) {', '.join(missing)} "
+                            "with no [[appendage]] entry (each needs its role, end_effector and "
+                            "initial_joint_angle_rad)")
+    return udisp
 
 
 def _get(d: dict, p: tuple) -> Any:
@@ -780,6 +837,15 @@ def load(name_or_path: str | os.PathLike, overrides: dict | None = None) -> Scen
         sensors={k: SensorSpec(**f("sensors", k)) for k in S["sensors"]},
     )
     return Scenario(source=top, files=tuple(files), derived=_derive(kw), raw=data, **kw)
+
+
+def resolved_toml(scn: Scenario) -> str:
+    """The scenario as one standalone TOML text: its merged, validated keys, with no
+    ``extends`` and no ``robot`` (a URDF's values written out). The controller's loader reads
+    this for a scenario that names a URDF (it reads no URDF itself)."""
+    import tomli_w
+    return (f"# {scn.scenario.name}: resolved by python -m plant_sim resolve from "
+            f"{' + '.join(scn.files)}. Generated: do not edit.\n" + tomli_w.dumps(scn.raw))
 
 
 def initial_geometry(scn: Scenario) -> kinematics.Configuration:

@@ -369,8 +369,12 @@ def inside(a) -> int:
     restart_at = a.restart_controller_at
     if restart_at is not None and not 0 < restart_at < duration:
         die(f"--restart-controller-at {restart_at}: must lie inside the run (0 < S < {duration:g})")
-    from plant_sim.scenario import resolve_path
+    from plant_sim.scenario import resolve_path, resolved_toml
     scen_path = resolve_path(a.scenario)
+    if any(f.endswith(".urdf") for f in scn.files):
+        # the controller's loader reads no URDF (docs/robots.md): it gets the scenario resolved
+        scen_path = run_dir / "scenario.toml"
+        scen_path.write_text(resolved_toml(scn))
 
     build = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
     if a.controller == "standin":

@@ -239,3 +239,18 @@ def test_compare_runs_finds_two_lockstep_runs_identical(runs, tmp_path):
     assert r["truth"]["paired"] >= DURATION_S / PERIOD_S and r["truth"]["object_max_m"] == 0.0
     assert r["headline"].startswith("identical")
     assert (tmp_path / "cmp" / "report.md").is_file() and (tmp_path / "cmp" / "overlay.png").stat().st_size > 10000
+
+
+def test_the_paper_robot_from_its_urdf_runs_the_same_maneuver(runs, stack, tmp_path):
+    """The robot as an input (issue 21): urdf_fig4_mdes_1 takes the robot from robots/paper.urdf
+    (plant_sim/urdf.py), the controller gets the scenario resolved (RUN_DIR/scenario.toml) and the
+    plant its MJCF from the same tables. The numbers equal base.toml's, so over the bus in lockstep
+    every controller status field of every cycle and every truth position must equal
+    fig4_mdes_1's run (tools/compare_runs.py)."""
+    from tools import compare_runs
+    u = stack("urdf_fig4_mdes_1", "lockstep", DURATION_S, tmp_path / "urdf")
+    assert "key 'robot'" not in (u / "controller.log").read_text()
+    assert (u / "scenario.toml").read_text().startswith("# urdf_fig4_mdes_1: resolved by")
+    r = compare_runs.compare(runs[0], u, tmp_path / "cmp")
+    assert r["status"]["identical"] and r["truth"]["identical"], r
+    assert r["truth"]["paired"] >= DURATION_S / PERIOD_S

@@ -7,7 +7,8 @@ One parametrised set, tests/scenario/bad/*.toml: each file's first line
 helpers, not cases). The controller must exit 2 at start-up (before any bus is
 opened) with one line naming the file and the key; Python must raise ScenarioError
 with both in its message. Also: every scenario of scenarios/ is accepted by both
-(the positive control: a loader rejecting everything would pass the bad set).
+(the positive control: a loader rejecting everything would pass the bad set); one that names
+a URDF robot reaches the controller resolved (python -m plant_sim resolve), as in make run.
 """
 from __future__ import annotations
 
@@ -57,8 +58,13 @@ def test_controller_loader_rejects(controller_exe, path):
 
 
 @pytest.mark.parametrize("path", GOOD, ids=[p.stem for p in GOOD])
-def test_both_accept_the_shipped_scenarios(controller_exe, path):
-    sc.load(path)
+def test_both_accept_the_shipped_scenarios(controller_exe, path, tmp_path):
+    scn = sc.load(path)
+    if any(f.endswith(".urdf") for f in scn.files):
+        # the controller reads no URDF: it takes the scenario resolved (tests/scenario/test_urdf.py
+        # checks that it refuses the file itself by name)
+        path = tmp_path / path.name
+        path.write_text(sc.resolved_toml(scn))
     r = run_controller(controller_exe, path)
     # accepted by the loader: the failure, if any, is the (deliberately missing) bus
     assert "scenario" not in r.stderr and path.name not in r.stderr, r.stderr

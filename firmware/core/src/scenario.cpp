@@ -64,6 +64,12 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     return false;
   }
   toml::table tbl = std::move(res).table();
+  if (tbl.get("robot") != nullptr) {  // plant_sim/urdf.py reads URDFs; this loader reads none
+    err = path.string() + ": key 'robot': the robot is a URDF, which this loader does not read: give it the "
+          "scenario resolved by plant_sim (python -m plant_sim resolve --scenario FILE -o OUT.toml; make run "
+          "does this itself)";
+    return false;
+  }
   if (const toml::node* ext = tbl.get("extends")) {
     const auto s = ext->value<std::string>();
     if (!s) {
