@@ -9,6 +9,16 @@ Freshness), byte-aligned; SecOcMac, 64 bits, in the frame's last 8 bytes (the MA
 covers every byte before it). A DBC that breaks a rule stops the build with a
 message naming the frame.
 
+The signal attribute MicField ("GROUP INDEX") names the controller quantity a data
+signal carries (joint_angle 3 = the 4th joint angle in q order, ee_force 4 = EE2's fy,
+fault_bit 2 = bit 2 of the heartbeat's fault word). From it come, per message, the
+X-macro MIC_CAN_FIELDS_<MSG>(X) with X(message, c_field, DbcName, GROUP, INDEX), the
+list of its groups MIC_CAN_FIELD_GROUPS_<MSG>(X), each signal's kIndex<DbcName>, and
+field_count::GROUP, the size of each group: the controller's frame code
+(firmware/app/include/mic/app/frames.hpp) is written against these, not against the
+signal names. Rules: every INDEX of a group appears once, 0..n-1 with no gap; in a
+frame with any MicField every signal but the protocol and status ones has one.
+
 usage: python gen_db_header.py mic.dbc out/mic_can_db.hpp
 """
 import sys
@@ -23,6 +33,35 @@ def fail(msg: str) -> None:
 
 def cpp_double(x: float) -> str:
     return repr(float(x))
+
+
+#: Signals that carry the protocol or a node's status, not a controller quantity.
+PROTOCOL = ("E2eCrc", "E2eCounter", "SecOcMac", "Freshness", "Cycle", "SampleTime_s", "Saturated", "State",
+            "E2eRejects")
+
+
+def mic_fields(m, where: str, groups: dict) -> list:
+    """(signal, group, index) of the frame's MicField signals; collects every group's indices."""
+    out = []
+    for s in m.signals:
+        a = s.dbc.attributes.get("MicField") if s.dbc is not None else None
+        v = a.value if a is not None else ""
+        if not v:
+            continue
+        parts = v.split()
+        if len(parts) != 2 or not parts[0].isidentifier() or not parts[1].isdigit():
+            fail(f"{where}: signal {s.name}: MicField {v!r} must be 'GROUP INDEX' (an identifier and an integer >= 0)")
+        g, i = parts[0], int(parts[1])
+        if i in groups.setdefault(g, {}):
+            fail(f"{where}: signal {s.name}: MicField {v!r} is also signal {groups[g][i]}'s")
+        groups[g][i] = f"{m.name}.{s.name}"
+        out.append((s, g, i))
+    if out:
+        missing = [s.name for s in m.signals if s.name not in PROTOCOL and s not in [f[0] for f in out]]
+        if missing:
+            fail(f"{where}: signal(s) {', '.join(missing)}: no MicField (every data signal of a frame with "
+                 "MicField signals needs one, or the controller would not read it)")
+    return out
 
 
 def main(dbc_path: str, out_path: str) -> None:
@@ -55,6 +94,7 @@ def main(dbc_path: str, out_path: str) -> None:
         "",
     ]
     table = []
+    groups: dict[str, dict[int, str]] = {}
     for m in sorted(db.messages, key=lambda m: m.frame_id):
         where = f"{dbc_path}: frame {m.name} (0x{m.frame_id:03X})"
         if m.is_extended_frame or not m.is_fd:
@@ -107,9 +147,28 @@ def main(dbc_path: str, out_path: str) -> None:
         xs = " ".join(f"X({ns}, {camel_to_snake_case(s.name)}, {s.name})"
                       for s in m.signals if s.name not in ("E2eCrc", "E2eCounter", "SecOcMac", "Freshness"))
         lines.append(f"#define MIC_CAN_SIGNALS_{m.name}(X) {xs}")
+        fields = mic_fields(m, where, groups)
+        if fields:
+            lines.append(f"namespace {ns} {{")
+            lines += [f"inline constexpr int kIndex{s.name} = {i};  // MicField {g} {i}" for s, g, i in fields]
+            lines.append(f"}}  // namespace {ns}")
+            xf = " ".join(f"X({ns}, {camel_to_snake_case(s.name)}, {s.name}, {g}, {i})" for s, g, i in fields)
+            lines.append(f"#define MIC_CAN_FIELDS_{m.name}(X) {xf}")
+            gs = list(dict.fromkeys(g for _, g, _ in fields))
+            lines.append(f"#define MIC_CAN_FIELD_GROUPS_{m.name}(X) {' '.join(f'X({g})' for g in gs)}")
         lines.append("")
         table.append(f"    {{0x{m.frame_id:03X}u, {m.length}u, 0x{data_id:04X}u, {m.cycle_time}u, Node::{sender}, "
                      f"\"{m.name}\", {mac_offset}u, {fresh_offset}u, {'true' if fresh[0].name == 'Freshness' else 'false'}}},")
+    lines.append("/// Size of each MicField group (the DBC's signals of it, indices 0..n-1).")
+    lines.append("namespace field_count {")
+    for g, idx in sorted(groups.items()):
+        gap = sorted(set(range(max(idx) + 1)) - set(idx))
+        if gap:
+            fail(f"{dbc_path}: MicField group {g}: no signal has index {gap[0]} "
+                 f"(it has {', '.join(str(i) for i in sorted(idx))})")
+        lines.append(f"inline constexpr int {g} = {len(idx)};")
+    lines.append("}  // namespace field_count")
+    lines.append("")
     lines.append(f"inline constexpr std::size_t kMessageCount = {len(table)};")
     lines.append("inline constexpr MessageInfo kMessages[kMessageCount] = {")
     lines += table

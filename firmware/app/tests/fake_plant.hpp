@@ -20,8 +20,8 @@ enum class Answer { kFresh, kNothing, kStale, kBadCrcNav, kNavOnly, kNoHeartbeat
 
 struct PlantState {
   std::array<double, 3> base_pose{}, base_rate{}, object_pose{}, object_rate{};
-  std::array<double, 5> joint_angle{}, joint_rate{};
-  std::array<std::array<double, 3>, 2> ee_force{};
+  std::array<double, kBusJoints> joint_angle{}, joint_rate{};
+  std::array<std::array<double, 3>, kBusManipulators> ee_force{};
 
   /// The scenario's start: desired base/object start, initial joint angles.
   static PlantState from(const ControllerConfig& c) {
@@ -30,7 +30,7 @@ struct PlantState {
     s.object_pose = {c.object_start_m[0], c.object_start_m[1], c.object_initial_angle_rad};
     int j = 0;
     for (int a = 0; a < c.n_appendages; ++a)
-      for (int i = 0; i < c.appendage[static_cast<std::size_t>(a)].n_joints && j < 5; ++i)
+      for (int i = 0; i < c.appendage[static_cast<std::size_t>(a)].n_joints && j < kBusJoints; ++i)
         s.joint_angle[static_cast<std::size_t>(j++)] =
             c.appendage[static_cast<std::size_t>(a)].initial_joint_angle_rad[static_cast<std::size_t>(i)];
     return s;
@@ -112,23 +112,15 @@ class FakePlant final : public mic::bus::Driver {
 
   void push(const mic::bus::Frame& f) noexcept { queue_[tail_++ % kQueue] = f; }
 
+// The state's members carry the core's names, so the controller's MicField table places them.
+#define MIC_FAKE_ENCODE(ns, field, Name, group, index) m.field = mic_##ns##_##field##_encode(MIC_APP_MEAS_##group(s, index));
+
   mic::bus::Frame nav(std::uint32_t cycle, double t) noexcept {
     mic_sensor_nav_t m{};
     m.cycle = cycle;
     m.sample_time_s = mic_sensor_nav_sample_time_s_encode(t);
     const auto& s = state_;
-    m.base_x_m = mic_sensor_nav_base_x_m_encode(s.base_pose[0]);
-    m.base_y_m = mic_sensor_nav_base_y_m_encode(s.base_pose[1]);
-    m.base_psi_rad = mic_sensor_nav_base_psi_rad_encode(s.base_pose[2]);
-    m.base_vx_m_per_s = mic_sensor_nav_base_vx_m_per_s_encode(s.base_rate[0]);
-    m.base_vy_m_per_s = mic_sensor_nav_base_vy_m_per_s_encode(s.base_rate[1]);
-    m.base_omega_rad_per_s = mic_sensor_nav_base_omega_rad_per_s_encode(s.base_rate[2]);
-    m.obj_x_m = mic_sensor_nav_obj_x_m_encode(s.object_pose[0]);
-    m.obj_y_m = mic_sensor_nav_obj_y_m_encode(s.object_pose[1]);
-    m.obj_theta_rad = mic_sensor_nav_obj_theta_rad_encode(s.object_pose[2]);
-    m.obj_vx_m_per_s = mic_sensor_nav_obj_vx_m_per_s_encode(s.object_rate[0]);
-    m.obj_vy_m_per_s = mic_sensor_nav_obj_vy_m_per_s_encode(s.object_rate[1]);
-    m.obj_omega_rad_per_s = mic_sensor_nav_obj_omega_rad_per_s_encode(s.object_rate[2]);
+    MIC_CAN_FIELDS_SENSOR_NAV(MIC_FAKE_ENCODE)
     mic::bus::Frame f;
     mic::bus::pack_frame(f, db::sensor_nav::kId, m, mic_sensor_nav_pack, tx_);
     return f;
@@ -139,26 +131,13 @@ class FakePlant final : public mic::bus::Driver {
     m.cycle = cycle;
     (void)t;  // the sample time travels in SENSOR_NAV only
     const auto& s = state_;
-    m.th11_rad = mic_sensor_arms_th11_rad_encode(s.joint_angle[0]);
-    m.th12_rad = mic_sensor_arms_th12_rad_encode(s.joint_angle[1]);
-    m.th21_rad = mic_sensor_arms_th21_rad_encode(s.joint_angle[2]);
-    m.th22_rad = mic_sensor_arms_th22_rad_encode(s.joint_angle[3]);
-    m.th31_rad = mic_sensor_arms_th31_rad_encode(s.joint_angle[4]);
-    m.d_th11_rad_per_s = mic_sensor_arms_d_th11_rad_per_s_encode(s.joint_rate[0]);
-    m.d_th12_rad_per_s = mic_sensor_arms_d_th12_rad_per_s_encode(s.joint_rate[1]);
-    m.d_th21_rad_per_s = mic_sensor_arms_d_th21_rad_per_s_encode(s.joint_rate[2]);
-    m.d_th22_rad_per_s = mic_sensor_arms_d_th22_rad_per_s_encode(s.joint_rate[3]);
-    m.d_th31_rad_per_s = mic_sensor_arms_d_th31_rad_per_s_encode(s.joint_rate[4]);
-    m.ee1_fx_n = mic_sensor_arms_ee1_fx_n_encode(s.ee_force[0][0]);
-    m.ee1_fy_n = mic_sensor_arms_ee1_fy_n_encode(s.ee_force[0][1]);
-    m.ee1_nz_nm = mic_sensor_arms_ee1_nz_nm_encode(s.ee_force[0][2]);
-    m.ee2_fx_n = mic_sensor_arms_ee2_fx_n_encode(s.ee_force[1][0]);
-    m.ee2_fy_n = mic_sensor_arms_ee2_fy_n_encode(s.ee_force[1][1]);
-    m.ee2_nz_nm = mic_sensor_arms_ee2_nz_nm_encode(s.ee_force[1][2]);
+    MIC_CAN_FIELDS_SENSOR_ARMS(MIC_FAKE_ENCODE)
     mic::bus::Frame f;
     mic::bus::pack_frame(f, db::sensor_arms::kId, m, mic_sensor_arms_pack, tx_);
     return f;
   }
+
+#undef MIC_FAKE_ENCODE
 
   double period_s_;
   mic::bus::E2EProtector tx_;

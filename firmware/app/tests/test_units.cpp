@@ -17,6 +17,7 @@
 #include "mic/app/seqlock.hpp"
 #include "mic/app/status.hpp"
 #include "mic/app/timing.hpp"
+#include "mic/scenario.hpp"
 
 namespace mic::app {
 namespace {
@@ -180,6 +181,38 @@ TEST(Frames, LimitsAreLoweredToTheDbcRange) {
   o.base_force_body_N = {cfg.thrust_limit_N[0], -cfg.thrust_limit_N[0]};
   mic_cmd_actuators_t c{};
   EXPECT_FALSE(make_command(o, 1u, c));
+}
+
+TEST(Frames, HeartbeatFaultBitsAreTheDbcBitsOfTheSameName) {
+  // FaultBit i and the HB_CONTROLLER signal of the same name are one bit: set one
+  // fault at a time and only that signal reads 1 (and the DBC's MicField index is i).
+  const std::uint32_t bits[] = {kFaultSensorMissing, kFaultSensorStale,    kFaultE2eError,   kFaultOverrun,
+                                kFaultCommandLimited, kFaultBusError,      kFaultConfigError, kFaultTelemetryDropped};
+  for (std::uint32_t b : bits) {
+    const mic_hb_controller_t h = make_heartbeat(NodeState::kRun, b, 70000u);
+    const unsigned set = h.sensor_missing + h.sensor_stale + h.e2e_error + h.overrun + h.command_limited +
+                         h.bus_error + h.config_error + h.telemetry_dropped;
+    EXPECT_EQ(set, 1u) << "fault 0x" << std::hex << b;
+    EXPECT_EQ(h.e2e_rejects, 65535u) << "the reject count saturates at its 16 bits";
+  }
+  EXPECT_EQ(make_heartbeat(NodeState::kRun, kFaultOverrun, 0).overrun, 1u);
+  EXPECT_EQ(make_heartbeat(NodeState::kRun, kFaultTelemetryDropped, 0).telemetry_dropped, 1u);
+  EXPECT_EQ(kFaultE2eError, 1u << db::hb_controller::kIndexE2eError);
+  EXPECT_EQ(make_heartbeat(NodeState::kRun, ~kFaultBusError, 0).bus_error, 0u);
+}
+
+TEST(Frames, ScenarioThatDoesNotFitTheBusIsNamedWithBothCounts) {
+  // The paper's robot without its antenna: 4 joints where the bus carries 5.
+  ScenarioResult sc = load_scenario(MIC_SCENARIO_DIR "/fig4_mdes_1.toml");
+  ASSERT_TRUE(sc.ok) << sc.error;
+  ASSERT_EQ(sc.config.n_appendages, 3);
+  sc.config.n_appendages = 2;
+  Controller<double> ctl;
+  ASSERT_EQ(ctl.configure(sc.config), nullptr);
+  const char* e = check_fits_bus(ctl);
+  ASSERT_NE(e, nullptr);
+  EXPECT_NE(std::string(e).find("carries 5 joints"), std::string::npos) << e;
+  EXPECT_NE(std::string(e).find("the scenario has 4 joints"), std::string::npos) << e;
 }
 
 TEST(Status, LineHasTheContractFields) {
