@@ -1,7 +1,8 @@
 """The replay's measurements from a lockstep run of the stack: the bus log (candump -l of
 ``mic_bus_logger``) holds every SENSOR_NAV and SENSOR_ARMS frame the controller decoded, so the
 measurements of cycle k are those two frames' signals, decoded with the DBC (cantools), in the
-order of ``Measurements`` (firmware/app/include/mic/app/frames.hpp apply_nav / apply_arms), with
+order of ``Measurements``, each signal placed by its DBC attribute MicField as the controller's
+frame code places it (firmware/app/include/mic/app/frames.hpp, ``Database.fields``), with
 the object angle unwrapped as the controller's cycle does on reception (ControlCycle::
 unwrap_object_angle, with the core's wrap_angle). The run's CMD_ACTUATORS frames come back as
 the commands the running controller sent, for the check that a host replay reproduces them
@@ -22,11 +23,16 @@ import numpy as np
 
 MEAS_MAGIC = 0x4D43494D   # "MICM", firmware/arm/harness/replay_format.hpp
 VERSION = 1
-NAV = ["BaseX_m", "BaseY_m", "BasePsi_rad", "BaseVx_m_per_s", "BaseVy_m_per_s", "BaseOmega_rad_per_s",
-       "ObjX_m", "ObjY_m", "ObjTheta_rad", "ObjVx_m_per_s", "ObjVy_m_per_s", "ObjOmega_rad_per_s"]
-JOINTS = ["Th11", "Th12", "Th21", "Th22", "Th31"]
-EE = [["Ee1Fx_N", "Ee1Fy_N", "Ee1Nz_Nm"], ["Ee2Fx_N", "Ee2Fy_N", "Ee2Nz_Nm"]]
-CMD = ["BaseFx_N", "BaseFy_N", "BaseTau_Nm"] + [f"Tau{j}_Nm" for j in JOINTS]
+
+
+def layout(db) -> dict:
+    """The signals of each Measurements part and of the command, from the DBC's MicField."""
+    nav, arms, cmd = db.fields("SENSOR_NAV"), db.fields("SENSOR_ARMS"), db.fields("CMD_ACTUATORS")
+    ee = arms["ee_force"]
+    return dict(base=nav["base_pose"] + nav["base_rate"], joint_angle=arms["joint_angle"],
+                joint_rate=arms["joint_rate"], object_pose=nav["object_pose"], object_rate=nav["object_rate"],
+                ee_force=[ee[i:i + 3] for i in range(0, len(ee), 3)],
+                command=cmd["base_force_body"] + cmd["base_torque"] + cmd["joint_torque"])
 
 
 class BusLogError(ValueError):
@@ -67,14 +73,14 @@ def read_run(run_dir: Path) -> dict:
     if not period:
         scn = json.loads((run_dir / "scenario.json").read_text())
         period = 1.0 / float(scn["controller"]["rate_Hz"])
-    return dict(frames=frames, period_s=float(period))
+    return dict(frames=frames, period_s=float(period), layout=layout(db))
 
 
 def measurements_from_run(run_dir: Path, out: Path, max_cycles: int | None = None) -> dict:
     """Write the replay's measurement file (MICM v1) for cycles 0..n-1 of a lockstep run, n the
     first cycle without both sensor frames (or max_cycles). Returns n, the period and the run's
-    commands (n x 8: base Fx, Fy, torque, joints 1-5, as decoded from CMD_ACTUATORS; NaN where a
-    cycle's command is not in the log)."""
+    commands (n x (3 + joints): base Fx, Fy, torque, the joints in q order, as decoded from
+    CMD_ACTUATORS; NaN where a cycle's command is not in the log)."""
     r = read_run(run_dir)
     nav, arms, cmd = r["frames"]["SENSOR_NAV"], r["frames"]["SENSOR_ARMS"], r["frames"]["CMD_ACTUATORS"]
     n = 0
@@ -83,28 +89,29 @@ def measurements_from_run(run_dir: Path, out: Path, max_cycles: int | None = Non
     if n == 0:
         raise BusLogError(f"{run_dir}/bus.log: no cycle 0 with both SENSOR_NAV and SENSOR_ARMS")
     T = r["period_s"]
-    nq, n_manip = 3 + len(JOINTS), len(EE)
-    commands = np.full((n, len(CMD)), np.nan)
+    L = r["layout"]
+    nq, n_manip, cmd_names = 3 + len(L["joint_angle"]), len(L["ee_force"]), L["command"]
+    commands = np.full((n, len(cmd_names)), np.nan)
     with open(out, "wb") as f:
         f.write(struct.pack("<6I", MEAS_MAGIC, VERSION, n, nq, n_manip, 0))
         prev = None
         for k in range(n):
             a, b = nav[k], arms[k]
-            theta = float(a["ObjTheta_rad"])
+            theta = float(a[L["object_pose"][2]])
             if prev is not None:
                 theta = prev + wrap_angle(theta - prev)
             prev = theta
             rec = [float(k) * T, T]   # the controller's lockstep clock: t_k = k T, dt = T
-            rec += [float(a[s]) for s in NAV[0:6]]
-            rec += [float(b[f"{j}_rad"]) for j in JOINTS] + [float(b[f"D{j}_rad_per_s"]) for j in JOINTS]
-            rec += [float(a["ObjX_m"]), float(a["ObjY_m"]), theta]
-            rec += [float(a[s]) for s in NAV[9:12]]
-            for e in EE:
+            rec += [float(a[s]) for s in L["base"]]
+            rec += [float(b[s]) for s in L["joint_angle"]] + [float(b[s]) for s in L["joint_rate"]]
+            rec += [float(a[s]) for s in L["object_pose"][0:2]] + [theta]
+            rec += [float(a[s]) for s in L["object_rate"]]
+            for e in L["ee_force"]:
                 rec += [float(b[s]) for s in e]
             f.write(struct.pack(f"<{len(rec)}d", *rec))
             if k in cmd:
-                commands[k] = [float(cmd[k][s]) for s in CMD]
-    return dict(n_cycles=n, period_s=T, commands=commands, command_names=CMD)
+                commands[k] = [float(cmd[k][s]) for s in cmd_names]
+    return dict(n_cycles=n, period_s=T, commands=commands, command_names=cmd_names)
 
 
 def main(argv=None) -> int:

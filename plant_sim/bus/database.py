@@ -3,7 +3,9 @@
 Everything about the bus (IDs, lengths, scaling, ranges, senders, E2E data
 IDs) comes from the DBC; this module only checks the layout every frame must
 have (E2E fields, one freshness value, SecOcMac last; as gen_db_header.py) and
-exposes it as MessageSpec records.
+exposes it as MessageSpec records. ``Database.fields`` reads the signal attribute MicField
+("GROUP INDEX": which controller quantity a signal carries; firmware/can/README.md), the same
+table the controller's frame code is generated from.
 """
 from __future__ import annotations
 
@@ -81,6 +83,17 @@ class Database:
             return self.by_name[name]
         except KeyError:
             raise KeyError(f"{self.path}: no message named {name!r}") from None
+
+    def fields(self, name: str) -> dict[str, list[str]]:
+        """The MicField groups of message `name`, each the list of its signal names in index
+        order ({"joint_angle": ["Th11_rad", ...], ...}); the generator checks the indices."""
+        out: dict[str, dict[int, str]] = {}
+        for s in self.spec(name).message.signals:
+            a = s.dbc.attributes.get("MicField") if s.dbc is not None else None
+            if a is not None and a.value:
+                group, index = a.value.split()
+                out.setdefault(group, {})[int(index)] = s.name
+        return {g: [idx[i] for i in sorted(idx)] for g, idx in out.items()}
 
     def sent_by(self, node: str) -> set[int]:
         """Frame IDs the DBC lists as sent by `node`."""

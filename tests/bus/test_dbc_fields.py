@@ -57,3 +57,16 @@ def test_a_broken_field_rule_stops_the_build_naming_frame_and_signal(tmp_path, e
     r, _ = generate(tmp_path, text.replace(edit[0], edit[1], 1))
     assert r.returncode != 0
     assert message in r.stderr, r.stderr
+
+
+def test_python_reads_the_same_table_in_index_order():
+    """plant_sim.bus Database.fields: each group's signals in MicField index order (what the
+    ARM replay's measurement file and the controller's Measurements are laid out by)."""
+    from plant_sim.bus import load_database
+    db = load_database()
+    arms = db.fields("SENSOR_ARMS")
+    assert arms["joint_angle"] == ["Th11_rad", "Th12_rad", "Th21_rad", "Th22_rad", "Th31_rad"]
+    assert arms["ee_force"][3:] == ["Ee2Fx_N", "Ee2Fy_N", "Ee2Nz_Nm"]
+    assert db.fields("CMD_ACTUATORS")["base_torque"] == ["BaseTau_Nm"]
+    assert db.fields("HB_CONTROLLER")["fault_bit"][7] == "TelemetryDropped"
+    assert db.fields("SYNC") == {}
