@@ -48,6 +48,7 @@ class Key:
     rule: str | None = None                # '>0', '>=0', 'finite', '>=1', or None
     choices: tuple[str, ...] | None = None
     doc: str = ""
+    max: float | None = None               # inclusive upper bound (a number key), or None
 
 
 def _t(**keys: Key) -> dict[str, Key]:
@@ -148,15 +149,15 @@ SCHEMA: dict[str, Any] = {
         contact_estimator=Key("str", choices=("fd_velocity", "fd_position", "desired", "commanded")),
         contact_filter_cutoff_Hz=Key("float", rule=">=0", doc="low-pass on the F_c estimate, 0 = off"),
         contact_filter_order=Key("int", choices=(1, 2), doc="1, or 2 (two first-order sections)"),
-        contact_force_base_gain=Key("float", rule=">=0", doc="base block of U_fc, 1 = paper, <= 1"),
+        contact_force_base_gain=Key("float", rule=">=0", max=1, doc="base block of U_fc, 1 = paper"),
         authority_governor=Key("bool", doc="bound the demanded contact force by the base's authority"),
-        governor_torque_share=Key("float", rule=">0", doc="share of the base torque/thrust limit the "
-                                  "contact force may use, <= 1"),
+        governor_torque_share=Key("float", rule=">0", max=1, doc="share of the base torque/thrust limit the "
+                                  "contact force may use"),
         internal_force_N=Key("float", rule="finite", doc="OIC's squeeze: each end-effector pushes toward the "
                              "grasp points' centroid, projected on the null space of G; law = oic only"),
         grasp_weights=Key("float", 2, ">0"),
         hold_after_missed_cycles=Key("int", rule=">=1"),
-        safe_after_missed_cycles=Key("int", rule=">=1"),
+        safe_after_missed_cycles=Key("int", rule=">=1", max=1_000_000, doc=">= hold_after_missed_cycles"),
         safe_joint_damping_Nms_per_rad=Key("float", rule=">=0"),
     ),
     "supervisor": _t(
@@ -165,9 +166,10 @@ SCHEMA: dict[str, Any] = {
         task_position_error_max_m=Key("float", rule=">=0", doc="|X~_i|, position components; 0 = off"),
         task_angle_error_max_rad=Key("float", rule=">=0", doc="|X~_i|, psi0 and antenna angles; 0 = off"),
         base_rate_max_rad_per_s=Key("float", rule=">=0", doc="|psi0 dot|; 0 = off"),
-        violation_cycles=Key("int", rule=">=1", doc="consecutive run cycles beyond a bound -> safe"),
+        violation_cycles=Key("int", rule=">=1", max=100_000_000, doc="consecutive run cycles beyond a bound -> safe"),
         hold_window_s=Key("float", rule=">=0", doc="window of the hold count; 0 = off"),
-        max_holds=Key("int", rule=">=0", doc="holds within hold_window_s -> safe, <= 256; 0 = off"),
+        max_holds=Key("int", rule=">=0", max=256, doc="holds within hold_window_s -> safe (256: the controller's "
+                      "fixed ring, kMaxSupervisorHolds); 0 = off"),
     ),
     "plant": _t(
         physics_rate_Hz=Key("float", rule=">0"),
@@ -469,6 +471,9 @@ class _Checker:
                 self.fail(p, f"must be >= 0, got {v!r}")
             if r == ">=1" and not v >= 1:
                 self.fail(p, f"must be >= 1, got {v!r}")
+            if spec.max is not None and not v <= spec.max:
+                m = int(spec.max) if float(spec.max).is_integer() else spec.max
+                self.fail(p, f"must be <= {m}, got {v!r}")
 
 
 # --------------------------------------------------------------------------------------------
@@ -745,19 +750,10 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
         ck.fail(("disturbance", "arm", "joint"), f"appendage {dist['appendage']} has {n} joints, "
                                                  f"got {dist['joint']}")
     c = data["controller"]
-    if not c["hold_after_missed_cycles"] <= c["safe_after_missed_cycles"] <= 1_000_000:
+    if c["safe_after_missed_cycles"] < c["hold_after_missed_cycles"]:
         ck.fail(("controller", "safe_after_missed_cycles"),
-                f"must be in [hold_after_missed_cycles, 1000000], got {c['safe_after_missed_cycles']}")
-    if c["contact_force_base_gain"] > 1.0:
-        ck.fail(("controller", "contact_force_base_gain"), f"must be in [0, 1], got {c['contact_force_base_gain']}")
-    if data["supervisor"]["violation_cycles"] > 100_000_000:
-        ck.fail(("supervisor", "violation_cycles"), f"must be in [1, 100000000], got "
-                                                   f"{data['supervisor']['violation_cycles']}")
-    if c["governor_torque_share"] > 1.0:
-        ck.fail(("controller", "governor_torque_share"), f"must be in (0, 1], got {c['governor_torque_share']}")
-    if data["supervisor"]["max_holds"] > 256:
-        ck.fail(("supervisor", "max_holds"), f"must be <= 256 (the controller's fixed ring), got "
-                                            f"{data['supervisor']['max_holds']}")
+                f"must be >= hold_after_missed_cycles ({c['hold_after_missed_cycles']}), "
+                f"got {c['safe_after_missed_cycles']}")
 
 
 def _derive(scn_kw: dict) -> Derived:

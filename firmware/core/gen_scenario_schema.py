@@ -35,7 +35,7 @@ def walk(schema: dict, path: str, tables: list, keys: list) -> None:
             else:
                 length = {"links": -2, "joints": -3}[spec.length]
             choices = "|".join(str(c) for c in spec.choices) if spec.choices else ""
-            keys.append((path, k, spec.kind, length, spec.rule or "", choices))
+            keys.append((path, k, spec.kind, length, spec.rule or "", choices, spec.max))
 
 
 def main(out: str) -> None:
@@ -56,8 +56,11 @@ def main(out: str) -> None:
         "/// A leaf key. kind: 'f' float (integer allowed), 'i' int, 's' str, 'b' bool.",
         "/// length: -1 scalar, n >= 0 fixed, -2 = the number of links (length of link_r_m),",
         "/// -3 = the number of joints of all appendages. rule: \">0\", \">=0\", \">=1\", \"finite\" or \"\".",
-        "/// choices: '|'-separated allowed values, \"\" for any.",
-        "struct Key { const char* table; const char* key; char kind; int length; const char* rule; const char* choices; };",
+        "/// choices: '|'-separated allowed values, \"\" for any. has_max: a number key's value must be <= max.",
+        "struct Key {",
+        "  const char* table; const char* key; char kind; int length; const char* rule; const char* choices;",
+        "  bool has_max; double max;",
+        "};",
         "",
         f"inline constexpr std::size_t kTableCount = {len(tables)};",
         "inline constexpr Table kTables[kTableCount] = {",
@@ -65,8 +68,9 @@ def main(out: str) -> None:
     lines += [f"    {{{cstr(p)}, {'true' if a else 'false'}}}," for p, a in tables]
     lines += ["};", "", f"inline constexpr std::size_t kKeyCount = {len(keys)};",
               "inline constexpr Key kKeys[kKeyCount] = {"]
-    lines += [f"    {{{cstr(t)}, {cstr(k)}, '{kind[0]}', {n}, {cstr(r)}, {cstr(c)}}},"
-              for t, k, kind, n, r, c in keys]
+    lines += [f"    {{{cstr(t)}, {cstr(k)}, '{kind[0]}', {n}, {cstr(r)}, {cstr(c)}, "
+              f"{'false, 0.0' if mx is None else 'true, ' + repr(float(mx))}}},"
+              for t, k, kind, n, r, c, mx in keys]
     lines += ["};", "", "/// Unit suffixes (the part after the last '_' group), longest first.",
               f"inline constexpr std::size_t kUnitCount = {len(units)};",
               "inline constexpr const char* kUnits[kUnitCount] = {" + ", ".join(cstr(u) for u in units) + "};",

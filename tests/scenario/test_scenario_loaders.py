@@ -2,7 +2,10 @@
 (plant_sim/scenario.py) and the controller's loader (firmware/core/src/scenario.cpp,
 through ``mic_controller --scenario``), each naming the file and the key.
 
-One parametrised set, tests/scenario/bad/*.toml: each file's first line
+One parametrised set, tests/scenario/bad/*.toml, of the defects that are not a value rule
+(unknown keys and units, types, lengths, choices, merge cycles, cross-key rules; every value
+rule of the schema, on both sides of its bound, is generated in test_schema_rules.py): each
+file's first line
 ``# key: DOTTED.KEY`` names the key its defect is in (files starting with '_' are
 helpers, not cases). The controller must exit 2 at start-up (before any bus is
 opened) with one line naming the file and the key; Python must raise ScenarioError

@@ -102,6 +102,19 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
 // lengths, value rules and choices, with the rules of the Python validator.
 namespace sch = mic::scenario_schema;
 
+constexpr bool same(const char* a, const char* b) {
+  while (*a != '\0' && *a == *b) ++a, ++b;
+  return *a == *b;
+}
+/// The schema's max of table.key, -1 when it has none (compile time).
+constexpr double schema_max(const char* table, const char* key) {
+  for (const sch::Key& k : sch::kKeys)
+    if (same(k.table, table) && same(k.key, key)) return k.has_max ? k.max : -1.0;
+  return -1.0;
+}
+static_assert(schema_max("supervisor", "max_holds") == static_cast<double>(kMaxSupervisorHolds),
+              "plant_sim/scenario.py SCHEMA supervisor.max_holds max != kMaxSupervisorHolds (the hold ring)");
+
 std::optional<std::pair<std::string, std::string>> unit_stem(const std::string& key) {
   for (const char* u : sch::kUnits) {
     const std::string tail = std::string("_") + u;
@@ -257,6 +270,11 @@ class SchemaChecker {
       if (r == ">0" && !(v > 0)) return fail(&n, dotted, "must be > 0, got " + os.str());
       if (r == ">=0" && !(v >= 0)) return fail(&n, dotted, "must be >= 0, got " + os.str());
       if (r == ">=1" && !(v >= 1)) return fail(&n, dotted, "must be >= 1, got " + os.str());
+      if (k.has_max && !(v <= k.max)) {
+        std::ostringstream mx;
+        if (k.max == std::floor(k.max)) mx << static_cast<long long>(k.max); else mx << k.max;
+        return fail(&n, dotted, "must be <= " + mx.str() + ", got " + os.str());
+      }
     }
     return true;
   }
@@ -719,13 +737,9 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     if (!rd.failed() && order != 1 && order != 2)
       rd.fail(t->get("contact_filter_order"), tn, "contact_filter_order", "must be 1 or 2");
     c.contact_filter_order = static_cast<int>(order);
-    c.contact_force_base_gain = rd.non_negative(*t, tn, "contact_force_base_gain");
-    if (!rd.failed() && c.contact_force_base_gain > 1.0)
-      rd.fail(t->get("contact_force_base_gain"), tn, "contact_force_base_gain", "must be in [0, 1]");
+    c.contact_force_base_gain = rd.non_negative(*t, tn, "contact_force_base_gain");  // <= 1: the schema's max
     c.authority_governor = rd.boolean(*t, tn, "authority_governor");
-    c.governor_torque_share = rd.positive(*t, tn, "governor_torque_share");
-    if (!rd.failed() && c.governor_torque_share > 1.0)
-      rd.fail(t->get("governor_torque_share"), tn, "governor_torque_share", "must be in (0, 1]");
+    c.governor_torque_share = rd.positive(*t, tn, "governor_torque_share");  // <= 1: the schema's max
     c.internal_force_N = rd.number(*t, tn, "internal_force_N");
     const auto w = rd.numbers(*t, tn, "grasp_weights", n_manip);
     if (!rd.failed()) {
@@ -734,13 +748,9 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
         c.grasp_weights[i] = w[i];
       }
     }
+    // ranges and safe >= hold: check_schema (the schema's rule and max, the cross-key rule)
     const long hold = rd.integer(*t, tn, "hold_after_missed_cycles");
     const long safe = rd.integer(*t, tn, "safe_after_missed_cycles");
-    if (!rd.failed() && hold < 1)
-      rd.fail(t->get("hold_after_missed_cycles"), tn, "hold_after_missed_cycles", "must be >= 1");
-    if (!rd.failed() && (safe < hold || safe > 1000000))
-      rd.fail(t->get("safe_after_missed_cycles"), tn, "safe_after_missed_cycles",
-              "must be in [hold_after_missed_cycles, 1000000]");
     c.hold_after_missed_cycles = static_cast<int>(hold);
     c.safe_after_missed_cycles = static_cast<int>(safe);
     c.safe_joint_damping_Nms_per_rad = rd.non_negative(*t, tn, "safe_joint_damping_Nms_per_rad");
@@ -753,14 +763,10 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     c.supervisor_task_position_error_max_m = rd.non_negative(*t, tn, "task_position_error_max_m");
     c.supervisor_task_angle_error_max_rad = rd.non_negative(*t, tn, "task_angle_error_max_rad");
     c.supervisor_base_rate_max_rad_per_s = rd.non_negative(*t, tn, "base_rate_max_rad_per_s");
-    const long cycles = rd.integer(*t, tn, "violation_cycles");
-    if (!rd.failed() && (cycles < 1 || cycles > 100000000))
-      rd.fail(t->get("violation_cycles"), tn, "violation_cycles", "must be in [1, 100000000]");
+    const long cycles = rd.integer(*t, tn, "violation_cycles");  // [1, 1e8]: the schema's rule and max
     c.supervisor_violation_cycles = static_cast<int>(cycles);
     c.supervisor_hold_window_s = rd.non_negative(*t, tn, "hold_window_s");
-    const long holds = rd.integer(*t, tn, "max_holds");
-    if (!rd.failed() && (holds < 0 || holds > kMaxSupervisorHolds))
-      rd.fail(t->get("max_holds"), tn, "max_holds", "must be in [0, 256]");
+    const long holds = rd.integer(*t, tn, "max_holds");  // [0, 256]: the schema's rule and max
     c.supervisor_max_holds = static_cast<int>(holds);
   }
 
