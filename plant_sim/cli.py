@@ -169,7 +169,31 @@ def _cmd_urdf_import(args) -> int:
     return 0
 
 
+def _cmd_dbc(args) -> int:
+    from .bus.database import DatabaseError
+    from .bus.robot_dbc import robot_dbc
+    from .scenario import load
+    try:
+        text = robot_dbc(load(args.scenario))
+    except DatabaseError as e:
+        print(f"plant_sim: error: {e}", file=sys.stderr)
+        return 2
+    if args.out == "-":
+        sys.stdout.write(text)
+    else:
+        Path(args.out).write_text(text)
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
+    b = sub.add_parser("dbc", help="write the bus database (DBC) of the scenario's robot",
+                       description="Lay out SENSOR_ARMS and CMD_ACTUATORS of firmware/can/mic.dbc for "
+                                   "the scenario's joints and end-effectors (plant_sim/bus/robot_dbc.py, "
+                                   "docs/robots.md); for the paper's robot the result is mic.dbc.")
+    b.add_argument("--scenario", required=True, help="scenario name (scenarios/NAME.toml) or path")
+    b.add_argument("-o", "--out", default="-", help="output file ('-' = stdout, the default)")
+    b.set_defaults(func=_cmd_dbc)
+
     r = sub.add_parser("resolve", help="write the scenario as one standalone TOML file (extends and robot applied)",
                        description="Load and validate the scenario, apply its extends chain and its "
                                    "robot URDF, and write the result as one TOML file with no extends "

@@ -25,7 +25,8 @@ CONTACT_SITE = {"grasp2": "object_grasp2", "cm": "object_cm"}   # [obstacle] con
 def pose_setter(m):
     """set(d, q, object_angle): the plant's state of one truth record (positions only): q in the
     order of the model's joint-position sensors (the DBC's), the object's pivot from its
-    absolute angle minus the joints above it (the object_angle tendon)."""
+    absolute angle minus the joints above it (the object_angle tendon). Truth's q has room for 8
+    coordinates; the model's sensors say how many are this robot's."""
     import mujoco
     q_sensors = [i for i in range(m.nsensor) if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_JOINTPOS]
     qadr = [int(m.jnt_qposadr[m.sensor_objid[i]]) for i in q_sensors]
@@ -36,7 +37,7 @@ def pose_setter(m):
     others = [j for j in others if j != piv]
 
     def set_pose(d, q, object_angle: float) -> None:
-        d.qpos[qadr] = q
+        d.qpos[qadr] = q[:len(qadr)]   # the truth's q holds 8; a robot with fewer joints: NaN after its own
         d.qpos[piv] = object_angle - sum(d.qpos[j] for j in others)
     return set_pose
 

@@ -67,7 +67,7 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
     s["mode_changes"] = mode_changes(rd)
     s["object_error_m"] = {a: _stat(rd.obj_err[:, i], t) for i, a in enumerate(AXES)}
     s["object_error_rate_m_per_s"] = {a: _stat(rd.obj_err_rate[:, i], t) for i, a in enumerate(AXES)}
-    s["task_error"] = {n: _stat(rd.task_err[:, i], t) for i, n in enumerate(ra.TASK_NAMES)}
+    s["task_error"] = {n: _stat(rd.task_err[:, i], t) for i, n in ra.task_coordinates(rd)}
     to, eo, src = ra.orientation_error(rd)
     c = None
     if rd.truth is not None:
@@ -224,11 +224,14 @@ def error_panels(axs, rd: ra.RunData, tc, title: str | None = None, subsystems: 
         ax.text(0.01, 0.92, "abc"[k] + ")", transform=ax.transAxes, fontsize=8, va="top")
     if axs.ndim == 2 and axs.shape[1] > 1 and subsystems:
         c2 = axs[:, 1]
+        have = dict(ra.task_coordinates(rd))
         for i in (0, 1, 3, 4, 5, 6):
-            c2[0].plot(t, rd.task_err[:, i], lw=0.9, label=ra.TASK_NAMES[i])
-            c2[1].plot(t, rd.task_err_rate[:, i], lw=0.9, label=ra.TASK_NAMES[i])
+            if i in have:
+                c2[0].plot(t, rd.task_err[:, i], lw=0.9, label=have[i])
+                c2[1].plot(t, rd.task_err_rate[:, i], lw=0.9, label=have[i])
         for i in (2, 7):
-            c2[2].plot(t, rd.task_err[:, i], lw=0.9, label=ra.TASK_NAMES[i])
+            if i in have:
+                c2[2].plot(t, rd.task_err[:, i], lw=0.9, label=have[i])
         c2[0].set_ylabel("base / EE position error [m]")
         c2[1].set_ylabel("rate [m/s]")
         c2[2].set_ylabel("base / antenna angle error [rad]")

@@ -559,6 +559,12 @@ def fit_signal(t, e, e_rate, ok, min_len_s: float = 0.2, max_len_s: float = 1.5,
     return best[1]
 
 
+def task_coordinates(rd: RunData) -> list[tuple[int, str]]:
+    """(column, name) of the task coordinates this robot has: controller_status_t holds 8, and
+    a robot with fewer sends NaN in the others (firmware/app/include/mic/app/cycle.hpp)."""
+    return [(i, n) for i, n in enumerate(TASK_NAMES) if np.isfinite(rd.task_err[:, i]).any()]
+
+
 def impedance_fits(rd: RunData, threshold_N: float = CONTACT_THRESHOLD_N, **kw) -> dict:
     """Per controlled variable (object x, y and the eight X~), the fitted
     omega_n and zeta of ``fit_signal`` over the free-response windows of
@@ -567,7 +573,7 @@ def impedance_fits(rd: RunData, threshold_N: float = CONTACT_THRESHOLD_N, **kw) 
     out = {}
     sig = {"object_x": (rd.obj_err[:, 0], rd.obj_err_rate[:, 0]),
            "object_y": (rd.obj_err[:, 1], rd.obj_err_rate[:, 1])}
-    for i, n in enumerate(TASK_NAMES):
+    for i, n in task_coordinates(rd):
         sig[n] = (rd.task_err[:, i], rd.task_err_rate[:, i])
     for n, (e, v) in sig.items():
         try:

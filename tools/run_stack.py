@@ -13,6 +13,9 @@ Children (each with its stdout/stderr in a log file of the run dir):
                (the scenario compiled by plant_sim into the plant's MJCF; the resolved
                scenario beside it as scenario.json)
   controller   build/firmware/app/mic_controller (or tools/standin_controller.py) controller.log
+A robot whose bus is not mic.dbc's (another joint or end-effector count) runs on nodes built
+against its own DBC, beside the main build (tools/robot_build.py: build/robots/<layout>, made
+the first time, about half a minute); the run folder keeps the DBC its bus.log is in as bus.dbc.
 A live one-line status from the controller's `status ...` lines. The run ends when the
 controller and the plant have exited; a child that dies early is reported (exit code, tail of
 its log) and the others are stopped. Ctrl-C (SIGINT/SIGTERM): SIGINT to each child by PID, wait,
@@ -284,10 +287,13 @@ def unregister_live(run_dir: Path) -> None:
 
 def cleanup_failed_start(run_dir: Path, created: bool) -> None:
     """After a failed run: the namespace is gone, so its netns.pid is stale (removed); a folder
-    this run created and left empty is removed too."""
+    this run created and left with only its start-up files (key, bus database, resolved
+    scenario) is removed too."""
     unregister_live(run_dir)
-    if created and run_dir.is_dir() and [p.name for p in run_dir.iterdir()] == ["secoc.key"]:
-        (run_dir / "secoc.key").unlink()       # the run's key, written before the start failed
+    startup = {"secoc.key", "bus.dbc", "scenario.toml"}   # written before the nodes start
+    if created and run_dir.is_dir() and {p.name for p in run_dir.iterdir()} <= startup:
+        for name in startup:
+            (run_dir / name).unlink(missing_ok=True)
     if created and run_dir.is_dir() and not any(run_dir.iterdir()):
         run_dir.rmdir()
 
@@ -376,7 +382,14 @@ def inside(a) -> int:
         scen_path = run_dir / "scenario.toml"
         scen_path.write_text(resolved_toml(scn))
 
-    build = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+    # a robot whose bus is not mic.dbc's runs on nodes built against its own DBC (tools/robot_build.py)
+    from plant_sim.bus.database import DBC_PATH, DatabaseError
+    from tools.robot_build import RobotBuildError, for_scenario
+    try:
+        build = for_scenario(scn, Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+    except (DatabaseError, RobotBuildError) as e:
+        die(f"robot bus: {e}")
+    os.environ["MIC_BUILD_DIR"] = str(build)   # the plant's command, the loggers, plots and MCAP follow
     if a.controller == "standin":
         ctl = [str(PY), "-m", "tools.standin_controller"]
     else:
@@ -384,6 +397,8 @@ def inside(a) -> int:
         if not exe.exists():
             die(f"controller {exe} not found (make build; or CONTROLLER=standin for the Python stand-in)")
         ctl = [str(exe)]
+    # the bus database bus.log is in, beside it (a start refused above leaves no folder)
+    shutil.copyfile(build / "robot.dbc" if (build / "robot.dbc").exists() else DBC_PATH, run_dir / "bus.dbc")
     # SecOC (firmware/bus/include/mic/bus/secoc.hpp): a fresh 128-bit key per run, mode 0600 in
     # the run folder, given to both nodes; every frame is then signed and verified, so a node on
     # the bus without the key cannot steer the plant (--no-secoc: unauthenticated)

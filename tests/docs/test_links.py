@@ -28,7 +28,8 @@ TOP = sorted(p.name for p in REPO.iterdir() if p.is_dir() and not p.name.startsw
 TRACKED_NAMES = {Path(p).name for p in subprocess.run(["git", "ls-files"], cwd=REPO, capture_output=True,
                                                      text=True, check=True).stdout.split()}
 #: names a build or a run writes (generated code, reports, a run's files): not tracked
-GENERATED = {"mic.h", "mic.c", "mic_can_db.hpp", "mic_lcm_channels.h", "report.md", "soak.md", "scenario.toml"}
+GENERATED = {"mic.h", "mic.c", "mic_can_db.hpp", "mic_lcm_channels.h", "report.md", "soak.md", "scenario.toml",
+             "bus.dbc", "robot.dbc"}
 PLACEHOLDER = re.compile(r"[*<>{}$]|\.\.\.|NAME|RUN_DIR|LAW|SCENARIO|rNNNN|\bX\b|OUT")
 
 

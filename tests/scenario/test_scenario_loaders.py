@@ -11,7 +11,8 @@ helpers, not cases). The controller must exit 2 at start-up (before any bus is
 opened) with one line naming the file and the key; Python must raise ScenarioError
 with both in its message. Also: every scenario of scenarios/ is accepted by both
 (the positive control: a loader rejecting everything would pass the bad set); one that names
-a URDF robot reaches the controller resolved (python -m plant_sim resolve), as in make run.
+a URDF robot reaches the controller resolved (python -m plant_sim resolve), and one whose robot
+has its own bus a controller built for it (tools/robot_build.py), as in make run.
 """
 from __future__ import annotations
 
@@ -68,7 +69,10 @@ def test_both_accept_the_shipped_scenarios(controller_exe, path, tmp_path):
         # checks that it refuses the file itself by name)
         path = tmp_path / path.name
         path.write_text(sc.resolved_toml(scn))
-    r = run_controller(controller_exe, path)
+    # a robot with another bus than mic.dbc's is read by a controller built for its bus (as in make run)
+    from tools.robot_build import for_scenario
+    exe = for_scenario(scn, controller_exe.parents[1]) / "app" / "mic_controller"
+    r = run_controller(exe, path)
     # accepted by the loader: the failure, if any, is the (deliberately missing) bus
     assert "scenario" not in r.stderr and path.name not in r.stderr, r.stderr
     assert "bus" in r.stderr, r.stderr

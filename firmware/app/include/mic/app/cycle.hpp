@@ -39,6 +39,13 @@
 
 namespace mic::app {
 
+/// Capacities of controller_status_t's per-task and per-joint arrays (lcm_types/).
+inline constexpr int kLcmTask = static_cast<int>(sizeof(mic_lcm::controller_status_t::task_error) / sizeof(double));
+inline constexpr int kLcmJoints =
+    static_cast<int>(sizeof(mic_lcm::controller_status_t::joint_torque_cmd_Nm) / sizeof(double));
+static_assert(kBusJoints <= kLcmJoints,
+              "the bus carries more joints than controller_status_t.joint_torque_cmd_Nm holds (lcm_types/)");
+
 struct CycleConfig {
   double period_s = 1e-3;             ///< T = 1 / rate
   bool lockstep = false;
@@ -428,13 +435,17 @@ class ControlCycle {
     st.object_angle_error_rad = d(ctl_.trajectory().object_angle - meas_.object_pose[2]);
     st.base_angle_rad = d(meas_.base_pose[2]);
     st.base_desired_angle_rad = d(ctl_.trajectory().base_angle);
-    for (int i = 0; i < 8; ++i) {
-      st.task_error[i] = d(out_.task_error[static_cast<std::size_t>(i)]);
-      st.task_error_rate[i] = d(out_.task_error_rate[static_cast<std::size_t>(i)]);
+    // the LCM arrays hold kLcmTask / kLcmJoints; entries beyond the robot's are NaN (no such coordinate)
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (int i = 0; i < kLcmTask; ++i) {
+      const bool has = i < out_.n_task;
+      st.task_error[i] = has ? d(out_.task_error[static_cast<std::size_t>(i)]) : nan;
+      st.task_error_rate[i] = has ? d(out_.task_error_rate[static_cast<std::size_t>(i)]) : nan;
     }
     st.contact_torque_est_Nm = d(out_.contact_force_est[2]);
     st.base_torque_cmd_Nm = d(out_.base_torque_Nm);
-    for (int j = 0; j < kBusJoints; ++j) st.joint_torque_cmd_Nm[j] = d(out_.joint_torque_Nm[static_cast<std::size_t>(j)]);
+    for (int j = 0; j < kLcmJoints; ++j)
+      st.joint_torque_cmd_Nm[j] = j < kBusJoints ? d(out_.joint_torque_Nm[static_cast<std::size_t>(j)]) : nan;
     st.saturation_mask = static_cast<std::int16_t>(out_.saturated & 0x7fffu);
     const auto& gov = ctl_.governor();
     st.governor_active = gov.active ? 1 : 0;

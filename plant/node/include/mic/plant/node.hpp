@@ -43,6 +43,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <string>
 
 #include "mic/bus/codec.hpp"
@@ -74,6 +75,15 @@ constexpr bool is_frame_signal(const char* n) {
 inline constexpr const char* kAllSensorSignals[] = {
     MIC_CAN_SIGNALS_SENSOR_NAV(MIC_PLANT_NAME) MIC_CAN_SIGNALS_SENSOR_ARMS(MIC_PLANT_NAME)};
 inline constexpr const char* kCommandSignals[] = {MIC_CAN_SIGNALS_CMD_ACTUATORS(MIC_PLANT_NAME)};
+
+/// The robot's generalized coordinates q = (x0, y0, psi0, joints in q order): as many joints as
+/// the bus carries (the DBC's MicField joint_angle group, firmware/can/README.md).
+inline constexpr int kBusJoints = db::field_count::joint_angle;
+inline constexpr int kBusQ = 3 + kBusJoints;
+static_assert(kBusQ <= static_cast<int>(sizeof(mic_lcm::plant_truth_t::q) / sizeof(double)),
+              "the bus carries more joints than plant_truth_t.q holds (lcm_types/plant_truth_t.lcm)");
+static_assert(kBusJoints <= static_cast<int>(sizeof(mic_lcm::plant_truth_t::joint_torque_applied_Nm) / sizeof(double)),
+              "the bus carries more joints than plant_truth_t.joint_torque_applied_Nm holds");
 #undef MIC_PLANT_NAME
 
 // The messages addressed to the plant: what on_frame() dispatches.
@@ -163,10 +173,13 @@ class PlantNode {
     for (int k = 0; k < n_sensor_; ++k) {
       const int id = mj_name2id(m_, mjOBJ_SENSOR, names_[static_cast<std::size_t>(k)]);
       if (id < 0 || m_->sensor_type[id] != mjSENS_JOINTPOS) continue;
-      if (n_q_ == 8) return "more than 8 joint position sensors (q has 8 coordinates)";
+      if (n_q_ == kBusQ)
+        return "more joint position sensors than the bus's q has coordinates (" + std::to_string(kBusQ) + ")";
       qadr_[static_cast<std::size_t>(n_q_++)] = m_->jnt_qposadr[m_->sensor_objid[id]];
     }
-    if (n_q_ != 8) return "expected 8 joint position sensors for q (3 base + 5 joints)";
+    if (n_q_ != kBusQ)
+      return "expected " + std::to_string(kBusQ) + " joint position sensors for q (3 base + the bus's " +
+             std::to_string(kBusJoints) + " joints), the model has " + std::to_string(n_q_);
     s_cm_ = mj_name2id(m_, mjOBJ_SITE, "object_cm");
     s_g1_ = mj_name2id(m_, mjOBJ_SITE, "object_grasp1");
     if (s_cm_ < 0 || s_g1_ < 0) return "no site object_cm / object_grasp1";
@@ -180,6 +193,11 @@ class PlantNode {
     if (id < 0) return "no EE1 force sensor";
     ee1_vec_ = m_->sensor_adr[id];
     for (int i = 0; i < 4; ++i) dist_[i] = 0.0;
+    // truth entries beyond the robot's joints (the LCM arrays' capacity): NaN, no such joint
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    for (int i = kBusQ; i < static_cast<int>(sizeof truth_.q / sizeof(double)); ++i) truth_.q[i] = truth_.qdot[i] = nan;
+    for (int i = kBusJoints; i < static_cast<int>(sizeof truth_.joint_torque_applied_Nm / sizeof(double)); ++i)
+      truth_.joint_torque_applied_Nm[i] = nan;
     reset();
     return {};
   }
@@ -702,7 +720,7 @@ class PlantNode {
     const mjtNum* sd = d_->sensordata;
     t.utime = static_cast<std::int64_t>(std::llround(t_s() * 1e6));
     t.sync_cycle = c_.syncs == 0 ? -1 : static_cast<std::int64_t>(cycle_);
-    for (int i = 0; i < 8; ++i) {
+    for (int i = 0; i < kBusQ; ++i) {
       t.q[i] = qpos[qadr_[static_cast<std::size_t>(i)]];
       t.qdot[i] = qvel[qadr_[static_cast<std::size_t>(i)]];
     }
@@ -717,7 +735,7 @@ class PlantNode {
     t.base_force_applied_N[0] = af[act_[0]];
     t.base_force_applied_N[1] = af[act_[1]];
     t.base_torque_applied_Nm = af[act_[2]];
-    for (int i = 0; i < 5; ++i) t.joint_torque_applied_Nm[i] = af[act_[static_cast<std::size_t>(3 + i)]];
+    for (int i = 0; i < kBusJoints; ++i) t.joint_torque_applied_Nm[i] = af[act_[static_cast<std::size_t>(3 + i)]];
     int mask = 0;
     for (int i = 0; i < n_cmd_; ++i) {
       const double r = requested_[static_cast<std::size_t>(act_[static_cast<std::size_t>(i)])];
@@ -807,7 +825,7 @@ class PlantNode {
   int n_cmd_ = 0;
   std::array<double, 16> limit_{}, requested_{}, applied_{}, held_applied_{}, held_ctrl_{};
   int key_ = -1;
-  std::array<int, 8> qadr_{};
+  std::array<int, kBusQ> qadr_{};
   int n_q_ = 0;
   int s_cm_ = -1, s_g1_ = -1, a_rcc_ = 0, a_wall_ = 0, a_dist_ = 0, a_ee2_ = 0, a_theta_ = 0, a_omega_ = 0;
   int a_vel_ = 0, a_ee1_ = 0, ee1_vec_ = 0;

@@ -1,0 +1,68 @@
+"""Robots beyond the paper's on their own bus (docs/robots.md): the scenario's robot gets its DBC
+(python -m plant_sim dbc), the controller and plant built against it (tools/robot_build.py), and
+the two run as separate processes over the bus.
+
+two_arm_fig4 is the paper's free-flyer without its antenna (4 joints): with every limit lifted
+the free response before the contact must be the designed impedance, omega_n = sqrt(Kp / M_des)
+and zeta = Kd / (2 sqrt(Kp M_des)), on the object and on every task coordinate the robot has."""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+
+import can
+import cantools
+import numpy as np
+
+from plant_sim import scenario as sc
+
+from .conftest import CONTROLLER
+
+SCENARIO = "two_arm_fig4"
+
+
+def test_the_paper_build_refuses_a_robot_with_other_counts_naming_both():
+    """The main build speaks mic.dbc (5 joints): the 4-joint robot is refused at start-up, before
+    any bus is opened, with both counts (frames.hpp check_fits_bus)."""
+    r = subprocess.run([str(CONTROLLER), "--scenario", str(sc.resolve_path(SCENARIO)), "--duration", "0.01",
+                        "--bus", "socketcan:mic_none0"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert "carries 5 joints and 2 end-effector force sensors" in r.stderr, r.stderr
+    assert "the scenario has 4 joints and 2 end-effectors" in r.stderr, r.stderr
+
+
+def test_a_four_joint_robot_runs_on_its_own_bus_with_the_designed_impedance(stack, tmp_path):
+    run = stack(SCENARIO, "lockstep", 2.5, tmp_path / "run", plots=True)
+    scn = sc.load(SCENARIO)
+    c = scn.controller
+    wn = math.sqrt(c.stiffness_N_per_m / c.desired_mass_kg)
+    zeta = c.damping_Ns_per_m / (2.0 * math.sqrt(c.stiffness_N_per_m * c.desired_mass_kg))
+
+    # the bus of the run is the robot's: SENSOR_ARMS and CMD_ACTUATORS carry its 4 joints
+    db = cantools.database.load_file(str(run / "bus.dbc"), strict=True)
+    arms = db.get_message_by_name("SENSOR_ARMS")
+    assert [s.name for s in arms.signals if s.name.startswith("Th")] == ["Th11_rad", "Th12_rad", "Th21_rad",
+                                                                        "Th22_rad"]
+    cmd = db.get_message_by_name("CMD_ACTUATORS")
+    seen = {arms.frame_id: 0, cmd.frame_id: 0}
+    for m in can.CanutilsLogReader(str(run / "bus.log")):
+        if m.arbitration_id in seen:
+            seen[m.arbitration_id] += 1
+            assert len(m.data) == db.get_message_by_frame_id(m.arbitration_id).length
+    assert min(seen.values()) >= 2400, seen   # one of each per cycle, 2500 cycles
+
+    s = json.loads((run / "summary.json").read_text())
+    assert set(s["modes"]) == {"RUN"}, s["modes"]   # in run throughout
+    fits = s["impedance_fit"]
+    names = ["object_x", "object_y", "x0", "y0", "xE1", "yE1", "xE2", "yE2"]
+    assert "phi3" not in fits, "no antenna, no antenna coordinate"
+    for n in names:
+        f = fits[n]
+        assert f["failed"] is None, (n, f)
+        assert abs(f["omega_n_rad_per_s"] / wn - 1) < 0.05 and abs(f["zeta"] / zeta - 1) < 0.05, (n, f, wn, zeta)
+
+    # the plant's truth holds the robot's 7 coordinates, NaN in the LCM array's eighth slot
+    from tools import lcmlog
+    q = np.asarray(lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH"])["MIC_PLANT_TRUTH"]["q"])
+    assert np.isfinite(q[:, :7]).all() and np.isnan(q[:, 7]).all()
