@@ -37,7 +37,7 @@ def describe(scn) -> dict:
     pts = p.points()
     return _jsonable({
         "scenario": scn.to_dict(),
-        "model": {"nq": p.model.nq, "q_names": list(mdl.Q_NAMES), "q_qpos_indices": list(p.qi),
+        "model": {"nq": p.model.nq, "q_names": list(mdl.q_names(scn)), "q_qpos_indices": list(p.qi),
                   "object_qpos_index": p.oi, "timestep_s": p.dt, "integrator": "RK4"},
         "initial_state": {
             "q": gt["q"], "object_pose": gt["object_pose"],
@@ -91,8 +91,8 @@ def _cmd_simulate(args) -> int:
                          int(g["disturbance"]["base"]["active"]), int(g["disturbance"]["arm"]["active"])])
     g1 = p.ground_truth()
     if args.out:
-        names = (["t_s"] + [f"q_{n}" for n in ("x0", "y0", "psi0", "th11", "th12", "th21", "th22", "th31")]
-                 + [f"qdot_{n}" for n in ("x0", "y0", "psi0", "th11", "th12", "th21", "th22", "th31")]
+        from .model import q_names
+        names = (["t_s"] + [f"q_{n}" for n in q_names(p.scn)] + [f"qdot_{n}" for n in q_names(p.scn)]
                  + ["xG_m", "yG_m", "theta_rad", "cm_x_m", "cm_y_m", "Px_Ns", "Py_Ns", "L_Nms",
                     "rcc_fx_N", "rcc_fy_N", "wall_fx_N", "dist_base_on", "dist_arm_on"])
         import os

@@ -43,9 +43,6 @@ import mujoco
 
 from .scenario import Scenario
 
-Q_NAMES = ("x0", "y0", "psi0", "th11", "th12", "th21", "th22", "th31")
-
-
 def _f(x: float) -> str:
     return repr(float(x))
 
@@ -102,7 +99,9 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
     tr = scn.plant_truth            # model error: the plant's masses and inertias, the model's geometry
     w(f'      <inertial pos="0 0 0" mass="{_f(b.mass_kg * tr.base_mass_scale)}" '
       f'diaginertia="{_inertia(b.inertia_kgm2 * tr.base_inertia_scale)}"/>')
-    w('      <geom type="box" size="0.5 0.5 0.05"/>')
+    # the drawn base: a square to the farthest mount (the arms sit on its edge; 0.5 m for the paper's)
+    half = max([a.mount_radius_m for a in scn.appendages if a.mount_radius_m > 0] or [0.5])
+    w(f'      <geom type="box" size="{_f(half)} {_f(half)} 0.05"/>')
     w('      <site name="base_cm" pos="0 0 0"/>')
     dp = scn.disturbance.base.point_body_m
     w(f'      <site name="base_disturbance" pos="{_v(dp[0], dp[1], 0)}"/>')
@@ -155,11 +154,9 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
     w(f'    <motor name="BaseFy_N" site="base_cm" gear="0 1 0 0 0 0" ctrlrange="{_v(-ty, ty)}"/>')
     w(f'    <motor name="BaseTau_Nm" joint="base_psi" gear="1" '
       f'ctrlrange="{_v(-b.torque_limit_Nm, b.torque_limit_Nm)}"/>')
-    for ia, ap in enumerate(scn.appendages):
-        for i in range(ap.n_links):
-            lim = ap.joint_torque_limit_Nm[i]
-            w(f'    <motor name="TauTh{ia + 1}{i + 1}_Nm" joint="{ap.name}_joint{i + 1}" '
-              f'gear="1" ctrlrange="{_v(-lim, lim)}"/>')
+    limits = [lim for ap in scn.appendages for lim in ap.joint_torque_limit_Nm]
+    for (tag, name, k), lim in zip(joint_tags(scn), limits):
+        w(f'    <motor name="TauTh{tag}_Nm" joint="{name}_joint{k}" gear="1" ctrlrange="{_v(-lim, lim)}"/>')
     w('  </actuator>')
     if plant:
         _write_plant_parts(scn, w)
@@ -229,15 +226,22 @@ DIAG_COMPONENTS = ("rcc_dx_m", "rcc_dy_m", "rcc_vx_m_per_s", "rcc_vy_m_per_s",
 UNUSED = "_"                     # a sensor component that fills no signal
 
 
+def joint_tags(scn) -> list[tuple[str, str, int]]:
+    """(tag "<a><k>", appendage name, k) per joint in q order: a = the appendage's place (1-based,
+    scenario order), k = the joint's within it (1-based). The bus's and the model's joint names
+    are made from the tag (Th<tag>_rad, DTh<tag>_rad_per_s, TauTh<tag>_Nm, q name th<tag>)."""
+    return [(f"{ia + 1}{k + 1}", ap.name, k + 1) for ia, ap in enumerate(scn.appendages) for k in range(ap.n_links)]
+
+
+def q_names(scn) -> tuple[str, ...]:
+    """Names of q's coordinates: x0, y0, psi0, then th<tag> per joint."""
+    return ("x0", "y0", "psi0") + tuple(f"th{tag}" for tag, _, _ in joint_tags(scn))
+
+
 def joint_signal_names(scn: Scenario) -> list[tuple[str, str, str]]:
-    """(joint, angle signal, rate signal) per joint in q order: Th<a><k>_rad, DTh<a><k>_rad_per_s,
-    a = appendage number (1-based, scenario order), k = joint within it (the DBC's naming)."""
-    out = []
-    for ia, ap in enumerate(scn.appendages):
-        for k in range(ap.n_links):
-            tag = f"{ia + 1}{k + 1}"
-            out.append((f"{ap.name}_joint{k + 1}", f"Th{tag}_rad", f"DTh{tag}_rad_per_s"))
-    return out
+    """(joint, angle signal, rate signal) per joint in q order: Th<a><k>_rad, DTh<a><k>_rad_per_s
+    (joint_tags; the DBC's naming)."""
+    return [(f"{name}_joint{k}", f"Th{tag}_rad", f"DTh{tag}_rad_per_s") for tag, name, k in joint_tags(scn)]
 
 
 def _user(specs) -> str:

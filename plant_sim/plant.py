@@ -129,7 +129,8 @@ class Plant:
         self.s_adist = site(f"{da.appendage}_joint{da.joint}")
         self.limits = np.array(m.actuator_ctrlrange[:, 1])
         self.key = int(m.key(mdl.KEYFRAME).id)
-        self.signals = sensor_signals()
+        from .bus.robot_dbc import robot_bus
+        self.signals = sensor_signals(robot_bus(scn))   # the robot's bus (mic.dbc for the paper's)
         self.sampler = Sampler(m, self.data, self.signals, scn.plant.seed)
         self.truth_sampler = Sampler(m, self.data, [n for g in _groups(scn).values() for n in g], 0)
         self._index = {n: i for i, n in enumerate(self.signals)}

@@ -68,9 +68,10 @@ def _spec(path: Path, m) -> MessageSpec:
 class Database:
     """mic.dbc with its E2E metadata, indexed by name and by frame ID."""
 
-    def __init__(self, path: Path | str = DBC_PATH):
+    def __init__(self, path: Path | str = DBC_PATH, db: cantools.database.Database | None = None):
+        """The DBC at `path`, or the already loaded `db` (path then only names it in messages)."""
         self.path = Path(path)
-        self.db = cantools.database.load_file(str(self.path), strict=True)
+        self.db = db if db is not None else cantools.database.load_file(str(self.path), strict=True)
         self.specs = [_spec(self.path, m) for m in sorted(self.db.messages, key=lambda m: m.frame_id)]
         self.by_name = {s.name: s for s in self.specs}
         self.by_id = {s.frame_id: s for s in self.specs}

@@ -29,18 +29,13 @@ from pathlib import Path
 import cantools
 from cantools.database.can import Message
 
-from .database import DBC_PATH, DatabaseError
+from ..model import joint_tags
+from .database import DBC_PATH, Database, DatabaseError, load_database
 
 #: CAN FD data lengths (bytes).
 FD_LENGTHS = (8, 12, 16, 20, 24, 32, 48, 64)
 _HEADER_BITS = 64     # E2eCrc, E2eCounter, Saturated, Cycle
 _WIDTH = 24           # every data signal of the two frames
-
-
-def joint_tags(scn) -> list[tuple[str, str, int]]:
-    """(tag "<a><k>", appendage name, joint k from 1) per joint, in q order."""
-    return [(f"{ia + 1}{k + 1}", ap.name, k + 1)
-            for ia, ap in enumerate(scn.appendages) for k in range(len(ap.link_r_m))]
 
 
 def grasping(scn) -> list[str]:
@@ -130,3 +125,12 @@ def is_template_layout(db: cantools.database.Database, template: Path | str = DB
 def robot_dbc(scn, template: Path | str = DBC_PATH) -> str:
     """robot_database as DBC text, headed by where it comes from."""
     return robot_database(scn, template).as_dbc_string()
+
+
+def robot_bus(scn) -> Database:
+    """The bus database scenario `scn`'s nodes speak: mic.dbc's for the paper's layout, else the
+    robot's own (what the Python plant samples and the tools decode by)."""
+    db = robot_database(scn)
+    if is_template_layout(db):
+        return load_database()
+    return Database(f"{scn.scenario.name}.dbc (python -m plant_sim dbc)", db=db)

@@ -66,3 +66,37 @@ def test_a_four_joint_robot_runs_on_its_own_bus_with_the_designed_impedance(stac
     from tools import lcmlog
     q = np.asarray(lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH"])["MIC_PLANT_TRUTH"]["q"])
     assert np.isfinite(q[:, :7]).all() and np.isnan(q[:, 7]).all()
+
+
+def _designed(scn):
+    c = scn.controller
+    return (math.sqrt(c.stiffness_N_per_m / c.desired_mass_kg),
+            c.damping_Ns_per_m / (2.0 * math.sqrt(c.stiffness_N_per_m * c.desired_mass_kg)))
+
+
+def test_the_cepheus_testbed_unsaturated_shows_the_designed_impedance(stack, tmp_path):
+    """cepheus_reach_unsat: NTUA Cepheus's published parameters (each cited in cepheus_reach.toml)
+    at the testbed's 200 Hz, limits lifted. The maneuver moves along x only, so the x coordinates
+    of the object, the base and both end-effectors carry the free response before the contact."""
+    run = stack("cepheus_reach_unsat", "lockstep", 2.0, tmp_path / "run", plots=True)
+    wn, zeta = _designed(sc.load("cepheus_reach_unsat"))
+    s = json.loads((run / "summary.json").read_text())
+    assert s["cycles"]["cycles"] == 400 and set(s["modes"]) == {"RUN"}, (s["cycles"], s["modes"])   # 200 Hz
+    for n in ("object_x", "x0", "xE1", "xE2"):
+        f = s["impedance_fit"][n]
+        assert f["failed"] is None, (n, f)
+        assert abs(f["omega_n_rad_per_s"] / wn - 1) < 0.05 and abs(f["zeta"] / zeta - 1) < 0.05, (n, f, wn, zeta)
+
+
+def test_the_cepheus_testbed_with_its_thrusters_saturates_in_contact(stack, tmp_path):
+    """cepheus_reach: with the 0.87 N thrusters the base cannot give the ~2.2 N that Kp e asks at
+    the wall, so in contact the thrust sits at its limit (the saturated reading), while the law
+    stays in run (no supervisor bound trips)."""
+    run = stack("cepheus_reach", "lockstep", 6.0, tmp_path / "run", plots=True)
+    scn = sc.load("cepheus_reach")
+    s = json.loads((run / "summary.json").read_text())
+    assert set(s["modes"]) == {"RUN"}, s["modes"]
+    assert s["contact"]["time_s"] is not None and s["contact"]["axis"] == "x", s["contact"]
+    asked = scn.controller.stiffness_N_per_m * s["object_error_m"]["x"]["final"]   # Kp e at the wall
+    assert asked > 2 * scn.base.thrust_limit_N[0], asked
+    assert s["saturation_share_after_contact"]["thrust"] > 0.9, s["saturation_share_after_contact"]
