@@ -78,6 +78,15 @@ def truth_distance(A: dict, B: dict) -> dict:
             "identical": bool(np.all(d_obj == 0) and np.all(d_base == 0))}
 
 
+def _differ(va: np.ndarray, vb: np.ndarray) -> np.ndarray:
+    """Elementwise "not the same value": NaN against NaN is the same (a slot a robot does not
+    have is NaN in both runs' records)."""
+    ne = va != vb
+    if va.dtype.kind == "f":
+        ne &= ~(np.isnan(va) & np.isnan(vb))
+    return ne
+
+
 def status_identity(A: dict, B: dict) -> dict:
     """Every field of every paired controller status record equal, else the first cycle and the
     fields that differ there."""
@@ -91,7 +100,7 @@ def status_identity(A: dict, B: dict) -> dict:
         if va.shape != vb.shape:
             fields.append(name)
             continue
-        ne = np.any((va != vb).reshape(len(ia), -1), axis=1)
+        ne = np.any(_differ(va, vb).reshape(len(ia), -1), axis=1)
         if ne.any():
             k = int(np.argmax(ne))
             if first is None or cyc[k] < first:
@@ -102,7 +111,7 @@ def status_identity(A: dict, B: dict) -> dict:
         k = int(np.searchsorted(cyc, first))
         for name in fields:
             va, vb = np.asarray(sa[name])[ia][k], np.asarray(sb[name])[ib][k]
-            if np.any(va != vb):
+            if np.any(_differ(va, vb)):
                 firsts.append(name)
     return {"paired": int(cyc.size), "identical": not fields and sa.n == sb.n, "differing_fields": fields,
             "first_cycle": first, "first_fields": firsts}

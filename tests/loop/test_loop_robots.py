@@ -100,3 +100,15 @@ def test_the_cepheus_testbed_with_its_thrusters_saturates_in_contact(stack, tmp_
     asked = scn.controller.stiffness_N_per_m * s["object_error_m"]["x"]["final"]   # Kp e at the wall
     assert asked > 2 * scn.base.thrust_limit_N[0], asked
     assert s["saturation_share_after_contact"]["thrust"] > 0.9, s["saturation_share_after_contact"]
+
+
+def test_the_cepheus_urdf_runs_the_same_maneuver(stack, tmp_path):
+    """urdf_cepheus_reach takes the robot from robots/cepheus.urdf: the same numbers as
+    cepheus_reach's TOML, so over the bus in lockstep every controller status field of every
+    cycle and every truth position must be the same (tools/compare_runs.py)."""
+    from tools import compare_runs
+    a = stack("cepheus_reach", "lockstep", 2.0, tmp_path / "toml")
+    b = stack("urdf_cepheus_reach", "lockstep", 2.0, tmp_path / "urdf")
+    r = compare_runs.compare(a, b, tmp_path / "cmp")
+    assert r["status"]["identical"] and r["truth"]["identical"], r
+    assert r["truth"]["paired"] >= 400

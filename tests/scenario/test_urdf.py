@@ -2,7 +2,7 @@
 
 Properties checked:
 - robots/paper.urdf gives scenarios/base.toml's robot number for number, so the URDF-described
-  scenario resolves to fig4_mdes_1's keys exactly;
+  scenario resolves to fig4_mdes_1's keys exactly; robots/cepheus.urdf the same for cepheus_reach;
 - the dynamics of the imported tree (the MJCF plant_sim generates from it) equal MuJoCo's own
   compile of the same URDF: mass matrix H(q) and bias forces C(q, qdot) qdot within 1e-12 at
   random states (joints matched by name, not by position);
@@ -45,12 +45,18 @@ def test_paper_urdf_gives_base_tomls_robot_exactly():
             assert (tuple(t[k]) if isinstance(want, tuple) else t[k]) == want, (a.name, k, t[k], want)
 
 
-def test_the_urdf_scenario_resolves_to_fig4_mdes_1():
-    a, b = sc.load("fig4_mdes_1"), sc.load("urdf_fig4_mdes_1")
+#: (the scenario in TOML, its twin with the robot from a URDF, the URDF)
+TWINS = [("fig4_mdes_1", "urdf_fig4_mdes_1", PAPER),
+         ("cepheus_reach", "urdf_cepheus_reach", REPO / "robots" / "cepheus.urdf")]
+
+
+@pytest.mark.parametrize("toml_name, urdf_name, path", TWINS, ids=[t[1] for t in TWINS])
+def test_the_urdf_scenario_resolves_to_its_toml_twin(toml_name, urdf_name, path):
+    a, b = sc.load(toml_name), sc.load(urdf_name)
     ra, rb = dict(a.raw), dict(b.raw)
     assert ra.pop("scenario")["duration_s"] == rb.pop("scenario")["duration_s"]
     assert ra == rb
-    assert "robots/paper.urdf" in b.files[-2]
+    assert f"robots/{path.name}" in b.files[-2]
 
 
 def _urdf_model(path: Path) -> mujoco.MjModel:
@@ -63,12 +69,14 @@ def _urdf_model(path: Path) -> mujoco.MjModel:
     return spec.compile()
 
 
-def test_imported_dynamics_equal_mujocos_compile_of_the_urdf():
-    scn = sc.load("urdf_fig4_mdes_1")
-    rb = urdf.read(PAPER)
+@pytest.mark.parametrize("toml_name, urdf_name, path", TWINS, ids=[t[1] for t in TWINS])
+def test_imported_dynamics_equal_mujocos_compile_of_the_urdf(toml_name, urdf_name, path):
+    scn = sc.load(urdf_name)
+    rb = urdf.read(path)
     ours = mdl.build_model(scn, with_object=False, plant=False)
-    theirs = _urdf_model(PAPER)
-    assert ours.nv == theirs.nv == 8
+    theirs = _urdf_model(path)
+    nv = 3 + sum(a.n_links for a in scn.appendages)
+    assert ours.nv == theirs.nv == nv
     qi_ours = mdl.q_indices(ours, scn)
     names = list(rb.base_joints) + [j for a in scn.appendages for j in rb.joints[a.name]]
     qi_theirs = [int(theirs.joint(n).qposadr[0]) for n in names]
@@ -77,22 +85,24 @@ def test_imported_dynamics_equal_mujocos_compile_of_the_urdf():
     rng = np.random.default_rng(21)
     worst_h = worst_c = 0.0
     for _ in range(50):
-        q = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-math.pi, math.pi, 6)])
-        qd = rng.uniform(-5, 5, 8)
+        q = np.concatenate([rng.uniform(-3, 3, 2), rng.uniform(-math.pi, math.pi, nv - 2)])
+        qd = rng.uniform(-5, 5, nv)
         for m, d, qi in ((ours, d1, qi_ours), (theirs, d2, qi_theirs)):
             d.qpos[:] = 0
             d.qvel[:] = 0
             d.qpos[qi] = q
             d.qvel[qi] = qd
             mujoco.mj_forward(m, d)
-        h1, h2 = np.zeros((8, 8)), np.zeros((8, 8))
+        h1, h2 = np.zeros((nv, nv)), np.zeros((nv, nv))
         mujoco.mj_fullM(ours, d1, h1)                 # MuJoCo 4: (m, d, dst)
         mujoco.mj_fullM(theirs, d2, h2)
         h1, h2 = h1[np.ix_(qi_ours, qi_ours)], h2[np.ix_(qi_theirs, qi_theirs)]
         c1, c2 = d1.qfrc_bias[qi_ours], d2.qfrc_bias[qi_theirs]
         worst_h = max(worst_h, float(np.max(np.abs(h1 - h2))))
         worst_c = max(worst_c, float(np.max(np.abs(c1 - c2))))
-        assert np.max(np.abs(c1)) > 1.0          # the states do exercise the velocity terms
+        # the states do exercise the velocity terms (C ~ m l qd^2: ~600 N for the paper's robot,
+        # ~1 N for the 0.2 kg links of Cepheus)
+        assert np.max(np.abs(c1)) > 1e-2
     assert worst_h <= 1e-12, worst_h
     assert worst_c <= 1e-12, worst_c
 
