@@ -59,7 +59,9 @@ def read_run(run_dir: Path) -> dict:
     summary = info.get("controller_summary") or {}
     if summary.get("mode") not in (None, "lockstep"):
         raise BusLogError(f"{run_dir}: a {summary.get('mode')} run; the replay needs lockstep (every cycle complete)")
-    codec = Codec()
+    from plant_sim.bus import Database
+    # the run's own bus database (a robot beyond the paper's has its own; run_stack keeps it)
+    codec = Codec(Database(run_dir / "bus.dbc")) if (run_dir / "bus.dbc").exists() else Codec()
     db = codec.database
     ids = {db.spec(n).frame_id: n for n in ("SENSOR_NAV", "SENSOR_ARMS", "CMD_ACTUATORS")}
     frames: dict[str, dict[int, dict]] = {n: {} for n in ids.values()}

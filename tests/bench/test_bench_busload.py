@@ -251,3 +251,20 @@ def test_the_report_says_which_rates_the_physical_bus_cannot_carry():
     text = "\n".join(report._rate_lines(bl._finite(dict(one, by_rate=by))))
     assert "| 4000 Hz |" in text and "unbounded" in text
     assert ("do not fit a physical CAN FD bus" in text) == (not by["2000"]["all_schedulable"])
+
+
+def test_every_robot_of_the_scenarios_gets_its_bus_analysed_at_its_rate(tmp_path):
+    """Section 5's robot table (robots_summary): one row per bus layout and control rate over all
+    of scenarios/, the paper's robot on mic.dbc first; a robot's row is its own DBC's analysis at
+    its scenario's rate, so its load is the frames' C / T of that DBC (checked against analyse_dbc
+    of the written file), and the scenarios that share a layout share its row."""
+    from tools.bench import report
+    rows = bl.robots_summary(tmp_path)
+    assert rows[0]["layout"] == "mic" and "fig4_mdes_1" in rows[0]["scenarios"] and rows[0]["joints"] == 5
+    ceph = next(r for r in rows if "cepheus_reach" in r["scenarios"])
+    assert ceph["rate_hz"] == 200.0 and ceph["joints"] == 4 and "urdf_cepheus_reach" in ceph["scenarios"]
+    assert ceph["bus_load_pct"] == pytest.approx(bl.analyse_dbc(Path(ceph["dbc"]), rate_hz=200.0)["bus_load_pct"])
+    two = next(r for r in rows if "two_arm_fig4" in r["scenarios"])
+    assert two["layout"] == ceph["layout"] and two["rate_hz"] == 1000.0   # one bus, two rates: two rows
+    text = "\n".join(report._robot_lines(bl._finite(dict(by_robot=rows))))
+    assert f"| robot {ceph['layout']} | 4, 2 | 64 B, 48 B | 200 Hz |" in text

@@ -314,6 +314,38 @@ def rate_summary(dbc: Path, nominal_bps: float, data_bps: float, rate_hz: float)
                 wcrt_us={f["name"]: f.get("R_us") for f in r["frames"]})
 
 
+def robots_summary(out_dir: Path, nominal_bps: float = 1e6, data_bps: float = 5e6) -> list[dict]:
+    """rate_summary for every robot the scenarios describe (scenarios/*.toml): one row per bus
+    layout and control rate, the layout's DBC from plant_sim (python -m plant_sim dbc) written
+    to out_dir, the scenarios that share it named. The paper's robot (mic.dbc) is the first row."""
+    import hashlib
+
+    from plant_sim import scenario as sc
+    from plant_sim.bus.robot_dbc import is_template_layout, robot_database
+    from plant_sim.model import joint_tags
+    rows: dict[tuple, dict] = {}
+    for path in sorted((REPO / "scenarios").glob("*.toml")):
+        if path.name == "base.toml":
+            continue
+        scn = sc.load(path)
+        db = robot_database(scn)
+        text = db.as_dbc_string()
+        paper = is_template_layout(db)
+        key = ("mic" if paper else hashlib.sha256(text.encode()).hexdigest()[:12], scn.controller.rate_Hz)
+        if key not in rows:
+            dbc = DEFAULT_DBC if paper else out_dir / f"robot_{key[0]}.dbc"
+            if not paper:
+                dbc.write_text(text)
+            lengths = {m.name: m.length for m in db.messages}
+            rows[key] = dict(layout=key[0], dbc=str(dbc), rate_hz=scn.controller.rate_Hz, scenarios=[],
+                             joints=len(joint_tags(scn)),
+                             end_effectors=sum(a.end_effector != "none" for a in scn.appendages),
+                             sensor_arms_bytes=lengths["SENSOR_ARMS"], cmd_bytes=lengths["CMD_ACTUATORS"],
+                             **rate_summary(dbc, nominal_bps, data_bps, scn.controller.rate_Hz))
+        rows[key]["scenarios"].append(scn.scenario.name)
+    return sorted(rows.values(), key=lambda r: (r["layout"] != "mic", r["layout"], r["rate_hz"]))
+
+
 def analyse_dbc(dbc: Path, nominal_bps: float = 1e6, data_bps: float = 5e6,
                 rate_hz: float | None = None, jitter_s: dict[str, float] | None = None) -> dict:
     import cantools

@@ -252,7 +252,29 @@ def section5(d: Path, out: Path) -> list[str]:
                 "conservative at the phase boundaries); WCRT by the revised analysis of Davis, Burns, Bril, "
                 "Lukkien 2007 (Tindell 1994 column for comparison); queuing jitter "
                 + (", ".join(f"{f['name']} {f['J_us']:g} us" for f in bl["frames"] if f["J_us"]) or "0 for every frame") + ".",
-                ""] + _rate_lines(bl) + _secoc_lines(d)
+                ""] + _rate_lines(bl) + _robot_lines(bl) + _secoc_lines(d)
+
+
+def _robot_lines(bl: dict) -> list[str]:
+    """The same analysis for every robot the scenarios describe, each on its own bus (its DBC from
+    python -m plant_sim dbc) at its own control rate; the paper's robot (mic.dbc) first."""
+    rows = bl.get("by_robot") or []
+    if not rows:
+        return []
+    L = ["Every robot the scenarios describe, on its own bus at its own control rate (docs/robots.md):", "",
+         "| bus | joints, end-effectors | SENSOR_ARMS, CMD_ACTUATORS | control rate | bus load | control cycle "
+         "on the bus | all frames meet D = T | worst WCRT | scenarios |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        w = {k: v for k, v in (r.get("wcrt_us") or {}).items() if v is not None}
+        worst = max(w.items(), key=lambda kv: kv[1]) if w else None
+        names = r["scenarios"]
+        shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
+        L.append(f"| {'mic.dbc' if r['layout'] == 'mic' else 'robot ' + r['layout']} | {r['joints']}, "
+                 f"{r['end_effectors']} | {r['sensor_arms_bytes']} B, {r['cmd_bytes']} B | {r['rate_hz']:g} Hz | "
+                 f"{r['bus_load_pct']:.2f} % | {r['control_cycle_bus_time_us']:.1f} us | "
+                 f"{'yes' if r['all_schedulable'] else 'NO'} | "
+                 + (f"{worst[0]} {worst[1]:.1f} us" if worst else "unbounded") + f" | {shown} |")
+    return L + [""]
 
 
 def _rate_lines(bl: dict) -> list[str]:

@@ -92,6 +92,8 @@ def main(argv=None) -> int:
         res = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6)
         # the control frames at 2 and 4 kHz (the rates section 8 runs): load, cycle time, WCRT <= T
         res["by_rate"] = {f"{hz:g}": bl.rate_summary(bl.DEFAULT_DBC, 1e6, 5e6, hz) for hz in (2000.0, 4000.0)}
+        # every robot the scenarios describe, on its own bus at its own control rate (docs/robots.md)
+        res["by_robot"] = bl.robots_summary(out)
         _write(out, "busload.json", bl._finite(res))
         print(bl.markdown(res), end="")
     failed["busload"] = _step("5 bus load and WCRT (busload.py)", busload)
