@@ -138,21 +138,29 @@ def _cmd_mjcf(args) -> int:
         print(f"plant_sim mjcf: error: {scn.source}: the MJCF written from it does not compile: {e}",
               file=sys.stderr)
         return 2
-    if args.out == "-":
-        sys.stdout.write(xml)
+    return _emit(xml, args.out)
+
+
+def _emit(text: str, out: str) -> int:
+    """Write a command's text to the file `out`, or to stdout for '-'."""
+    if out == "-":
+        sys.stdout.write(text)
     else:
-        Path(args.out).write_text(xml)
+        Path(out).write_text(text)
     return 0
+
+
+def _scenario_to_file(sub, name: str, func, help_: str, description: str) -> None:
+    """A subcommand that takes --scenario and writes one text file (-o, default stdout)."""
+    p = sub.add_parser(name, help=help_, description=description)
+    p.add_argument("--scenario", required=True, help="scenario name (scenarios/NAME.toml) or path")
+    p.add_argument("-o", "--out", default="-", help="output file ('-' = stdout, the default)")
+    p.set_defaults(func=func)
 
 
 def _cmd_resolve(args) -> int:
     from .scenario import load, resolved_toml
-    text = resolved_toml(load(args.scenario))
-    if args.out == "-":
-        sys.stdout.write(text)
-    else:
-        Path(args.out).write_text(text)
-    return 0
+    return _emit(resolved_toml(load(args.scenario)), args.out)
 
 
 def _cmd_urdf_import(args) -> int:
@@ -178,30 +186,19 @@ def _cmd_dbc(args) -> int:
     except DatabaseError as e:
         print(f"plant_sim: error: {e}", file=sys.stderr)
         return 2
-    if args.out == "-":
-        sys.stdout.write(text)
-    else:
-        Path(args.out).write_text(text)
-    return 0
+    return _emit(text, args.out)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    b = sub.add_parser("dbc", help="write the bus database (DBC) of the scenario's robot",
-                       description="Lay out SENSOR_ARMS and CMD_ACTUATORS of firmware/can/mic.dbc for "
-                                   "the scenario's joints and end-effectors (plant_sim/bus/robot_dbc.py, "
-                                   "docs/robots.md); for the paper's robot the result is mic.dbc.")
-    b.add_argument("--scenario", required=True, help="scenario name (scenarios/NAME.toml) or path")
-    b.add_argument("-o", "--out", default="-", help="output file ('-' = stdout, the default)")
-    b.set_defaults(func=_cmd_dbc)
-
-    r = sub.add_parser("resolve", help="write the scenario as one standalone TOML file (extends and robot applied)",
-                       description="Load and validate the scenario, apply its extends chain and its "
-                                   "robot URDF, and write the result as one TOML file with no extends "
-                                   "and no robot key: what the controller's loader reads when the "
-                                   "scenario names a URDF (make run does this itself).")
-    r.add_argument("--scenario", required=True, help="scenario name (scenarios/NAME.toml) or path")
-    r.add_argument("-o", "--out", default="-", help="output file ('-' = stdout, the default)")
-    r.set_defaults(func=_cmd_resolve)
+    _scenario_to_file(sub, "dbc", _cmd_dbc, "write the bus database (DBC) of the scenario's robot",
+                      "Lay out SENSOR_ARMS and CMD_ACTUATORS of firmware/can/mic.dbc for the scenario's "
+                      "joints and end-effectors (plant_sim/bus/robot_dbc.py, docs/robots.md); for the "
+                      "paper's robot the result is mic.dbc.")
+    _scenario_to_file(sub, "resolve", _cmd_resolve,
+                      "write the scenario as one standalone TOML file (extends and robot applied)",
+                      "Load and validate the scenario, apply its extends chain and its robot URDF, and "
+                      "write the result as one TOML file with no extends and no robot key: what the "
+                      "controller's loader reads when the scenario names a URDF (make run does this itself).")
     u = sub.add_parser("urdf-import", help="print the robot tables a planar free-flyer URDF gives, as TOML",
                        description="Read a URDF with MuJoCo's URDF parser as a planar free-flyer "
                                    "(plant_sim/urdf.py, docs/robots.md) and print the base and "

@@ -4,7 +4,7 @@ The controller's frame code and the plant's q follow the DBC they are compiled w
 (firmware/can/README.md, MicField). A scenario whose robot has other joints or end-effectors
 than the paper's gets its DBC from ``python -m plant_sim dbc`` and a build of the run's
 programs against it (controller, plant, loggers, the plant's libraries, the Python LCM types),
-beside the main build: ``<MIC_BUILD_DIR>/../robots/<layout>``, where <layout> names the
+inside the main build: ``<MIC_BUILD_DIR>/robots/<layout>``, where <layout> names the
 DBC's content (two scenarios of one robot share a build). The first run of a robot configures
 and builds it (about half a minute on 2 cores); later runs only check it is current.
 
@@ -13,6 +13,7 @@ and builds it (about half a minute on 2 cores); later runs only check it is curr
 from __future__ import annotations
 
 import argparse
+import fcntl
 import hashlib
 import os
 import subprocess
@@ -51,8 +52,15 @@ def for_scenario(scn, base: Path | None = None, log=sys.stderr) -> Path:
         return base
     text = db.as_dbc_string()
     layout = hashlib.sha256(text.encode()).hexdigest()[:12]
-    out = base.parent / "robots" / layout
+    out = base / "robots" / layout   # inside the main build: a sanitizer build keeps its own
     out.mkdir(parents=True, exist_ok=True)
+    # one builder at a time per robot (runs of a campaign may start together)
+    with open(out / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return _build(scn, base, out, text, log)
+
+
+def _build(scn, base: Path, out: Path, text: str, log) -> Path:
     dbc = out / "robot.dbc"
     if not dbc.exists() or dbc.read_bytes() != text.encode():
         dbc.write_bytes(text.encode())   # only when it changed: the codec's rebuild follows its time stamp

@@ -14,7 +14,7 @@ Children (each with its stdout/stderr in a log file of the run dir):
                scenario beside it as scenario.json)
   controller   build/firmware/app/mic_controller (or tools/standin_controller.py) controller.log
 A robot whose bus is not mic.dbc's (another joint or end-effector count) runs on nodes built
-against its own DBC, beside the main build (tools/robot_build.py: build/robots/<layout>, made
+against its own DBC, inside the main build (tools/robot_build.py: build/firmware/robots/<layout>, made
 the first time, about half a minute); the run folder keeps the DBC its bus.log is in as bus.dbc.
 A live one-line status from the controller's `status ...` lines. The run ends when the
 controller and the plant have exited; a child that dies early is reported (exit code, tail of

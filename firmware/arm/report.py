@@ -50,7 +50,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 TICK_INSNS = 40  # -icount shift=0: 1 insn = 1 virtual ns; SysTick at 25 MHz = 40 ns
 CLOCK_HZ = 400e6
-RATE_HZ = 1000.0
 HEAP_SYMBOLS = ("_malloc_r", "_free_r", "_calloc_r", "_realloc_r", "_sbrk", "_sbrk_r", "__malloc_av_",
                 "_Znwj", "_Znaj", "_ZdlPv", "_ZdaPv", "malloc", "calloc", "realloc")
 SCALARS = {0: "double", 1: "float", 2: "fixed"}
@@ -358,6 +357,8 @@ def main(argv: list[str] | None = None) -> int:
         stack_diff = dict(max=float(np.nanmax(d)), cycles=int((~np.isnan(d)).all(axis=1).sum()), n=k)
     n = host["double"].cmd.shape[0]
     run_cycles = int((host["double"].info[:, 0] == 1).sum())
+    from plant_sim import scenario as scn_mod
+    rate_hz = scn_mod.load(str(scenario)).controller.rate_Hz   # the headroom is against this period
 
     lines = [f"# Cortex-M7 build of the controller core: {a.scenario}, {n} cycles", "",
              f"Measurements: {rec}", "",
@@ -366,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
              "## Size, stack, instructions per step", "",
              "| configuration | flash (B) | static RAM (B) | stack reserved (B) | stack used, painted (B) "
              "| worst path, call graph (B) | largest frame, -fstack-usage (B) | instructions/step median | p99 | max "
-             "| time/step at 400 MHz (median, max) | headroom at 1 kHz (max) |",
+             f"| time/step at 400 MHz (median, max) | headroom at {rate_hz:g} Hz, the scenario's rate (max) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     cg = {s: stack_callgraph(a.arm_build.resolve(), s) for s in ("double", "float")}
     timing = {}
@@ -380,7 +381,7 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"| {s} | {z['flash']} | {z['ram_static']} | {z['stack_reserved']} | "
                      f"{qinfo[s].get('stack_used_bytes', -1)} | {cg[s]['bytes']} | {fr} ({fn}) | {med:.0f} | {p99:.0f} | {mx:.0f} | "
                      f"{med / CLOCK_HZ * 1e6:.1f} us, {mx / CLOCK_HZ * 1e6:.1f} us | "
-                     f"{100 * (1 - mx / CLOCK_HZ * RATE_HZ):.1f} % |")
+                     f"{100 * (1 - mx / CLOCK_HZ * rate_hz):.1f} % |")
     lines += ["", "Worst path by call graph: the deepest sum of GCC's frame sizes (`-fcallgraph-info=su`) from "
               "the reset handler; library callees have no frame in it ("
               + ", ".join(cg["double"]["external_callees"]) + "), and recursion is not summed ("

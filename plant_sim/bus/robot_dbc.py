@@ -123,7 +123,7 @@ def is_template_layout(db: cantools.database.Database, template: Path | str = DB
 
 
 def robot_dbc(scn, template: Path | str = DBC_PATH) -> str:
-    """robot_database as DBC text, headed by where it comes from."""
+    """robot_database as DBC text (cantools' writer)."""
     return robot_database(scn, template).as_dbc_string()
 
 
