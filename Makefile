@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare compare-runs gallery mcap test-vcan test-vcan-qemu \
+.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare robots compare-runs gallery mcap test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
 
 version:  ## the project's version (VERSION; every binary's --version prints it)
@@ -138,6 +138,10 @@ CAMPAIGN ?= campaigns/mdes_sweep.toml
 compare: build-quiet  ## MIC vs OIC, decentralized, J^T PD: campaigns/compare/ -> runs/compare/report.md (COMPARE_ONLY=figs,.. COMPARE_MC_RUNS=N)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.compare \
 	  $(if $(COMPARE_ONLY),--only $(COMPARE_ONLY)) $(if $(COMPARE_MC_RUNS),--mc-runs $(COMPARE_MC_RUNS))
+
+robots: build-quiet  ## every robot of tools/robots_report.py (the paper's first) over its own bus in lockstep -> runs/robots/report.md (ROBOTS_ONLY=a,b DURATION=)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.robots_report \
+	  $(if $(ROBOTS_ONLY),--only $(ROBOTS_ONLY)) $(if $(DURATION),--duration $(DURATION))
 
 compare-runs: setup  ## two runs side by side: figures, truth distance by cycle, status bit-identity, overlay -> runs/compare-runs/A_vs_B (A=RUN_DIR B=RUN_DIR)
 	@test -n "$(A)" -a -n "$(B)" || { echo "make compare-runs: give two run folders: A=runs/... B=runs/..."; exit 2; }

@@ -67,6 +67,18 @@ def test_a_four_joint_robot_runs_on_its_own_bus_with_the_designed_impedance(stac
     q = np.asarray(lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH"])["MIC_PLANT_TRUTH"]["q"])
     assert np.isfinite(q[:, :7]).all() and np.isnan(q[:, 7]).all()
 
+    # make robots (tools/robots_report.py) reads this run as its record says: the bus from its
+    # bus.dbc, each fit's deviation the summary's fit against the designed impedance
+    from tools import robots_report as rr
+    row = rr.robot_row(SCENARIO, run)
+    assert (row["joints"], row["end_effectors"], row["own_bus"], row["rate_hz"]) == (4, 2, True, 1000.0)
+    assert (row["sensor_arms_bytes"], row["cmd_bytes"]) == (64, 48)
+    f, g = row["fits"]["object_x"], fits["object_x"]
+    assert f["d_omega"] == g["omega_n_rad_per_s"] / wn - 1 and f["d_zeta"] == g["zeta"] / zeta - 1 and f["holds"]
+    assert "phi3" not in row["fits"] and row["eq27"] is None   # 2.5 s: no contact yet
+    text = rr.markdown([row], {SCENARIO: "four joints"})
+    assert f"| [{SCENARIO}]({SCENARIO}/errors.png) | four joints | 4, 2 | own (64 B, 48 B) | 1000 Hz |" in text
+
 
 def _designed(scn):
     c = scn.controller
@@ -112,3 +124,4 @@ def test_the_cepheus_urdf_runs_the_same_maneuver(stack, tmp_path):
     r = compare_runs.compare(a, b, tmp_path / "cmp")
     assert r["status"]["identical"] and r["truth"]["identical"], r
     assert r["truth"]["paired"] >= 400
+
