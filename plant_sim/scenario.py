@@ -51,159 +51,36 @@ class Key:
     max: float | None = None               # inclusive upper bound (a number key), or None
 
 
-def _t(**keys: Key) -> dict[str, Key]:
-    return keys
+#: The one home of the schema (kinds, lengths, rules, bounds, choices, units): a data file that the
+#: controller's key table is generated from as well (firmware/core/gen_scenario_schema.py).
+SCHEMA_PATH = Path(__file__).resolve().parents[1] / "scenarios" / "schema" / "keys.toml"
 
 
-_SENSOR = lambda n, doc: _t(  # noqa: E731 - a small table factory
-    noise_std=Key("float", n, ">=0", doc=f"Gaussian noise standard deviation, {doc}"),
-    bias=Key("float", n, "finite", doc=f"constant bias, {doc}"),
-    quantum=Key("float", n, ">=0", doc=f"quantisation step (0 = none), {doc}"),
-)
+def _schema_tree(table: dict) -> dict[str, Any]:
+    """scenarios/schema/keys.toml's [keys] as the validator's tree: a dict is a table, a list with one
+    dict an array of tables (a table named "NAME[]"), a Key a leaf (a table with a kind)."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        if "kind" in v and isinstance(v["kind"], str):
+            out[k] = Key(v["kind"], v.get("length"), v.get("rule"),
+                         tuple(v["choices"]) if "choices" in v else None, v.get("doc", ""), v.get("max"))
+        elif k.endswith("[]"):
+            out[k[:-2]] = [_schema_tree(v)]
+        else:
+            out[k] = _schema_tree(v)
+    return out
 
+
+with open(SCHEMA_PATH, "rb") as _f:
+    _SCHEMA_FILE = tomllib.load(_f)
 #: The complete schema. A dict is a table, a list with one dict is an array of tables.
-SCHEMA: dict[str, Any] = {
-    "extends": Key("str", doc="parent file, relative to this file (optional, top level only)"),
-    "scenario": _t(
-        name=Key("str"),
-        description=Key("str"),
-        duration_s=Key("float", rule=">0", doc="default run length"),
-    ),
-    "base": _t(
-        mass_kg=Key("float", rule=">0"),
-        inertia_kgm2=Key("float", rule=">0", doc="about the base CM, z axis"),
-        initial_angle_rad=Key("float", rule="finite"),
-        thrust_limit_N=Key("float", 2, ">0", doc="body-fixed Fx, Fy"),
-        torque_limit_Nm=Key("float", rule=">0"),
-    ),
-    "appendage": [_t(
-        name=Key("str"),
-        role=Key("str", choices=("manipulator", "antenna")),
-        mount_radius_m=Key("float", rule=">=0"),
-        mount_angle_deg=Key("float", rule="finite"),
-        link_r_m=Key("float", "links", ">0", doc="joint to link CM"),
-        link_l_m=Key("float", "links", ">0", doc="link CM to next joint / tip"),
-        link_mass_kg=Key("float", "links", ">0"),
-        link_inertia_kgm2=Key("float", "links", ">0", doc="about the link CM, z axis"),
-        joint_torque_limit_Nm=Key("float", "links", ">0"),
-        initial_joint_angle_rad=Key("float", "links", "finite"),
-        end_effector=Key("str", choices=("pivot", "rcc", "none")),
-    )],
-    "object": {
-        **_t(
-            mass_kg=Key("float", rule=">0"),
-            inertia_kgm2=Key("float", rule=">0", doc="about the object CM, z axis"),
-            grasp_offset_m=Key("float", 2, ">0", doc="grasp 1 at -[0], grasp 2 at +[1] on the object x axis"),
-            initial_angle_rad=Key("float", rule="finite"),
-        ),
-        "momentum_source": _t(
-            mass_kg=Key("float", rule=">=0", doc="m_s (not in the object mass)"),
-            offset_m=Key("float", 2, "finite", doc="r_s in the object frame"),
-            angular_momentum_Nms=Key("float", rule="finite", doc="L_s about z"),
-        ),
-    },
-    "rcc": _t(
-        stiffness_N_per_m=Key("float", 2, ">0", doc="per axis of arm 2's last-link frame"),
-        damping_Ns_per_m=Key("float", 2, ">=0"),
-    ),
-    "obstacle": _t(
-        x_m=Key("float", rule="finite"),
-        stiffness_N_per_m=Key("float", rule=">0"),
-        contact_point=Key("str", choices=("grasp2", "cm"),
-                          doc="the object point the wall acts on: grasp point 2 (its right edge), or its CM"),
-    ),
-    "disturbance": {
-        "base": _t(
-            enabled=Key("bool"),
-            force_N=Key("float", 2, "finite", doc="inertial frame"),
-            torque_Nm=Key("float", rule="finite"),
-            point_body_m=Key("float", 2, "finite", doc="application point in the base body frame"),
-            trigger_base_x_m=Key("float", rule="finite"),
-        ),
-        "arm": _t(
-            enabled=Key("bool"),
-            appendage=Key("str"),
-            joint=Key("int", rule=">=1", doc="1-based joint index within the appendage"),
-            force_N=Key("float", 2, "finite", doc="inertial frame"),
-            trigger_base_x_m=Key("float", rule="finite"),
-        ),
-    },
-    "trajectory": _t(
-        object_start_m=Key("float", 2, "finite"),
-        object_travel_m=Key("float", 2, "finite"),
-        object_rate_per_s=Key("float", rule=">0"),
-        base_start_m=Key("float", 2, "finite"),
-        base_travel_m=Key("float", 2, "finite"),
-        base_rate_per_s=Key("float", rule=">0"),
-        base_angle_rad=Key("float", rule="finite"),
-        antenna_angle_offset_rad=Key("float", rule="finite",
-                                     doc="each antenna's desired absolute angle minus its initial one (a step at t = 0)"),
-    ),
-    "controller": _t(
-        law=Key("str", choices=("mic", "oic", "decentralized", "jt_pd"),
-                doc="the control law (docs/laws.md): MIC, Object Impedance Control, decentralized impedance, J^T PD"),
-        rate_Hz=Key("float", rule=">0"),
-        desired_mass_kg=Key("float", rule=">0"),
-        stiffness_N_per_m=Key("float", rule=">0"),
-        damping_Ns_per_m=Key("float", rule=">=0"),
-        contact_estimator=Key("str", choices=("fd_velocity", "fd_position", "desired", "commanded")),
-        contact_filter_cutoff_Hz=Key("float", rule=">=0", doc="low-pass on the F_c estimate, 0 = off"),
-        contact_filter_order=Key("int", choices=(1, 2), doc="1, or 2 (two first-order sections)"),
-        contact_force_base_gain=Key("float", rule=">=0", max=1, doc="base block of U_fc, 1 = paper"),
-        authority_governor=Key("bool", doc="bound the demanded contact force by the base's authority"),
-        governor_torque_share=Key("float", rule=">0", max=1, doc="share of the base torque/thrust limit the "
-                                  "contact force may use"),
-        internal_force_N=Key("float", rule="finite", doc="OIC's squeeze: each end-effector pushes toward the "
-                             "grasp points' centroid, projected on the null space of G; law = oic only"),
-        grasp_weights=Key("float", 2, ">0"),
-        hold_after_missed_cycles=Key("int", rule=">=1"),
-        safe_after_missed_cycles=Key("int", rule=">=1", max=1_000_000, doc=">= hold_after_missed_cycles"),
-        safe_joint_damping_Nms_per_rad=Key("float", rule=">=0"),
-    ),
-    "supervisor": _t(
-        enabled=Key("bool", doc="loss of control -> safe (beyond the paper); false = the law alone"),
-        object_error_max_m=Key("float", rule=">=0", doc="|e_x|, |e_y| of the object; 0 = off"),
-        task_position_error_max_m=Key("float", rule=">=0", doc="|X~_i|, position components; 0 = off"),
-        task_angle_error_max_rad=Key("float", rule=">=0", doc="|X~_i|, psi0 and antenna angles; 0 = off"),
-        base_rate_max_rad_per_s=Key("float", rule=">=0", doc="|psi0 dot|; 0 = off"),
-        violation_cycles=Key("int", rule=">=1", max=100_000_000, doc="consecutive run cycles beyond a bound -> safe"),
-        hold_window_s=Key("float", rule=">=0", doc="window of the hold count; 0 = off"),
-        max_holds=Key("int", rule=">=0", max=256, doc="holds within hold_window_s -> safe (256: the controller's "
-                      "fixed ring, kMaxSupervisorHolds); 0 = off"),
-    ),
-    "plant": _t(
-        physics_rate_Hz=Key("float", rule=">0"),
-        command_timeout_s=Key("float", rule=">0"),
-        seed=Key("int", rule=">=0"),
-        sensor_delay_cycles=Key("int", rule=">=0",
-                                doc="measurement delay: SYNC k gets the sample of SYNC k - d (the node keeps 8)"),
-    ),
-    "plant_truth": _t(
-        base_mass_scale=Key("float", rule=">0", doc="plant base mass / base.mass_kg"),
-        base_inertia_scale=Key("float", rule=">0", doc="plant base inertia / base.inertia_kgm2"),
-        link_mass_scale=Key("float", "joints", ">0", doc="plant link mass / link_mass_kg, per joint in appendage order"),
-        link_inertia_scale=Key("float", "joints", ">0", doc="plant link inertia / link_inertia_kgm2, per joint"),
-        object_mass_scale=Key("float", rule=">0", doc="plant object mass / object.mass_kg"),
-        object_inertia_scale=Key("float", rule=">0", doc="plant object inertia / object.inertia_kgm2"),
-    ),
-    "sensors": {
-        "base_pose": _SENSOR(3, "x0, y0 (m), psi0 (rad)"),
-        "base_rate": _SENSOR(3, "m/s, m/s, rad/s"),
-        "joint_angle": _SENSOR("joints", "rad per joint"),
-        "joint_rate": _SENSOR("joints", "rad/s per joint"),
-        "object_pose": _SENSOR(3, "xG, yG (m), theta (rad)"),
-        "object_rate": _SENSOR(3, "m/s, m/s, rad/s"),
-        "ee_force": _SENSOR(3, "fx, fy (N), nz (N m), inertial frame"),
-    },
-}
+SCHEMA: dict[str, Any] = _schema_tree(_SCHEMA_FILE["keys"])
 
 _UNIT_TAIL = re.compile(r"^[A-Za-z0-9]{1,6}(_per_[A-Za-z0-9]{1,6})?$")
 
 
-#: The unit suffixes of key names, in matching order (also read by the controller's loader
-#: through firmware/core/gen_scenario_schema.py).
-UNITS: tuple[str, ...] = ("N_per_m", "Ns_per_m", "Nms_per_rad", "per_s", "kgm2", "Nms", "Nm", "Hz",
-                          "kg", "rad", "deg", "m", "s", "N")
+#: The unit suffixes of key names, in matching order (scenarios/schema/keys.toml).
+UNITS: tuple[str, ...] = tuple(_SCHEMA_FILE["units"])
 
 
 def _unit_stem(key: str) -> tuple[str, str] | None:

@@ -8,15 +8,16 @@ target_link_libraries(mic_core INTERFACE Eigen3::Eigen)
 target_compile_features(mic_core INTERFACE cxx_std_17)
 
 # Start-up only: reads the scenario TOML (toml++, header-only, no exceptions).
-# The key schema comes from plant_sim/scenario.py (one list of keys, rules and units).
+# The key schema comes from scenarios/schema/keys.toml (one list of keys, rules and units, which
+# plant_sim's validator reads too); the generator needs only Python's standard library.
 set(MIC_SCENARIO_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 add_custom_command(
   OUTPUT ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp
   COMMAND ${CMAKE_COMMAND} -E make_directory ${MIC_SCENARIO_GEN_DIR}
-  COMMAND ${Python3_EXECUTABLE}
-          ${CMAKE_CURRENT_SOURCE_DIR}/gen_scenario_schema.py ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp
-  DEPENDS ${MIC_REPO_ROOT}/plant_sim/scenario.py ${CMAKE_CURRENT_SOURCE_DIR}/gen_scenario_schema.py
-  COMMENT "gen_scenario_schema.py plant_sim/scenario.py"
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/gen_scenario_schema.py
+          ${MIC_SCENARIO_DIR}/schema/keys.toml ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp
+  DEPENDS ${MIC_SCENARIO_DIR}/schema/keys.toml ${CMAKE_CURRENT_SOURCE_DIR}/gen_scenario_schema.py
+  COMMENT "gen_scenario_schema.py scenarios/schema/keys.toml"
   VERBATIM)
 add_library(mic_scenario STATIC src/scenario.cpp ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp)
 target_include_directories(mic_scenario PRIVATE ${MIC_SCENARIO_GEN_DIR})

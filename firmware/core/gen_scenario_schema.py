@@ -1,17 +1,17 @@
-"""Generate mic_scenario_schema.hpp from the scenario schema of plant_sim/scenario.py
-(SCHEMA, the one list of scenario keys, kinds, lengths, rules and choices), so that
-the controller's loader (firmware/core/src/scenario.cpp) rejects exactly the keys,
-types, lengths and values the Python validator rejects.
+"""Generate mic_scenario_schema.hpp from the scenario schema, scenarios/schema/keys.toml (the one list
+of scenario keys, kinds, lengths, rules, bounds, choices and unit suffixes), so that the
+controller's loader (firmware/core/src/scenario.cpp) rejects exactly the keys, types, lengths
+and values the Python validator (plant_sim/scenario.py, built from the same file) rejects.
+Standard library only: the controller's build needs no part of plant_sim.
 
-    .venv/bin/python gen_scenario_schema.py OUT.hpp   (the project's venv: plant_sim is installed)
+    python3 gen_scenario_schema.py SCHEMA.toml OUT.hpp
 
 Run at build time (firmware/core/CMakeLists.txt); the output is not committed.
 """
 from __future__ import annotations
 
 import sys
-
-from plant_sim import scenario as sc
+import tomllib
 
 
 def cstr(s: str) -> str:
@@ -19,33 +19,32 @@ def cstr(s: str) -> str:
 
 
 def walk(schema: dict, path: str, tables: list, keys: list) -> None:
+    """[keys] of keys.toml: a table with a string kind is a leaf, a table named "NAME[]" an
+    array of tables, any other table a table."""
     for k, spec in schema.items():
-        p = f"{path}.{k}" if path else k
-        if isinstance(spec, dict):
-            tables.append((p, False))
-            walk(spec, p, tables, keys)
-        elif isinstance(spec, list):
-            tables.append((p, True))
-            walk(spec[0], p, tables, keys)
-        else:
-            if spec.length is None:
-                length = -1
-            elif isinstance(spec.length, int):
-                length = spec.length
-            else:
-                length = {"links": -2, "joints": -3}[spec.length]
-            choices = "|".join(str(c) for c in spec.choices) if spec.choices else ""
-            keys.append((path, k, spec.kind, length, spec.rule or "", choices, spec.max))
+        if "kind" in spec and isinstance(spec["kind"], str):
+            n = spec.get("length")
+            length = -1 if n is None else n if isinstance(n, int) else {"links": -2, "joints": -3}[n]
+            choices = "|".join(str(c) for c in spec["choices"]) if spec.get("choices") else ""
+            keys.append((path, k, spec["kind"], length, spec.get("rule") or "", choices, spec.get("max")))
+            continue
+        array = k.endswith("[]")
+        name = k[:-2] if array else k
+        p = f"{path}.{name}" if path else name
+        tables.append((p, array))
+        walk(spec, p, tables, keys)
 
 
-def main(out: str) -> None:
+def main(schema_path: str, out: str) -> None:
+    with open(schema_path, "rb") as f:
+        schema = tomllib.load(f)
     tables: list = []
     keys: list = []
-    walk(sc.SCHEMA, "", tables, keys)
-    units = list(sc.UNITS)
+    walk(schema["keys"], "", tables, keys)
+    units = list(schema["units"])
     lines = [
         "// Generated at build time by firmware/core/gen_scenario_schema.py from",
-        "// plant_sim/scenario.py SCHEMA. Do not edit; do not commit.",
+        "// scenarios/schema/keys.toml. Do not edit; do not commit.",
         "#pragma once",
         "#include <cstddef>",
         "",
@@ -80,6 +79,6 @@ def main(out: str) -> None:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
+    if len(sys.argv) != 3:
         sys.exit(__doc__)
-    main(sys.argv[1])
+    main(sys.argv[1], sys.argv[2])

@@ -4,7 +4,7 @@
 
 #include <toml++/toml.h>
 
-#include "mic_scenario_schema.hpp"  // generated from plant_sim/scenario.py SCHEMA
+#include "mic_scenario_schema.hpp"  // generated from scenarios/schema/keys.toml
 
 #include <cctype>
 #include <cmath>
@@ -96,7 +96,7 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
   return true;
 }
 
-// ---- the complete schema (generated from plant_sim/scenario.py SCHEMA) -------------------
+// ---- the complete schema (generated from scenarios/schema/keys.toml) ----------------------
 // Every key of the merged file is checked against it before any value is read: unknown
 // keys (with "wrong unit" when only the unit suffix differs), missing keys, types, array
 // lengths, value rules and choices, with the rules of the Python validator.
@@ -113,7 +113,7 @@ constexpr double schema_max(const char* table, const char* key) {
   return -1.0;
 }
 static_assert(schema_max("supervisor", "max_holds") == static_cast<double>(kMaxSupervisorHolds),
-              "plant_sim/scenario.py SCHEMA supervisor.max_holds max != kMaxSupervisorHolds (the hold ring)");
+              "scenarios/schema/keys.toml supervisor.max_holds max != kMaxSupervisorHolds (the hold ring)");
 
 std::optional<std::pair<std::string, std::string>> unit_stem(const std::string& key) {
   for (const char* u : sch::kUnits) {
