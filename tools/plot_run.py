@@ -92,8 +92,7 @@ def summarize(rd: ra.RunData, log, threshold_N: float = ra.CONTACT_THRESHOLD_N) 
                                                "max_abs": np.max(np.abs(d), axis=0).tolist()}
         s["disturbance_onset_s"] = ra.disturbance_onset(rd)
     s["saturation_share"] = {n: float(np.mean((rd.sat_ctrl >> b) & 1))
-                             for b, n in enumerate(("Fx", "Fy", "base_torque", "th11", "th12", "th21",
-                                                    "th22", "th31"))}
+                             for b, n in enumerate(("Fx", "Fy", "base_torque") + rd.joint_names)}
     if tc is not None:
         after = rd.t >= tc
         s["saturation_share_after_contact"] = {
@@ -293,8 +292,8 @@ def plot_all(rd: ra.RunData, s: dict, out: Path) -> list[Path]:
     fig, axs = plt.subplots(3, 1, figsize=(10, 8), sharex=True)
     groups = [("base thrust (body) [N]", rd.cmd["base_force_N"], (0, 1), ("Fx", "Fy"), "base_force_applied_N"),
               ("base torque [N m]", rd.cmd["base_torque_Nm"][:, None], (2,), ("tau0",), "base_torque_applied_Nm"),
-              ("joint torques [N m]", rd.cmd["joint_torque_Nm"], (3, 4, 5, 6, 7),
-               ("th11", "th12", "th21", "th22", "th31"), "joint_torque_applied_Nm")]
+              ("joint torques [N m]", rd.cmd["joint_torque_Nm"], tuple(3 + j for j in range(len(rd.joint_names))),
+               rd.joint_names, "joint_torque_applied_Nm")]
     for ax, (lab, cmd, bits, names, truth_key) in zip(axs, groups):
         for j, (b, n) in enumerate(zip(bits, names)):
             line, = ax.plot(rd.t, cmd[:, j], lw=0.8, label=f"{n} cmd")
@@ -386,6 +385,7 @@ def run(run_dir, log_name: str = LOG_NAME, threshold_N: float = ra.CONTACT_THRES
     if "MIC_CONTROLLER_STATUS" not in log:
         raise ValueError(f"{run_dir / log_name}: no MIC_CONTROLLER_STATUS messages; nothing to plot")
     rd = ra.extract(log)
+    rd.joint_names = ra.joint_names(run_dir) or rd.joint_names
     s = summarize(rd, log, threshold_N)
     s["past_obstacle"] = obstacle_reach.for_run(run_dir, log["MIC_PLANT_TRUTH"] if "MIC_PLANT_TRUTH" in log else None)
     files = plot_all(rd, s, run_dir)

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from pathlib import Path
+
 import numpy as np
 
 #: names of the eight controlled variables X~ (lcm_types/README.md)
@@ -72,6 +74,24 @@ class RunData:
     truth: dict[str, np.ndarray] | None = None      # plant truth fields + "t"
     timing: dict[str, np.ndarray] | None = None     # task timing fields + "t"
     health: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    #: q names of the robot's joints (th<a><k>, plant_sim.model.joint_tags); the paper's until
+    #: the run's scenario says otherwise (joint_names)
+    joint_names: tuple[str, ...] = ("th11", "th12", "th21", "th22", "th31")
+
+
+def joint_names(run_dir) -> tuple[str, ...] | None:
+    """The joints' q names of the run's robot, from its resolved scenario (RUN_DIR/scenario.json)
+    by the one naming rule (plant_sim.model.joint_tags); None without the file."""
+    import json
+    from types import SimpleNamespace
+
+    from plant_sim.model import joint_tags
+    p = Path(run_dir) / "scenario.json"
+    if not p.exists():
+        return None
+    apps = json.loads(p.read_text())["appendages"]
+    robot = SimpleNamespace(appendages=[SimpleNamespace(name=a["name"], n_links=len(a["link_r_m"])) for a in apps])
+    return tuple(f"th{tag}" for tag, _, _ in joint_tags(robot))
 
 
 def extract(log) -> RunData:
