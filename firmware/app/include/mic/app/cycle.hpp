@@ -45,6 +45,8 @@ inline constexpr int kLcmJoints =
     static_cast<int>(sizeof(mic_lcm::controller_status_t::joint_torque_cmd_Nm) / sizeof(double));
 static_assert(kBusJoints <= kLcmJoints,
               "the bus carries more joints than controller_status_t.joint_torque_cmd_Nm holds (lcm_types/)");
+static_assert(3 + kBusJoints <= kLcmTask,   // the task has the robot's nq coordinates (Output::n_task)
+              "the robot has more task coordinates than controller_status_t.task_error holds (lcm_types/)");
 
 struct CycleConfig {
   double period_s = 1e-3;             ///< T = 1 / rate
