@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import fcntl
-import hashlib
 import os
 import subprocess
 import sys
@@ -45,13 +44,13 @@ def _cache_value(build: Path, key: str, default: str) -> str:
 def for_scenario(scn, base: Path | None = None, log=sys.stderr) -> Path:
     """The build folder whose programs speak scenario `scn`'s bus: `base` (the main build) when
     the robot's DBC is mic.dbc's layout, else the robot's own build, made current first."""
-    from plant_sim.bus.robot_dbc import is_template_layout, robot_database
+    from plant_sim.bus.robot_dbc import layout_id, robot_database
     base = (base or main_build()).resolve()
     db = robot_database(scn)
-    if is_template_layout(db):
+    layout = layout_id(db)
+    if layout == "mic":
         return base
     text = db.as_dbc_string()
-    layout = hashlib.sha256(text.encode()).hexdigest()[:12]
     out = base / "robots" / layout   # inside the main build: a sanitizer build keeps its own
     out.mkdir(parents=True, exist_ok=True)
     # one builder at a time per robot (runs of a campaign may start together)

@@ -44,6 +44,7 @@ def robot_row(name: str, run_dir: Path) -> dict:
     """What the report shows of one run (its summary.json, scenario.json, bus.dbc, run.json)."""
     import cantools
 
+    from plant_sim.bus.robot_dbc import layout_id
     from plant_sim.model import joint_tags
     from plant_sim.scenario import load
     s = json.loads((run_dir / "summary.json").read_text())
@@ -73,7 +74,7 @@ def robot_row(name: str, run_dir: Path) -> dict:
     return dict(scenario=name, joints=len(joint_tags(robot)),
                 end_effectors=sum(a.end_effector != "none" for a in robot.appendages),
                 rate_hz=ctl["rate_Hz"], sensor_arms_bytes=lengths["SENSOR_ARMS"], cmd_bytes=lengths["CMD_ACTUATORS"],
-                own_bus=(run_dir / "bus.dbc").read_bytes() != (REPO / "firmware" / "can" / "mic.dbc").read_bytes(),
+                own_bus=layout_id(db) != "mic",
                 modes=s.get("modes"), deadline=s.get("deadline_met_share"), contact=s.get("contact"), eq27=eq27,
                 clipped=s.get("saturation_share_after_contact"), designed=dict(omega_n=wn, zeta=zeta), fits=fits)
 

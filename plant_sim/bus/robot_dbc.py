@@ -24,6 +24,8 @@ naming the frame and the counts.
 from __future__ import annotations
 
 import copy
+import functools
+import hashlib
 from pathlib import Path
 
 import cantools
@@ -117,9 +119,22 @@ def layout_key(db: cantools.database.Database) -> list[tuple]:
     return out
 
 
+@functools.lru_cache(maxsize=None)
+def _template_key(template: str) -> list[tuple]:
+    return layout_key(cantools.database.load_file(template, strict=True))
+
+
 def is_template_layout(db: cantools.database.Database, template: Path | str = DBC_PATH) -> bool:
     """True when `db` lays out the bus exactly as the template (mic.dbc) does."""
-    return layout_key(db) == layout_key(cantools.database.load_file(str(template), strict=True))
+    return layout_key(db) == _template_key(str(template))
+
+
+def layout_id(db: cantools.database.Database) -> str:
+    """The name of a bus layout: "mic" for mic.dbc's, else the first 12 hex digits of the SHA-256
+    of its DBC text (the robot builds' folder and the bench's rows are named by it)."""
+    if is_template_layout(db):
+        return "mic"
+    return hashlib.sha256(db.as_dbc_string().encode()).hexdigest()[:12]
 
 
 def robot_dbc(scn, template: Path | str = DBC_PATH) -> str:

@@ -318,10 +318,8 @@ def robots_summary(out_dir: Path, nominal_bps: float = 1e6, data_bps: float = 5e
     """rate_summary for every robot the scenarios describe (scenarios/*.toml): one row per bus
     layout and control rate, the layout's DBC from plant_sim (python -m plant_sim dbc) written
     to out_dir, the scenarios that share it named. The paper's robot (mic.dbc) is the first row."""
-    import hashlib
-
     from plant_sim import scenario as sc
-    from plant_sim.bus.robot_dbc import is_template_layout, robot_database
+    from plant_sim.bus.robot_dbc import layout_id, robot_database
     from plant_sim.model import joint_tags
     rows: dict[tuple, dict] = {}
     for path in sorted((REPO / "scenarios").glob("*.toml")):
@@ -329,13 +327,12 @@ def robots_summary(out_dir: Path, nominal_bps: float = 1e6, data_bps: float = 5e
             continue
         scn = sc.load(path)
         db = robot_database(scn)
-        text = db.as_dbc_string()
-        paper = is_template_layout(db)
-        key = ("mic" if paper else hashlib.sha256(text.encode()).hexdigest()[:12], scn.controller.rate_Hz)
+        key = (layout_id(db), scn.controller.rate_Hz)
         if key not in rows:
+            paper = key[0] == "mic"
             dbc = DEFAULT_DBC if paper else out_dir / f"robot_{key[0]}.dbc"
             if not paper:
-                dbc.write_text(text)
+                dbc.write_text(db.as_dbc_string())
             lengths = {m.name: m.length for m in db.messages}
             rows[key] = dict(layout=key[0], dbc=str(dbc), rate_hz=scn.controller.rate_Hz, scenarios=[],
                              joints=len(joint_tags(scn)),
