@@ -27,7 +27,6 @@ error; the controller's own ``object_angle_error_rad`` uses the same sign.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
 from pathlib import Path
 
 import numpy as np

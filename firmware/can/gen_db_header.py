@@ -57,7 +57,8 @@ def mic_fields(m, where: str, groups: dict) -> list:
         groups[g][i] = f"{m.name}.{s.name}"
         out.append((s, g, i))
     if out:
-        missing = [s.name for s in m.signals if s.name not in PROTOCOL and s not in [f[0] for f in out]]
+        have = {s.name for s, _, _ in out}
+        missing = [s.name for s in m.signals if s.name not in PROTOCOL and s.name not in have]
         if missing:
             fail(f"{where}: signal(s) {', '.join(missing)}: no MicField (every data signal of a frame with "
                  "MicField signals needs one, or the controller would not read it)")
