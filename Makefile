@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy bench soak campaign compare robots compare-runs gallery mcap test-vcan test-vcan-qemu \
+.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy foxglove bench soak campaign compare robots compare-runs gallery mcap test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
 
 version:  ## the project's version (VERSION; every binary's --version prints it)
@@ -81,6 +81,10 @@ paper: build-quiet  ## Sec. 4 in both readings + governor + Fig. 5 sweep -> runs
 
 spy: build  ## lcm-spy decoding every channel (needs a display; LCM_URL=, MIC_NETNS_PID=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) bash tools/spy.sh
+
+foxglove: build  ## the running stack live in Foxglove: a WebSocket server on ws://127.0.0.1:8765 (channels, the robot in 3D; FOXGLOVE_PORT=, FOXGLOVE_RATE_HZ=, MIC_NETNS_PID=)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) tools/join-stack $(PY) -m tools.foxglove_bridge \
+	  $(if $(FOXGLOVE_PORT),--port $(FOXGLOVE_PORT)) $(if $(FOXGLOVE_RATE_HZ),--rate-hz $(FOXGLOVE_RATE_HZ))
 
 spy-shot: build  ## screenshot of lcm-spy on the running stack, else on one it starts (Xvfb) -> runs/spy-shot/lcm-spy.png (OUT=docs/lcm-spy.png renews the README's)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) bash tools/spy_shot.sh

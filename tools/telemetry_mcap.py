@@ -12,6 +12,12 @@ time the message's own ``utime`` when it has one. Every event of the LCM log bec
 in the same order; events that do not decode are counted and named, as tools/lcmlog.py counts
 them, and none is dropped silently. `make run` leaves the MCAP beside the LCM log (not with
 ``--no-plots``: campaigns and tests). Exit 0, or 1 with a message naming the file.
+
+When the run folder holds the plant model (plant.xml), the file also carries the robot for
+Foxglove's 3D panel (tools/foxglove_scene.py, Foxglove's own protobuf schemas): ``/tf``, one
+``foxglove.FrameTransforms`` (world -> every body) per MIC_PLANT_TRUTH message at its log time,
+and ``/scene``, a ``foxglove.SceneUpdate`` of the bodies' geometry and the wall at the first
+truth message and then once per second of log time. ``--no-scene`` leaves both out.
 """
 from __future__ import annotations
 
@@ -70,12 +76,26 @@ def message_dict(msg) -> dict:
     return {name: _plain(getattr(msg, name)) for name in msg.__slots__}
 
 
-def convert(log_path: Path, out: Path) -> dict:
-    """LCM log -> MCAP. Returns {"messages": {channel: n}, "undecodable": {channel: n}}."""
+SCENE_PERIOD_NS = 1_000_000_000
+
+
+def truth_channel() -> str:
+    """The channel of plant_truth_t in lcm_types/channels.txt."""
+    names = [c for c, cls in tt.channels().items() if cls.__name__ == "plant_truth_t"]
+    if len(names) != 1:
+        raise tt.TelemetryTypesError(f"lcm_types/channels.txt: want one plant_truth_t channel, found {names}")
+    return names[0]
+
+
+def convert(log_path: Path, out: Path, scene=None) -> dict:
+    """LCM log -> MCAP. Returns {"messages": {channel: n}, "undecodable": {channel: n}}; with a
+    tools.foxglove_scene.Scene, the robot's /tf and /scene topics too (counted in "messages")."""
     import lcm
     from mcap.writer import Writer
 
     listed = tt.channels()
+    truth = truth_channel() if scene is not None else None
+    next_scene_ns = None
     counts: dict[str, int] = {}
     bad: dict[str, int] = {}
     schemas: dict[str, int] = {}
@@ -107,15 +127,35 @@ def convert(log_path: Path, out: Path) -> dict:
             w.add_message(channel_id=chans[ev.channel], log_time=log_ns, publish_time=pub_ns, sequence=n,
                           data=json.dumps(d, separators=(",", ":"), allow_nan=False).encode())
             counts[ev.channel] = n + 1
+            if ev.channel == truth:
+                if not schemas.get("/tf"):
+                    from tools import foxglove_scene as fs
+                    for topic, sch in fs.schemas().items():
+                        schemas[topic] = w.register_schema(name=sch.name, encoding=sch.encoding, data=sch.data)
+                        chans[topic] = w.register_channel(topic=topic, message_encoding="protobuf",
+                                                          schema_id=schemas[topic])
+                        counts[topic] = 0
+                    next_scene_ns = log_ns
+                if log_ns >= next_scene_ns:
+                    _add(w, chans, counts, "/scene", scene.update(log_ns).encode(), log_ns)
+                    next_scene_ns = log_ns + SCENE_PERIOD_NS
+                tf = scene.transforms(msg.q, msg.object_angle_rad, log_ns)
+                _add(w, chans, counts, "/tf", tf.encode(), log_ns)
         w.finish()
     tmp.replace(out)
     return {"messages": counts, "undecodable": bad}
+
+
+def _add(w, chans: dict, counts: dict, topic: str, data: bytes, t_ns: int) -> None:
+    w.add_message(channel_id=chans[topic], log_time=t_ns, publish_time=t_ns, sequence=counts[topic], data=data)
+    counts[topic] += 1
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m tools.telemetry_mcap", description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="run folder (its telemetry.lcmlog) or an LCM log file")
     ap.add_argument("--out", type=Path, default=None, help="default: telemetry.mcap beside the log")
+    ap.add_argument("--no-scene", action="store_true", help="leave out /tf and /scene (the robot in 3D)")
     a = ap.parse_args(argv)
     log = a.run / "telemetry.lcmlog" if a.run.is_dir() else a.run
     if not log.is_file():
@@ -123,8 +163,12 @@ def main(argv=None) -> int:
         return 1
     out = a.out or log.with_name("telemetry.mcap")
     try:
-        r = convert(log, out)
-    except (OSError, tt.TelemetryTypesError) as e:
+        scene = None
+        if not a.no_scene and (log.parent / "plant.xml").is_file():
+            from tools.foxglove_scene import Scene
+            scene = Scene.for_run(log.parent)
+        r = convert(log, out, scene)
+    except (OSError, ValueError, tt.TelemetryTypesError) as e:
         print(f"telemetry_mcap: {log}: {e}", file=sys.stderr)
         return 1
     total = sum(r["messages"].values())

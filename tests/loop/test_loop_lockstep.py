@@ -254,3 +254,69 @@ def test_the_paper_robot_from_its_urdf_runs_the_same_maneuver(runs, stack, tmp_p
     r = compare_runs.compare(runs[0], u, tmp_path / "cmp")
     assert r["status"]["identical"] and r["truth"]["identical"], r
     assert r["truth"]["paired"] >= DURATION_S / PERIOD_S
+
+
+def test_the_mcap_carries_the_robot_posed_as_the_plant_logged_it(runs, tmp_path):
+    """Issue 22, Foxglove's 3D panel: telemetry.mcap's /tf (foxglove.FrameTransforms, decoded
+    with protobuf from the schema the file itself carries) has one message per MIC_PLANT_TRUTH
+    record at its log time. Its base frame sits at the truth's (x0, y0) and turns by psi0, and the
+    object frame carried through the object_cm site's offset lands on the object CM that the
+    plant's sampler logged (an independent output of the plant, not of this kinematics), to 1e-9 m.
+    Every /scene entity is drawn in a frame /tf defines or in world, and the wall is at [obstacle]
+    x_m. (Log time is the logger's wall clock: a lockstep run's 10 s pass in about 2.5 s of it.)"""
+    import json as _json
+
+    import mujoco
+    from google.protobuf import descriptor_pb2, message_factory
+    from mcap.reader import make_reader
+
+    from tools import foxglove_scene, lcmlog, telemetry_mcap
+    run = runs[0]
+    out = tmp_path / "t.mcap"
+    r = telemetry_mcap.convert(run / "telemetry.lcmlog", out, foxglove_scene.Scene.for_run(run))
+    truth = lcmlog.read(run / "telemetry.lcmlog")["MIC_PLANT_TRUTH"]
+    assert r["messages"]["/tf"] == truth.n
+    m = mujoco.MjModel.from_xml_path(str(run / "plant.xml"))
+    site = m.site("object_cm")
+    assert m.body(int(m.site_bodyid[site.id])).name == "object"
+    cm_local = np.array(m.site_pos[site.id])
+    classes = {}
+    tfs, scenes = [], []
+    with open(out, "rb") as f:
+        for schema, channel, msg in make_reader(f).iter_messages(topics=["/tf", "/scene"]):
+            if schema.name not in classes:
+                fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+                classes[schema.name] = message_factory.GetMessages(fds.file)[schema.name]
+            decoded = classes[schema.name].FromString(msg.data)
+            (tfs if channel.topic == "/tf" else scenes).append((msg.log_time, decoded))
+    assert [t for t, _ in tfs] == [int(u) * 1000 for u in truth.log_utime]
+
+    def rot(qt):
+        return np.array([[1 - 2 * (qt.y ** 2 + qt.z ** 2), 2 * (qt.x * qt.y - qt.z * qt.w), 2 * (qt.x * qt.z + qt.y * qt.w)],
+                         [2 * (qt.x * qt.y + qt.z * qt.w), 1 - 2 * (qt.x ** 2 + qt.z ** 2), 2 * (qt.y * qt.z - qt.x * qt.w)],
+                         [2 * (qt.x * qt.z - qt.y * qt.w), 2 * (qt.y * qt.z + qt.x * qt.w), 1 - 2 * (qt.x ** 2 + qt.y ** 2)]])
+    frames = set()
+    worst = 0.0
+    for k, (_, tf) in enumerate(tfs):
+        by = {t.child_frame_id: t for t in tf.transforms}
+        frames |= set(by)
+        b = by["base"]
+        assert (b.translation.x, b.translation.y) == (truth["q"][k][0], truth["q"][k][1])
+        assert np.arctan2(rot(b.rotation)[1, 0], rot(b.rotation)[0, 0]) == pytest.approx(
+            np.arctan2(np.sin(truth["q"][k][2]), np.cos(truth["q"][k][2])), abs=1e-12)
+        o = by["object"]
+        cm = np.array([o.translation.x, o.translation.y, o.translation.z]) + rot(o.rotation) @ cm_local
+        worst = max(worst, float(np.max(np.abs(cm[:2] - truth["object_position_m"][k]))))
+    assert worst < 1e-9, worst
+    # /scene: at the first truth message, then at the first one a second (of log time) later, ...
+    st = np.array([t for t, _ in scenes], np.int64)
+    tt_ns = np.array([t for t, _ in tfs], np.int64)
+    assert st[0] == tt_ns[0] and np.all(np.diff(st) >= 10 ** 9)
+    assert tt_ns[-1] - st[-1] < 10 ** 9 + int(np.max(np.diff(tt_ns)))
+    wall_x = _json.loads((run / "scenario.json").read_text())["obstacle"]["x_m"]
+    for _, su in scenes:
+        ids = {e.id: e for e in su.entities}
+        assert {e.frame_id for e in su.entities} <= frames | {"world"}
+        w = ids["wall"].cubes[0]
+        assert w.pose.position.x - w.size.x / 2 == pytest.approx(wall_x)
+        assert ids["base"].cubes and ids["arm1_link1"].cylinders
