@@ -9,7 +9,7 @@ BUILD_TYPE ?= Release
 SCENARIO  ?= fig4_mdes_1
 JOBS      ?= $(shell nproc)
 
-.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy foxglove bench soak campaign compare robots compare-runs gallery mcap test-vcan test-vcan-qemu \
+.PHONY: help version setup build build-quiet test test-cpp test-py run describe clean spy foxglove bench soak campaign campaign-cluster compare robots compare-runs gallery mcap test-vcan test-vcan-qemu \
         paper spy-shot scenarios monitor view mjcf firmware-arm fuzz test-asan test-tsan faults faults-realtime
 
 version:  ## the project's version (VERSION; every binary's --version prints it)
@@ -38,8 +38,13 @@ test: build  ## every test: GoogleTest (ctest) and pytest
 test-cpp: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS)
 
+# pytest in two passes (tests/conftest.py): two at a time, a module per worker, then the tests
+# whose property depends on the machine's timing alone; both always run, either failing fails.
 test-py: build
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q --durations=15 tests
+	@rc=0; \
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -n $(JOBS) --dist loadscope -m "not serial" --durations=15 tests || rc=1; \
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m pytest -q -m serial --durations=5 tests || rc=1; \
+	exit $$rc
 
 test-vcan: build  ## real SocketCAN: vcan0 in user-mode Linux, smoke + 1 s lockstep closed loop; skips, saying why, without UML
 	bash tools/vcan/setup.sh uml || echo "test-vcan: Debian packages missing; the UML tests will skip"
@@ -161,6 +166,10 @@ gallery: build-quiet  ## the README's figures, regenerated -> docs/gallery/ (a l
 campaign: build-quiet  ## sweep / Monte Carlo (CAMPAIGN=campaigns/NAME.toml, DASK_SCHEDULER=, CAMPAIGN_EXECUTOR=, CAMPAIGN_ONLY=0,3)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.campaign $(CAMPAIGN) \
 	  $(if $(CAMPAIGN_EXECUTOR),--executor $(CAMPAIGN_EXECUTOR)) $(if $(CAMPAIGN_ONLY),--only $(CAMPAIGN_ONLY))
+
+campaign-cluster: build-quiet  ## the same campaign on a real Dask cluster: a scheduler and CLUSTER_WORKERS=2 worker processes in a private namespace (WORKER_REPO=another clone)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.campaign.cluster $(CAMPAIGN) \
+	  $(if $(CLUSTER_WORKERS),--workers $(CLUSTER_WORKERS)) $(if $(WORKER_REPO),--worker-repo $(WORKER_REPO))
 
 # Soak (tools/soak.py): SOAK_SECONDS of real time at 1 kHz with telemetry; pass = 0 messages lost
 # (logger against both publishers), no RSS growth, no fd leak (each process, /proc every 10 s)

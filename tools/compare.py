@@ -282,8 +282,9 @@ def traces(out: Path, figs: list[dict], scenario: str) -> Path | None:
 
     from tools import lcmlog
     from tools import run_analysis as ra
+    from tools.campaign.runner import here
 
-    runs = {r["params"][LAW_KEY]: Path(r["run_dir"]) for r in figs
+    runs = {r["params"][LAW_KEY]: here(r["run_dir"]) for r in figs
             if r.get("status") == "ok" and r["scenario"] == scenario}
     runs = {l: d for l, d in runs.items() if (d / "telemetry.lcmlog").exists()}
     if not runs:

@@ -336,3 +336,52 @@ def test_only_runs_the_asked_runs_again_and_keeps_the_rest_of_the_grid(small, lo
     assert table(out) == before, "the same table: run 1 again is the same lockstep run, the others kept"
     bad = run_cli(small, out, "--only", "99")
     assert bad.returncode == 2 and "--only 99: no such run (the campaign has runs 0..3)" in bad.stderr
+
+
+def _source_copy(dst: Path) -> Path:
+    """A clone of this working tree's sources (tracked and not ignored files) at another path,
+    with its build folder a link to the tested build (a worker machine would have built its own)."""
+    files = subprocess.run(["git", "-C", str(REPO), "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+                           capture_output=True, check=True).stdout.decode().split("\0")
+    for f in filter(None, files):
+        src = REPO / f
+        if src.is_file():
+            (dst / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dst / f)
+    (dst / "build").mkdir(exist_ok=True)
+    (dst / "build" / "firmware").symlink_to(BUILD)
+    return dst
+
+
+def test_a_real_dask_cluster_of_separate_processes_in_another_clone_gives_the_same_table(small, local_run, tmp_path):
+    """Issue 22: a Dask scheduler and two worker processes (tools/campaign/cluster.py, `make
+    campaign-cluster`), in a private namespace on loopback; the workers run from another clone at
+    another path and the campaign client from a third. The table equals the local executor's; each
+    run's result names the workers' clone as the one that ran it, is kept in the client's run folder
+    too (so a later campaign there resumes from it), and its replay command is relative to the
+    repository; the logs stay in the workers' clone."""
+    pytest.importorskip("distributed")
+    client, worker = _source_copy(tmp_path / "client"), _source_copy(tmp_path / "worker")
+    env = {k: v for k, v in os.environ.items() if k != "MIC_BUILD_DIR"}
+    env.update(PYTHONPATH=str(client), MIC_BUILD_DIR=str(client / "build" / "firmware"))
+    r = subprocess.run([str(PY), "-m", "tools.campaign.cluster", str(small), "--workers", "2", "--worker-repo",
+                        str(worker), "--port", "18786"], cwd=client, env=env, capture_output=True, text=True,
+                       timeout=600)
+    out = client / "runs" / "campaigns"
+    logs = out / "small" / "cluster"
+    why = r.stdout + r.stderr + "".join(f"\n{p.name}:\n{p.read_text()[-1500:]}" for p in sorted(logs.glob("*.log")))
+    assert r.returncode == 1, why                         # 1: runs r0002 and r0003 fail by design
+    assert f"2 workers from {worker}" in r.stderr, why
+    for k in (0, 1):
+        assert "Registered to" in (logs / f"worker{k}.log").read_text(), why
+    assert table(out) == table(local_run[0])
+    for res in json.loads((out / "small" / "results.json").read_text()):
+        rid = res["run_id"]
+        assert res["repo"] == str(worker), res
+        assert res["run_dir"] == f"runs/campaigns/small/runs/{rid}"
+        assert res["replay"] == f"make run SCENARIO=runs/campaigns/small/runs/{rid}/scenario.toml MODE=lockstep DURATION=1"
+        kept = json.loads((client / res["run_dir"] / "result.json").read_text())
+        assert kept["status"] == res["status"] and kept["repo"] == str(worker)
+        assert (client / res["run_dir"] / "scenario.toml").is_file()
+        assert (worker / res["run_dir"] / "run_stack.out").is_file() or res["status"] == "failed"
+        assert not (client / res["run_dir"] / "run_stack.out").exists()

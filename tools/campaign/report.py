@@ -45,6 +45,11 @@ def param_keys(results: list[dict]) -> list[str]:
     return keys
 
 
+def _in_repo(out: Path) -> str:
+    from .runner import rel
+    return rel(out)
+
+
 def write_tables(out: Path, results: list[dict]) -> None:
     pk = param_keys(results)
     cols = [c for c in mt.columns() if c not in TIMING]
@@ -54,7 +59,8 @@ def write_tables(out: Path, results: list[dict]) -> None:
         w.writerow(head)
         for r in results:
             m = r.get("metrics") or {}
-            err = (r.get("error") or "").replace(f"{out}/", "")    # paths relative to the campaign folder
+            # paths relative to the campaign folder, whether the run named it absolute or from the repository
+            err = (r.get("error") or "").replace(f"{out}/", "").replace(f"{_in_repo(out)}/", "")
             w.writerow([r["run_id"], r["status"], err, r["scenario"], r["seed"]]
                        + [_cell((r.get("params") or {}).get(k)) for k in pk] + [_cell(m.get(c)) for c in cols])
     with open(out / "timing.csv", "w", newline="") as f:

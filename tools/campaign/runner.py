@@ -8,8 +8,12 @@ task (``run_one``) is a plain function of a dict, so the same task runs on:
   pair of processes that take turns, about one core);
 - a Dask cluster: ``DASK_SCHEDULER=tcp://host:8786`` (``distributed.Client``), or
   ``--dask local:N`` (a ``distributed.LocalCluster`` of N single-threaded worker processes).
-  Remote workers need this repository, built, at the same path; the table and each run's
-  result come back through Dask, the logs stay on the worker.
+  A worker needs a clone of this repository at the same commit, built (``make build``), at any
+  path, and runs the task from its own clone: a task's run folder and build folder are relative
+  to the repository (``runs/campaigns/NAME/runs/rNNNN``, ``build/firmware``) when the campaign's
+  folder is inside it, and each clone resolves them against itself (docs: campaigns/README.md,
+  "On a Dask cluster"). The table and each run's result come back through Dask and are written
+  into the client's run folders too; the logs stay on the worker.
 
 Layout: runs/campaigns/NAME/{campaign.toml, results.csv, results.json, report.md, *.png} and
 runs/NAME/rNNNN/{scenario.toml, result.json, run.json, ...}. A run is finished when its
@@ -45,15 +49,34 @@ def _python() -> str:
     return str(py if py.exists() else sys.executable)
 
 
+def rel(p: Path) -> str:
+    """p relative to the repository when inside it (every clone resolves it against itself: `here`),
+    else absolute."""
+    p = Path(os.path.abspath(p))         # not resolve(): a build folder may be a link, kept as the link
+    try:
+        return p.relative_to(REPO).as_posix()
+    except ValueError:
+        return str(p)
+
+
+def here(p: str) -> Path:
+    """A task's path on this machine: relative ones against this clone of the repository."""
+    q = Path(p)
+    return q if q.is_absolute() else REPO / q
+
+
 def run_one(task: dict) -> dict:
     """One campaign run (a picklable task: the local executor's and Dask's). ``task``: run_id,
-    key, scenario_toml (text), duration_s, run_dir, keep_logs, build_dir, timeout_s.
-    Returns the result dict (also written to run_dir/result.json)."""
+    key, scenario_toml (text), duration_s, run_dir, keep_logs, build_dir, timeout_s; the two
+    folders relative to the repository or absolute (`rel`). Returns the result dict (also written
+    to run_dir/result.json), whose run_dir is as the task gave it and whose messages name paths
+    relative to the repository, so results from workers in other clones read the same; ``repo``
+    says which clone ran it."""
     import tomllib
 
     from plant_sim import scenario as sc
 
-    run_dir = Path(task["run_dir"])
+    run_dir = here(task["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)
     for stale in ("result.json", "run.json", *_LOGS):
         (run_dir / stale).unlink(missing_ok=True)
@@ -61,9 +84,11 @@ def run_one(task: dict) -> dict:
     scn_path.write_text(task["scenario_toml"])
     t0 = time.monotonic()
     res = dict(run_id=task["run_id"], key=task["key"], status="failed", error=None, metrics=None,
-               host=os.uname().nodename, run_dir=str(run_dir))
+               host=os.uname().nodename, repo=str(REPO), run_dir=task["run_dir"])
 
     def done(**kw) -> dict:
+        if kw.get("error"):
+            kw["error"] = kw["error"].replace(f"{REPO}/", "")
         res.update(kw, wall_s=round(time.monotonic() - t0, 3))
         (run_dir / "result.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
         return res
@@ -77,7 +102,10 @@ def run_one(task: dict) -> dict:
     duration = task.get("duration_s") or tomllib.loads(task["scenario_toml"])["scenario"]["duration_s"]
     cmd = [_python(), "-m", "tools.run_stack", "--scenario", str(scn_path), "--mode", "lockstep",
            "--duration", f"{duration:g}", "--bus", "udp", "--run-dir", str(run_dir), "--no-plots"]
-    env = dict(os.environ, MIC_BUILD_DIR=task["build_dir"])
+    # Each run in its own private namespace, also when this worker runs inside one (MIC_NETNS=1:
+    # make campaign-cluster): two runs sharing one would hear each other's bus and telemetry.
+    env = {k: v for k, v in os.environ.items() if k != "MIC_NETNS"}
+    env["MIC_BUILD_DIR"] = str(here(task["build_dir"]))
     with open(run_dir / "run_stack.out", "w") as f:
         p = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env, start_new_session=True)
         with _children_lock:
@@ -187,6 +215,17 @@ def _local(tasks: list[dict], workers: int, progress: Progress) -> tuple[list[di
     return results, interrupted
 
 
+def _keep_here(res: dict, task: dict) -> None:
+    """A result that came back from a Dask worker, kept in this clone's run folder too (with the
+    run's scenario file, for its replay command): a worker in another clone or on another machine
+    wrote its own copy there, and the next campaign here resumes from this one."""
+    rd = here(res["run_dir"])
+    rd.mkdir(parents=True, exist_ok=True)
+    if not (rd / "scenario.toml").exists():
+        (rd / "scenario.toml").write_text(task["scenario_toml"])
+    (rd / "result.json").write_text(json.dumps(res, indent=1, default=float) + "\n")
+
+
 def _dask(tasks: list[dict], address: str, progress: Progress) -> tuple[list[dict], bool]:
     from distributed import Client, LocalCluster, as_completed
 
@@ -201,9 +240,11 @@ def _dask(tasks: list[dict], address: str, progress: Progress) -> tuple[list[dic
     results, interrupted = [], False
     try:
         futs = [client.submit(run_one, t, key=f"{t['campaign']}-{t['run_id']}-{t['key']}", pure=False) for t in tasks]
+        by_id = {t["run_id"]: t for t in tasks}
         try:
             for f in as_completed(futs):
                 r = f.result()
+                _keep_here(r, by_id[r["run_id"]])
                 results.append(r)
                 progress.update(r)
         except KeyboardInterrupt:
@@ -223,7 +264,7 @@ def remeasure(res: dict) -> dict | None:
     """A finished run's metrics measured again from its kept logs (after tools/campaign/metrics.py
     changed); None when its logs were not kept (the run must run again)."""
     from . import metrics
-    rd = Path(res["run_dir"])
+    rd = here(res["run_dir"])
     if not all((rd / name).exists() for name in ("telemetry.lcmlog", "run.json", "scenario.toml")):
         return None
     res = dict(res, metrics=metrics.extract(rd, rd / "scenario.toml"))
@@ -273,16 +314,16 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         if only is None:
             pr = _previous(prev)
             if pr.get("status") == "ok" and pr.get("key") == r.key():
-                pr = remeasure(dict(pr, run_dir=str(rd))) if again else pr
+                pr = remeasure(dict(pr, run_dir=rel(rd))) if again else pr
                 if pr is not None:
                     finished.append(pr)
                     continue
         data = cs.resolved_scenario(r, c)
         text = (f"# campaign {c.name}, run {r.index} (key {r.key()}, seed {r.seed}): standalone, replay with\n"
-                f"# make run SCENARIO={rd / 'scenario.toml'} MODE=lockstep"
+                f"# make run SCENARIO={rel(rd / 'scenario.toml')} MODE=lockstep"
                 + (f" DURATION={c.duration_s:g}" if c.duration_s else "") + "\n" + tomli_w.dumps(data))
         tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), scenario_toml=text, duration_s=c.duration_s,
-                          run_dir=str(rd), keep_logs=c.keep_logs, build_dir=str(build_dir),
+                          run_dir=rel(rd), keep_logs=c.keep_logs, build_dir=rel(build_dir),
                           timeout_s=120 + 10 * (c.duration_s or 20.0)))
     progress = Progress(len(runs) - len(skipped), len(finished))
     if only is not None:
@@ -307,7 +348,7 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
             why = "not asked for (--only) and no earlier result" if r.run_id in skipped else "interrupted before it started"
             res = dict(run_id=r.run_id, key=r.key(), status="not run", error=why)
         res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed,
-                   replay=f"make run SCENARIO={out / 'runs' / r.run_id / 'scenario.toml'} MODE=lockstep"
+                   replay=f"make run SCENARIO={rel(out / 'runs' / r.run_id / 'scenario.toml')} MODE=lockstep"
                    + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
         results.append(res)
     return dict(results=results, interrupted=interrupted, out=out, wall_s=wall, ran=len(new))
