@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tools import lcmlog
+from tools import claims, lcmlog
 from tools import run_analysis as ra
 
 TOOLS = Path(__file__).resolve().parent
@@ -55,7 +55,7 @@ TOL = {
 @dataclass
 class Row:
     case: str
-    claim: str
+    id: str                    # the claim's stable ID (tools/claims.py); its text is `claim`
     measured: str
     expected: str
     ok: bool | None            # None: not applicable / not measurable
@@ -64,6 +64,10 @@ class Row:
     dev: float | None = None   # the deviation from the expectation, in the tolerance's units
                                # (|t_c - 7.5| s, max |e_y| m, |e_x - expected| m, |residual| / |Kp e|,
                                # max(|omega_n|, |zeta| relative error)); None where not a number
+
+    @property
+    def claim(self) -> str:
+        return claims.text(self.id)
 
     @property
     def verdict(self) -> str:
@@ -207,6 +211,11 @@ def _rcc_why(c: Case, name: str, fit: dict) -> str:
             f"see the chain of evidence")
 
 
+#: the impedance claims' subsystem (run_analysis's fit groups) -> claim ID
+IMPEDANCE_IDS = {"base": "imp_base", "end-effector 1": "imp_ee1", "end-effector 2": "imp_ee2",
+                 "antenna": "imp_antenna", "object": "imp_object"}
+
+
 def case_rows(c: Case) -> list[Row]:
     rd, scn = c.rd, c.scn
     rows: list[Row] = []
@@ -214,12 +223,12 @@ def case_rows(c: Case) -> list[Row]:
     tc = ct["time_s"]
     # 1. contact time and axis
     if tc is None:
-        rows.append(Row(c.name, "contact time and axis", "no contact", "t ~ 7.5 s, x only", False,
+        rows.append(Row(c.name, "contact", "no contact", "t ~ 7.5 s, x only", False,
                         "the object never touched the obstacle"))
     else:
         ok = abs(tc - TOL["paper_contact_time_s"]) <= TOL["contact_time_s"] and ct["axis"] == "x" \
             and ct["other_axis_max_N"] <= ct["threshold_N"]
-        rows.append(Row(c.name, "contact time and axis",
+        rows.append(Row(c.name, "contact",
                         f"t = {tc:.3f} s, axis {ct['axis']}, other axis max {ct['other_axis_max_N']:.3g} N",
                         "t ~ 7.5 s, x only", ok,
                         "" if ok else "contact time or axis differs from the paper's",
@@ -231,7 +240,7 @@ def case_rows(c: Case) -> list[Row]:
     dist_why = ("the step disturbances stay on: Eq. 39 leaves the disturbance-driven error "
                 "-M_des H~^-1 Q~_dist / Kp at rest, which a PD impedance does not remove")
     ok = yb["max_abs_before"] is not None and yb["max_abs_before"] <= TOL["y_before_m"]
-    rows.append(Row(c.name, "y error before contact near zero", f"max |e_y| = {_f(yb['max_abs_before'])} m",
+    rows.append(Row(c.name, "y_before", f"max |e_y| = {_f(yb['max_abs_before'])} m",
                     "very close to 0", ok,
                     "" if ok else (dist_why if disturbed else "y error before contact is not small"),
                     tol=f"max <= {TOL['y_before_m']} m", dev=yb["max_abs_before"]))
@@ -240,7 +249,7 @@ def case_rows(c: Case) -> list[Row]:
     why = "" if ok else (dist_why if disturbed else sat_why or (
         "y error does not vanish after contact: it follows the object's orientation, which drifts after "
         "contact (the end-effectors' y errors), see the chain of evidence"))
-    rows.append(Row(c.name, "y error vanishes after contact",
+    rows.append(Row(c.name, "y_after",
                     f"final e_y = {yb['final']:.3g} m (mean of last {yb['final_window_s']} s)",
                     "0 (vanishes)", ok, why, tol=f"|e_y| <= {TOL['y_final_m']} m"))
     # 4-5. final x error vs distance to the obstacle, two readings
@@ -252,7 +261,7 @@ def case_rows(c: Case) -> list[Row]:
                                       x_des_final_m=x_des_inf)
     d = fx["final_error_m"] - fx["literal_expected_m"]
     ok = abs(d) <= TOL["final_x_m"]
-    rows.append(Row(c.name, "final x error = final desired x - obstacle x (literal: CM at the wall)",
+    rows.append(Row(c.name, "final_x_literal",
                     f"e_x = {fx['final_error_m']:.4f} m",
                     f"x_des(end) - x_w = {fx['literal_expected_m']:.4f} m "
                     f"(t->inf: {fx['literal_expected_asymptote_m']:.4f} m)", ok,
@@ -262,7 +271,7 @@ def case_rows(c: Case) -> list[Row]:
                     else sat_why or "the object does not come to rest against the wall at the end of the run")))
     d = fx["final_error_m"] - fx["edge_expected_m"]
     ok = abs(d) <= TOL["final_x_m"]
-    rows.append(Row(c.name, "final x error = final desired x - CM x at rest on the wall (edge reading)",
+    rows.append(Row(c.name, "final_x_edge",
                     f"e_x = {fx['final_error_m']:.4f} m (penetration {fx['penetration_m'] * 1e3:.3f} mm)",
                     f"x_des(end) - (x_w - {edge} + p) = {fx['edge_expected_m']:.4f} m", ok,
                     "" if ok else (sat_why or "the object does not come to rest against the wall at the end of the run"),
@@ -273,7 +282,7 @@ def case_rows(c: Case) -> list[Row]:
                                      ra.truth_on(rd, "contact_force_N")[:, 0], c.kp, c.kd)
         rel = abs(sf["eq27_residual_N"]) / abs(sf["kp_e_N"]) if sf["kp_e_N"] else None
         ok = rel is not None and rel <= TOL["eq27_rel"]
-        rows.append(Row(c.name, "steady contact force = Kp e (Eq. 27 at rest)",
+        rows.append(Row(c.name, "eq27",
                         f"F_c,x = {sf['force_N']:.2f} N, Kp e_x = {sf['kp_e_N']:.2f} N, -F/(Kp e) = {sf['ratio']:.4f}; "
                         f"Kp e + Kd e' + F_c = {sf['eq27_residual_N']:.3g} N",
                         "Kp e + Kd e' + F_c = 0", ok, tol=f"{100 * TOL['eq27_rel']:.0f} % of Kp e", why=
@@ -282,7 +291,7 @@ def case_rows(c: Case) -> list[Row]:
                                        else "the object does not show the designed stiffness against the wall"),
                         dev=rel))
     else:
-        rows.append(Row(c.name, "steady contact force = Kp e (Eq. 27 at rest)", "not in contact at the end",
+        rows.append(Row(c.name, "eq27", "not in contact at the end",
                         "in contact", False, sat_why or (
                             "no steady contact to measure: the object bounces off the wall, the contact-force loop "
                             "(gain about H_b / M_des) made unstable at small M_des by the estimate's low-pass; see the "
@@ -300,7 +309,7 @@ def case_rows(c: Case) -> list[Row]:
         exp = f"omega_n = {des['omega_n_rad_per_s']:.3f} rad/s, zeta = {des['zeta']:.3f}"
         itol = f"± {100 * TOL['impedance_rel']:.0f} %, fit s.e. <= {100 * TOL['impedance_rel_se']:.0f} %"
         if best is None:
-            rows.append(Row(c.name, f"designed impedance: {g}", "no free-response window (contact, saturation)",
+            rows.append(Row(c.name, IMPEDANCE_IDS[g], "no free-response window (contact, saturation)",
                             exp, False, "no window without contact and saturation excites this subsystem", tol=itol))
             continue
         n, f = best
@@ -320,7 +329,7 @@ def case_rows(c: Case) -> list[Row]:
                        f"{float(np.max(np.abs(rd.task_err[:, 7]))):.2g} rad, is driven only through the coupling "
                        "with the other blocks, so the window holds a forced response, not Eq. 27's free one")
         others = ", ".join(f"{m}: {fits[m]['omega_n_rad_per_s']:.2f}/{fits[m]['zeta']:.3f}" for m, _ in cand if m != n)
-        rows.append(Row(c.name, f"designed impedance: {g}",
+        rows.append(Row(c.name, IMPEDANCE_IDS[g],
                         f"{n}: omega_n = {f['omega_n_rad_per_s']:.3f} ({100 * ew:+.2f} %), zeta = {f['zeta']:.3f} "
                         f"({100 * ez:+.2f} %), window {f['t0_s']:.3f}-{f['t1_s']:.3f} s, rel. s.e. "
                         f"{100 * max(f['rel_se_omega'], f['rel_se_zeta']):.2f} %" + (f"; others {others}" if others else ""),
@@ -330,7 +339,7 @@ def case_rows(c: Case) -> list[Row]:
     os_ = ra.orientation_stats(to, eo, tc)
     grows = os_["at_contact"] is not None and abs(os_["at_contact"]) > abs(os_["initial"])
     conv = os_["final_drift_rad_per_s"] is not None and abs(os_["final_drift_rad_per_s"]) <= TOL["orientation_drift_rad_per_s"]
-    rows.append(Row(c.name, "orientation error grows until contact, then converges to a limited value",
+    rows.append(Row(c.name, "orientation",
                     f"{_f(os_['initial'])} -> {_f(os_['at_contact'])} rad at contact -> final {_f(os_['final'])} rad, "
                     f"drift {_f(os_['final_drift_rad_per_s'])} rad/s ({src})",
                     "grows from 0 until contact, then converges", grows and conv,
@@ -363,7 +372,7 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
         tw = cases.get(TWIN.get(n, ""))
         de[n] = ra.disturbance_error(c.rd.t, c.rd.obj_err, t_on, c.contact["time_s"],
                                      t_ref=tw.rd.t if tw else None, e_ref=tw.rd.obj_err if tw else None)
-        rows.append(Row(n, "disturbance-driven object error (onset to contact)",
+        rows.append(Row(n, "dist_error",
                         f"onset {t_on:.3f} s; peak |Δe| = {de[n]['peak_delta_norm'] * 1e3:.3f} mm "
                         f"(x {de[n]['peak_delta'][0] * 1e3:.3f}, y {de[n]['peak_delta'][1] * 1e3:.3f} mm)"
                         + (f"; against undisturbed twin {TWIN[n]}: {de[n]['peak_twin_norm'] * 1e3:.3f} mm"
@@ -375,7 +384,7 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
         want = a.m_des / b.m_des
         got = de[FIG5[0]]["peak_delta_norm"] / de[FIG5[1]]["peak_delta_norm"]
         ok = abs(got - want) <= TOL["ratio_abs"]
-        rows.append(Row("fig5 0.15 vs 1.0", "disturbance-driven error ratio (Eq. 39)",
+        rows.append(Row("fig5 0.15 vs 1.0", "eq39_ratio",
                         f"{got:.4f}", f"M_des ratio {want:.4f}", ok, tol=f"± {TOL['ratio_abs']}", why=
                         "" if ok else "the error does not scale with M_des: saturation of the base actuators "
                         "during the disturbance, or a different configuration (H~) between the runs, breaks Eq. 39's "
@@ -386,7 +395,7 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
             ma, mb = _pre_contact_max(a, get(a)), _pre_contact_max(b, get(b))
             smaller.append((lab, ma, mb))
         ok = all(ma < mb for _, ma, mb in smaller)
-        rows.append(Row("fig5 0.15 vs 1.0", "smaller M_des, smaller errors under disturbance (before contact)",
+        rows.append(Row("fig5 0.15 vs 1.0", "mdes_dist_smaller",
                         "; ".join(f"{lab} {ma * 1e3:.2f} vs {mb * 1e3:.2f} mm" for lab, ma, mb in smaller),
                         "each 0.15 < 1.0", ok, "" if ok else "a subsystem's error is not smaller with the smaller M_des",
                         tol="strict"))
@@ -394,11 +403,11 @@ def cross_rows(cases: dict[str, Case]) -> tuple[list[Row], dict]:
         ys = [_pre_contact_max(cases[n], cases[n].rd.obj_err[:, 1]) for n in FIG4]
         rs = [_pre_contact_max(cases[n], cases[n].rd.obj_err_rate) for n in FIG4]
         ok = ys[0] >= ys[1] >= ys[2]
-        rows.append(Row("fig4 1 / 0.5 / 0.2", "decreasing M_des keeps the y error closer to zero before contact",
+        rows.append(Row("fig4 1 / 0.5 / 0.2", "mdes_y_closer",
                         " / ".join(f"{y * 1e3:.3f}" for y in ys) + " mm", "non-increasing", ok,
                         "" if ok else "the y error does not decrease with M_des", tol="-"))
         ok = rs[0] >= rs[1] >= rs[2]
-        rows.append(Row("fig4 1 / 0.5 / 0.2", "decreasing M_des gives smaller error rates (smoother tracking)",
+        rows.append(Row("fig4 1 / 0.5 / 0.2", "mdes_rates_smaller",
                         " / ".join(f"{r:.4f}" for r in rs) + " m/s (max before contact)", "non-increasing", ok, tol="-", why=
                         "" if ok else "the error rates do not decrease with M_des (the start-up transient, "
                         "limited by actuator saturation, dominates the maximum)"))
@@ -681,7 +690,7 @@ def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
     by: dict[tuple[str, str], dict[str, Row]] = {}
     for r in rnames:
         for row in all_rows[r]:
-            k = (row.case, row.claim)
+            k = (row.case, row.id)
             if k not in by:
                 keys.append(k)
                 by[k] = {}
@@ -694,7 +703,7 @@ def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
         for r in rnames:
             row = by[k].get(r)
             cells += [_esc(row.measured), row.verdict] if row else ["(no run)", "-"]
-        L.append(f"| {_esc(k[0])} | {_esc(k[1])} | {_esc(expected_cell(by[k]))} | {_esc(any_row.tol)} | "
+        L.append(f"| {_esc(k[0])} | {_esc(any_row.claim)} (`{k[1]}`) | {_esc(expected_cell(by[k]))} | {_esc(any_row.tol)} | "
                  + " | ".join(cells) + " |")
     return L
 
@@ -715,13 +724,13 @@ def departures(rows: list[Row]) -> list[str]:
         return ["Every claim checked holds within the stated tolerances."]
     by: dict[str, list[Row]] = {}
     for r in dep:
-        by.setdefault(r.claim, []).append(r)
+        by.setdefault(r.id, []).append(r)
     L = []
-    for claim, rs in by.items():
+    for cid, rs in by.items():
         cases_of: dict[str, list[str]] = {}
         for r in rs:
             cases_of.setdefault(r.why or "see the table", []).append(r.case)
-        L.append(f"- **{claim}**: " + "; ".join(f"{why} ({', '.join(cs)})" for why, cs in cases_of.items()) + ".")
+        L.append(f"- **{claims.text(cid)}** (`{cid}`): " + "; ".join(f"{why} ({', '.join(cs)})" for why, cs in cases_of.items()) + ".")
     return L
 
 
@@ -872,7 +881,7 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
         if readings.get("unsaturated"):
             ur, ux, _ = reading_rows({n: c for n, c in readings["unsaturated"].items() if n in FIG5})
             u_rows = ur + ux
-        u_pass = {(r.case, r.claim) for r in u_rows if r.ok}
+        u_pass = {(r.case, r.id) for r in u_rows if r.ok}
         tables = (("", "Base torque sweep (every other limit the paper's)"),
                   ("_free", "Base torque sweep with every other limit lifted (thrust, joints, bus range)"))
         for suffix, title in tables:
@@ -891,7 +900,7 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
             key = "sweep" + suffix
             for T, cs in runs.items():
                 r_, x_, _ = reading_rows(cs)
-                asked = [r for r in r_ + x_ if (r.case, r.claim) in u_pass]
+                asked = [r for r in r_ + x_ if (r.case, r.id) in u_pass]
                 held = [r for r in asked if r.ok]
                 miss = [f"{r.case}: {r.claim}" for r in asked if not r.ok]
                 held_by[T] = {n_: all(r.ok for r in asked if r.case == n_) for n_ in sorted({r.case for r in asked})}
@@ -972,7 +981,7 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
     runs = scan_runs(root / "trace")
     if not runs:
         return [], {}
-    dep = {(r.case, r.claim): r for r in unsat_rows if r.ok is False}
+    dep = {(r.case, r.id): r for r in unsat_rows if r.ok is False}
     L = ["## Chain of evidence: departures of the unsaturated reading", "",
          "Each experiment removes one suspected cause from the unsaturated case (its scenario file says "
          "what it changes) and re-measures the claims that departed there.", "",
@@ -983,22 +992,23 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
         c = load_case(base_case(scn), d, scn)
         rows = case_rows(c)
         for r in rows:
-            k = (r.case, r.claim)
+            k = (r.case, r.id)
             if k in dep:
-                res.setdefault(scn, {})[r.claim] = r.verdict
+                res.setdefault(scn, {})[r.id] = r.verdict
                 L.append(f"| {scn} | {_esc(c.scn.scenario.description)} | {r.case} | {_esc(r.claim)} | "
                          f"{_esc(dep[k].measured)} (DEPART) | {_esc(r.measured)} | {r.verdict} |")
     L.append("")
     for scn, v in res.items():
         passed = [k for k, x in v.items() if x == "PASS"]
         L.append(f"- `{scn}`: " + (f"with the cause removed, {len(passed)} of {len(v)} traced claims pass "
-                                   f"({'; '.join(passed) or '-'})" if v else "no departing claim of its case to trace")
+                                   f"({'; '.join(f'{claims.text(k)} (`{k}`)' for k in passed) or '-'})" if v
+                                   else "no departing claim of its case to trace")
                  + (": the cause is confirmed for those." if passed else ": the cause is not confirmed."))
     rest = untraced(dep, res)
     n_rest = sum(len(cs) for cs in rest.values())
     if rest:
         L.append("- Not traced to a cause by an experiment that then passes: "
-                 + "; ".join(f"{cl} ({', '.join(cs)})" for cl, cs in rest.items())
+                 + "; ".join(f"{claims.text(cl)} (`{cl}`: {', '.join(cs)})" for cl, cs in rest.items())
                  + " (see the departures of the unsaturated reading for the reading of each).")
     L.append(f"- Departures of the unsaturated reading traced (some experiment of the case, with its cause "
              f"removed, passes the claim): **{len(dep) - n_rest} of {len(dep)}**.")
@@ -1007,7 +1017,7 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
 
 
 def untraced(dep: dict[tuple[str, str], Row], res: dict[str, dict[str, str]]) -> dict[str, list[str]]:
-    """{claim: [cases]} of the departures of the unsaturated reading that no experiment of the
+    """{claim ID: [cases]} of the departures of the unsaturated reading that no experiment of the
     same case turned into a PASS. Per (case, claim): an antenna fit traced at M_des 1 does not
     trace the antenna fit at M_des 0.2."""
     passed = {(base_case(scn), cl) for scn, v in res.items() for cl, x in v.items() if x == "PASS"}
@@ -1101,7 +1111,10 @@ def run(root, animation_step_s: float = 0.25) -> dict:
     if vc is not None:
         figs.append(maneuver_figure(vc, root / "maneuver_verbatim.png"))
     summary = {r: counts(rows) for r, rows in all_rows.items()}
-    (root / "report.json").write_text(json.dumps({"headline": summary, "results": results}, indent=2,
+    table = [dict(reading=rd_, case=row.case, id=row.id, claim=row.claim, verdict=row.verdict, dev=row.dev,
+                  measured=row.measured, expected=row.expected, tolerance=row.tol)
+             for rd_, rows in all_rows.items() for row in rows]
+    (root / "report.json").write_text(json.dumps({"headline": summary, "claims": table, "results": results}, indent=2,
                                                  default=lambda o: o.item() if hasattr(o, "item") else str(o)) + "\n")
     return {"report": rep, "figures": figs, "missing": missing, "rows": all_rows, "headline": summary,
             "results": results, "extra": extras}

@@ -12,18 +12,15 @@ import pytest
 
 from tools import paper_report as pr
 
-EXPECT_PASS = ("contact time and axis", "y error before contact near zero",
-               "final x error = final desired x - CM x at rest on the wall (edge reading)",
-               "steady contact force = Kp e (Eq. 27 at rest)", "designed impedance: base",
-               "designed impedance: end-effector 1", "designed impedance: end-effector 2",
-               "designed impedance: object")
+#: claim IDs (tools/claims.py)
+EXPECT_PASS = ("contact", "y_before", "final_x_edge", "eq27", "imp_base", "imp_ee1", "imp_ee2", "imp_object")
 
 
 @pytest.fixture(scope="module")
 def unsat_rows(stack, tmp_path_factory):
     d = stack("fig4_mdes_1_unsat", "lockstep", 20.0, tmp_path_factory.mktemp("paper") / "fig4_mdes_1_unsat")
     c = pr.load_case("fig4_mdes_1", d, "fig4_mdes_1_unsat")
-    return c, {r.claim: r for r in pr.case_rows(c)}
+    return c, {r.id: r for r in pr.case_rows(c)}
 
 
 @pytest.mark.parametrize("claim", EXPECT_PASS)
@@ -54,7 +51,7 @@ def fixed_rows(stack, tmp_path_factory):
     d = stack("fig4_mdes_1_unsat", "lockstep", 20.0, tmp_path_factory.mktemp("paper") / "fig4_mdes_1_unsat_fixed",
               controller=CONTROLLER_FIXED)
     c = pr.load_case("fig4_mdes_1", d, "fig4_mdes_1_unsat")
-    return c, {r.claim: r for r in pr.case_rows(c)}, d
+    return c, {r.id: r for r in pr.case_rows(c)}, d
 
 
 @pytest.mark.parametrize("claim", EXPECT_PASS)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tools import claims
 from tools import paper_report as pr
 from tools import run_analysis as ra
 
@@ -69,20 +71,23 @@ def test_plot_run_missing_log_fails_with_the_path(tmp_path):
     assert "telemetry.lcmlog" in r.stderr
 
 
-CASE_CLAIMS = ("contact time and axis", "y error before contact near zero", "y error vanishes after contact",
-               "final x error = final desired x - obstacle x (literal: CM at the wall)",
-               "final x error = final desired x - CM x at rest on the wall (edge reading)",
-               "steady contact force = Kp e (Eq. 27 at rest)", "designed impedance: base",
-               "designed impedance: end-effector 1", "designed impedance: end-effector 2",
-               "designed impedance: antenna", "designed impedance: object",
-               "orientation error grows until contact, then converges to a limited value")
+CASE_CLAIMS = claims.CASE_CLAIMS   # the per-run claims' stable IDs
 
 
 def _table_rows(md: str, header: str) -> list[list[str]]:
+    """The rows of one report table; the claim cell ("text (`id`)") as its ID when it has one."""
     part = md.split(header, 1)[1].split("\n## ", 1)[0]
     rows = [ln for ln in part.splitlines() if ln.startswith("| ") and not ln.startswith("| case")
             and not ln.startswith("| cases")]
-    return [[c.strip() for c in ln.strip("|").split(" | ")] for ln in rows]
+    out = []
+    for ln in rows:
+        cells = [c.strip() for c in ln.strip("|").split(" | ")]
+        m = re.fullmatch(r"(.*) \(`(\w+)`\)", cells[1]) if len(cells) > 1 else None
+        if m:
+            assert m.group(1) == claims.text(m.group(2)), cells[1]   # the text beside an ID is that ID's
+            cells[1] = m.group(2)
+        out.append(cells)
+    return out
 
 
 CLAIMS = "## Claims of Sec. 4, both readings"
@@ -103,7 +108,7 @@ def test_paper_report_one_row_per_claim_per_case(synth_runs):
         assert sorted(claims) == sorted(CASE_CLAIMS), case
     case_rows = [row for row in rows if row[0] in answers and row[-1] != "n/a"]
     assert all(len(row) == 6 and row[-1] in ("PASS", "DEPART") and row[3] for row in case_rows)
-    ratio = [row for row in rows if row[1] == "disturbance-driven error ratio (Eq. 39)"]
+    ratio = [row for row in rows if row[1] == "eq39_ratio"]
     assert len(ratio) == 1 and ratio[0][-1] == "PASS"
     assert float(ratio[0][4]) == pytest.approx(0.15, abs=0.01)
     n_pass = sum(row[-1] == "PASS" for row in rows)
@@ -124,9 +129,9 @@ def test_paper_report_verdicts_on_the_ideal_loop(synth_runs):
         subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], check=True, env=_env())
     rows = _table_rows((root / "report.md").read_text(), CLAIMS)
     for row in rows:
-        if row[1].startswith("designed impedance") or "edge reading" in row[1] or row[1] == "contact time and axis":
+        if row[1].startswith("imp_") or row[1] in ("final_x_edge", "contact"):
             assert row[-1] == "PASS", row
-        if "literal" in row[1]:
+        if row[1] == "final_x_literal":
             assert row[-1] == "DEPART", row
 
 
@@ -150,16 +155,15 @@ def test_claims_table_gives_each_reading_its_own_expected_value():
     When two readings expect different values (the final desired x of a run that went to safe
     early is not that of a run that ran to its end), both are shown, each named by its reading;
     when they agree it is stated once."""
-    claim = "final x error = final desired x - obstacle x (literal: CM at the wall)"
-    rows = {"verbatim": [pr.Row("fig5_mdes_1p0", claim, "e_x = -0.0211 m", "x_des(end) - x_w = -1.2087 m", False),
-                         pr.Row("fig5_mdes_1p0", "steady", "1", "same", True)],
-            "unsaturated": [pr.Row("fig5_mdes_1p0", claim, "e_x = 0.7954 m", "x_des(end) - x_w = 0.6438 m", False),
-                            pr.Row("fig5_mdes_1p0", "steady", "1", "same", True)]}
+    rows = {"verbatim": [pr.Row("fig5_mdes_1p0", "final_x_literal", "e_x = -0.0211 m", "x_des(end) - x_w = -1.2087 m", False),
+                         pr.Row("fig5_mdes_1p0", "eq27", "1", "same", True)],
+            "unsaturated": [pr.Row("fig5_mdes_1p0", "final_x_literal", "e_x = 0.7954 m", "x_des(end) - x_w = 0.6438 m", False),
+                            pr.Row("fig5_mdes_1p0", "eq27", "1", "same", True)]}
     table = pr.claims_table(rows)
-    (lit,) = [ln for ln in table if claim in ln]
+    (lit,) = [ln for ln in table if "(`final_x_literal`)" in ln]
     assert "verbatim: x_des(end) - x_w = -1.2087 m" in lit
     assert "unsaturated: x_des(end) - x_w = 0.6438 m" in lit
-    (same,) = [ln for ln in table if "| steady |" in ln]
+    (same,) = [ln for ln in table if "(`eq27`)" in ln]
     assert "| same |" in same and "verbatim: same" not in same
 
 
@@ -167,7 +171,7 @@ def test_a_trace_confirms_a_departure_only_for_its_own_case():
     """Chain-of-evidence rule: an experiment removes a cause from one case, so a PASS there
     traces that (case, claim) only; the same claim departing in another case stays untraced
     until an experiment of that case passes it."""
-    ant = "designed impedance: antenna"
+    ant = "imp_antenna"
     dep = {("fig4_mdes_1", ant): pr.Row("fig4_mdes_1", ant, "-25 %", "0 %", False),
            ("fig4_mdes_0p2", ant): pr.Row("fig4_mdes_0p2", ant, "-30 %", "0 %", False)}
     res = {"fig4_mdes_1_unsat_trace_antennastep": {ant: "PASS"}}

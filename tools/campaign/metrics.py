@@ -1,7 +1,7 @@
 """The metrics of one campaign run, measured from its run folder as `make paper` measures them.
 
-Per paper claim of Sec. 4 (tools/paper_report.case_rows, one run's claims): ``pass_<claim>``
-(1 pass, 0 depart, empty where not applicable) and ``dev_<claim>``, the deviation from the
+Per paper claim of Sec. 4 (tools/paper_report.case_rows, one run's claims), under its stable ID
+(tools/claims.py): ``pass_<id>`` (1 pass, 0 depart, empty where not applicable) and ``dev_<id>``, the deviation from the
 expectation in the claim's tolerance units (empty where not a number). Then the figures a
 controller engineer looks at first: contact time, final object errors, the share of cycles
 with each actuator group clipped, mode entries, the final mode and reason, and the deadline
@@ -16,29 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-#: paper_report claim text (prefix) -> column stem
-CLAIMS = (
-    ("contact time and axis", "contact"),
-    ("y error before contact", "y_before"),
-    ("y error vanishes", "y_after"),
-    ("final x error = final desired x - obstacle x", "final_x_literal"),
-    ("final x error = final desired x - CM x", "final_x_edge"),
-    ("steady contact force", "eq27"),
-    ("designed impedance: base", "imp_base"),
-    ("designed impedance: end-effector 1", "imp_ee1"),
-    ("designed impedance: end-effector 2", "imp_ee2"),
-    ("designed impedance: antenna", "imp_antenna"),
-    ("designed impedance: object", "imp_object"),
-    ("orientation error", "orientation"),
-)
-CLAIM_STEMS = tuple(s for _, s in CLAIMS)
+from tools import claims
 
-
-def claim_stem(text: str) -> str:
-    for prefix, stem in CLAIMS:
-        if text.startswith(prefix):
-            return stem
-    raise KeyError(f"paper_report claim {text!r} has no campaign column (tools/campaign/metrics.py CLAIMS)")
+#: the column stems: the per-run claims' stable IDs (tools/claims.py)
+CLAIM_STEMS = claims.CASE_CLAIMS
 
 
 #: the figures every law is measured by (docs/laws.md "Metrics"), from the plant's truth
@@ -136,7 +117,7 @@ def extract(run_dir: Path, scenario_path: Path) -> dict:
     out["cycles_per_s"] = cs.get("cycles_per_s")
     passed = total = 0
     for row in pr.case_rows(case):
-        s = claim_stem(row.claim)
+        s = row.id
         out[f"pass_{s}"] = None if row.ok is None else int(bool(row.ok))
         out[f"dev_{s}"] = None if row.dev is None else float(row.dev)
         if row.ok is not None:
