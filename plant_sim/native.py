@@ -16,14 +16,13 @@ import mujoco
 import numpy as np
 
 from .model import PLUGIN
+from .paths import build_dir  # the one build-folder rule (plant_sim/paths.py); re-exported
 
 
 class NativeLibraryError(RuntimeError):
     """A native plant library is missing or unusable: the message names the file."""
 
 
-def build_dir() -> Path:
-    return Path(os.environ.get("MIC_BUILD_DIR") or Path(__file__).resolve().parents[1] / "build" / "firmware")
 
 
 def library_path(name: str) -> Path:

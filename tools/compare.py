@@ -29,6 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[1]
 CAMPAIGNS = REPO / "campaigns" / "compare"
 LAWS = ("mic", "oic", "decentralized", "jt_pd")
@@ -481,7 +483,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-compute", action="store_true", help="skip the callgrind measurement")
     ap.add_argument("--mc-runs", type=int, default=None, help="first N runs of the paired Monte Carlo only")
     ap.add_argument("--executor", default=os.environ.get("DASK_SCHEDULER") or "local")
-    ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+    ap.add_argument("--build-dir", type=Path, default=build_dir())
     a = ap.parse_args(argv)
     from tools.campaign import report, runner, spec
     names = [n.strip() for n in a.only.split(",") if n.strip()]

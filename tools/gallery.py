@@ -14,12 +14,13 @@ Exit 0, or 1 naming what failed.
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from tools import stack
 
 REPO = Path(__file__).resolve().parents[1]
 RUN_PLOTS = (("errors.png", "the paper's figure panels: the object's position error, its rate and its orientation "
@@ -43,16 +44,13 @@ def main(argv=None) -> int:
     ap.add_argument("--compare", type=Path, default=REPO / "runs" / "compare")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
-    py = REPO / ".venv" / "bin" / "python"
     with tempfile.TemporaryDirectory() as td:
         run_dir = Path(td) / a.scenario
-        cmd = [str(py if py.exists() else sys.executable), "-m", "tools.run_stack", "--scenario", a.scenario,
-               "--mode", "lockstep", "--duration", "20", "--bus", "udp", "--run-dir", str(run_dir)]
-        r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, env=dict(os.environ))
+        r = stack.run(a.scenario, mode="lockstep", duration=20, bus="udp", run_dir=run_dir, plots=True)
         missing = [n for n, _ in RUN_PLOTS if not (run_dir / n).exists()]
         if r.returncode != 0 or missing:
-            print(f"gallery: {' '.join(cmd[1:])}: exit {r.returncode}, plots missing {missing}\n"
-                  f"{r.stdout[-2000:]}{r.stderr[-2000:]}", file=sys.stderr)
+            print(f"gallery: {' '.join(r.command[1:])}: exit {r.returncode}, plots missing {missing}\n"
+                  f"{r.output[-4000:]}", file=sys.stderr)
             return 1
         for n, _ in RUN_PLOTS:
             shutil.copyfile(run_dir / n, a.out / n)

@@ -28,14 +28,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
 
+from tools import stack
+
 REPO = Path(__file__).resolve().parents[1]
-PY = REPO / ".venv" / "bin" / "python"
 
 PAPER = ("fig4_mdes_1", "fig4_mdes_0p5", "fig4_mdes_0p2", "fig5_mdes_0p15", "fig5_mdes_1p0")
 #: Fig. 5 base torque sweep [N m] (each with both M_des of Fig. 5)
@@ -92,20 +92,15 @@ def main(argv=None) -> int:
             continue
         print(f"{tag} ...", flush=True)
         t0 = time.monotonic()
-        cmd = [str(PY), str(REPO / "tools" / "run_stack.py"), "--scenario", scn, "--mode", "lockstep",
-               "--bus", a.bus, "--run-dir", str(rd), "--no-plots"]
-        if a.duration:
-            cmd += ["--duration", str(a.duration)]
-        rd.mkdir(parents=True, exist_ok=True)
-        with open(rd / "paper_run.log", "w") as f:
-            r = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=os.environ.copy())
+        r = stack.run(scn, mode="lockstep", bus=a.bus, run_dir=rd, duration=a.duration or None,
+                      log=rd / "paper_run.log")
         dt = time.monotonic() - t0
         print(f"{tag}: {'ok' if r.returncode == 0 else f'FAILED (exit {r.returncode}, see {rd}/paper_run.log)'}"
               f" in {dt:.0f} s", flush=True)
         if r.returncode != 0:
             failed.append(scn)
     print("[report] tools/paper_report.py", root, flush=True)
-    r = subprocess.run([str(PY), str(REPO / "tools" / "paper_report.py"), str(root)])
+    r = subprocess.run([stack.python(), "-m", "tools.paper_report", str(root)], cwd=REPO)
     if failed:
         print(f"paper_run: runs failed: {', '.join(failed)}", file=sys.stderr)
     return 1 if failed or r.returncode != 0 else 0

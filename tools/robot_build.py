@@ -19,6 +19,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[1]
 TARGETS = ("mic_controller", "mic_plant", "mic_bus_logger", "mic_lcm_logger", "mic_forces", "mic_sampler",
            "mic_lcm_types_py")
@@ -29,7 +31,7 @@ class RobotBuildError(RuntimeError):
 
 
 def main_build() -> Path:
-    return Path(os.environ.get("MIC_BUILD_DIR") or REPO / "build" / "firmware").resolve()
+    return build_dir().resolve()
 
 
 def _cache_value(build: Path, key: str, default: str) -> str:

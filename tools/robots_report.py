@@ -16,10 +16,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import subprocess
 import sys
 from pathlib import Path
+
+from tools import stack
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -141,14 +141,12 @@ def main(argv=None) -> int:
     rows = []
     for n in names:
         run_dir = out / n
-        cmd = [sys.executable, "-m", "tools.run_stack", "--scenario", n, "--mode", "lockstep", "--bus", "auto",
-               "--run-dir", str(run_dir)] + (["--duration", str(a.duration)] if a.duration else [])
         if run_dir.exists():
             import shutil
             shutil.rmtree(run_dir)
         print(f"robots_report: {n}", flush=True)
-        r = subprocess.run(cmd, cwd=REPO, env=os.environ, capture_output=True, text=True)
-        (out / f"{n}.log").write_text(r.stdout + r.stderr)
+        r = stack.run(n, mode="lockstep", bus="auto", run_dir=run_dir, duration=a.duration or None, plots=True,
+                      log=out / f"{n}.log")
         if r.returncode != 0 or not (run_dir / "summary.json").exists():
             print(f"robots_report: {n}: the run failed (exit {r.returncode}), see {out / (n + '.log')}",
                   file=sys.stderr)

@@ -49,6 +49,7 @@ import threading
 import time
 from pathlib import Path
 
+from plant_sim.paths import build_dir
 from tools.telemetry_types import DEFAULT_URL as LCM_URL  # ttl=0, 4 MB receive buffer
 
 REPO = Path(__file__).resolve().parents[1]
@@ -66,7 +67,7 @@ def lcm_logger_binary() -> Path:
     """The project's LCM logger (firmware/telemetry/lcm_logger.cc): the wheel's lcm-logger
     keeps liblcm's default of 30 queued messages per subscription and silently drops the
     rest when it is scheduled late, so it lost telemetry at 1 kHz."""
-    b = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")) / "telemetry" / "mic_lcm_logger"
+    b = build_dir() / "telemetry" / "mic_lcm_logger"
     if not b.is_file():
         die(f"LCM logger not found at {b} (make build)")
     return b
@@ -386,7 +387,7 @@ def inside(a) -> int:
     from plant_sim.bus.database import DBC_PATH, DatabaseError
     from tools.robot_build import RobotBuildError, for_scenario
     try:
-        build = for_scenario(scn, Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+        build = for_scenario(scn, build_dir())
     except (DatabaseError, RobotBuildError) as e:
         die(f"robot bus: {e}")
     os.environ["MIC_BUILD_DIR"] = str(build)   # the plant's command, the loggers, plots and MCAP follow

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import re
-import subprocess
 import sys
 from pathlib import Path
 
@@ -156,9 +155,9 @@ def main(argv=None) -> int:
         print(f"soak: --seconds {a.seconds:g} leaves fewer than two samples after the warm-up", file=sys.stderr)
         return 2
     if not a.evaluate_only:
-        r = subprocess.run([sys.executable, "-m", "tools.run_stack", "--scenario", a.scenario, "--mode", "realtime",
-                            "--duration", str(a.seconds), "--run-dir", str(a.run_dir), "--no-plots",
-                            "--proc-sample-s", str(a.sample_s)], cwd=REPO)
+        from tools import stack
+        r = stack.run(a.scenario, mode="realtime", duration=a.seconds, bus="auto", run_dir=a.run_dir,
+                      options=("--proc-sample-s", a.sample_s), capture=False)
         if r.returncode not in (0, 1):
             print(f"soak: run_stack exited {r.returncode}", file=sys.stderr)
         from tools.bench import cyclictest as ct

@@ -23,6 +23,8 @@ import sys
 import threading
 from pathlib import Path
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[1]
 CHANNELS_TXT = REPO / "lcm_types" / "channels.txt"
 
@@ -70,7 +72,7 @@ class TelemetryTypesError(RuntimeError):
 def python_dir() -> Path:
     if os.environ.get("MIC_LCM_PYTHON_DIR"):
         return Path(os.environ["MIC_LCM_PYTHON_DIR"])
-    build = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+    build = build_dir()
     return build / "lcm_types" / "python"
 
 

@@ -320,8 +320,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.source == "stack":
         from firmware.arm import buslog
         run_dir = out / "stack_run"
-        run([sys.executable, "-m", "tools.run_stack", "--scenario", a.scenario, "--mode", "lockstep", "--bus",
-             "auto", "--duration", a.seconds, "--run-dir", run_dir, "--no-plots"], cwd=ROOT)
+        from tools import stack
+        run(stack.command(a.scenario, mode="lockstep", bus="auto", duration=a.seconds, run_dir=run_dir), cwd=ROOT)
         bl = buslog.measurements_from_run(run_dir, meas)
         stack_cmd = bl["commands"]
         rec = (f"a lockstep run of the stack (tools/run_stack.py, {run_dir}): {bl['n_cycles']} cycles of "

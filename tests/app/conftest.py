@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[2]
 
 NETNS_SETUP = "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; "
@@ -19,7 +21,7 @@ NETNS_SETUP = "ip link set lo up; ip link set lo multicast on; ip route add 224.
 @pytest.fixture(scope="session")
 def build() -> Path:
     """The firmware build folder; fails (not skips) when mic_controller is missing."""
-    b = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+    b = build_dir()
     exe = b / "app" / "mic_controller"
     if not exe.exists():
         pytest.fail(f"{exe} missing (run `make build` or set MIC_BUILD_DIR)")

@@ -6,19 +6,19 @@ every cycle; the object angle is unwrapped as the controller's cycle does it."""
 from __future__ import annotations
 
 import math
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from firmware.arm import buslog, report
+from plant_sim.paths import build_dir
 from tests.loop.conftest import netns_unavailable
+from tools import stack
 
 REPO = Path(__file__).resolve().parents[2]
-HOST_BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")).resolve()
+HOST_BUILD = build_dir().resolve()
 SCENARIO = "fig4_mdes_1"
 
 
@@ -27,11 +27,8 @@ def test_host_replay_reproduces_the_stack_commands(tmp_path):
     if why:
         pytest.skip(why)
     run_dir = tmp_path / "run"
-    r = subprocess.run([sys.executable, "-m", "tools.run_stack", "--scenario", SCENARIO, "--mode", "lockstep",
-                        "--bus", "udp", "--duration", "1.5", "--run-dir", str(run_dir), "--no-plots"],
-                       cwd=REPO, capture_output=True, text=True, timeout=300,
-                       env=dict(os.environ, MIC_BUILD_DIR=str(HOST_BUILD)))
-    assert r.returncode == 0, r.stderr[-2000:]
+    r = stack.run(SCENARIO, mode="lockstep", bus="udp", duration=1.5, run_dir=run_dir, build=HOST_BUILD, timeout=300)
+    assert r.returncode == 0, r.output[-4000:]
     meas = tmp_path / "measurements.bin"
     bl = buslog.measurements_from_run(run_dir, meas)
     assert bl["n_cycles"] == 1500

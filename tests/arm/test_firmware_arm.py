@@ -24,9 +24,10 @@ import numpy as np
 import pytest
 
 from firmware.arm import report
+from plant_sim.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
-HOST_BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")).resolve()
+HOST_BUILD = build_dir().resolve()
 ARM_BUILD = HOST_BUILD.parent / "arm"
 SCENARIO = REPO / "scenarios" / "fig4_mdes_1.toml"
 FLOAT_WITHIN_SHARE = 0.95   # share of cycles with float on the target within 1e-5 of host float

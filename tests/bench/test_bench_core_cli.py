@@ -1,16 +1,16 @@
 """The JSON contract of mic_bench_core that tools/bench/scaling.py and run.py rely on (skipped when
 the firmware is not built): one line, the tree's DOF, ordered quantiles, errors with exit 2."""
 import json
-import os
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
 from tools.bench import scaling
 
 REPO = Path(__file__).resolve().parents[2]
-EXE = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")) / "core" / "mic_bench_core"
+EXE = build_dir() / "core" / "mic_bench_core"
 pytestmark = pytest.mark.skipif(not EXE.exists(), reason=f"{EXE} not built (make build)")
 
 

@@ -6,16 +6,16 @@ step counts. And it is only worth reporting if it repeats: the same run twice gi
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
 from tools.bench import instructions as ins
 from tools.bench import report
 
 REPO = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+BUILD = build_dir()
 BENCH = BUILD / "core" / "mic_bench_core"
 BASE = REPO / "scenarios" / "base.toml"
 

@@ -10,13 +10,15 @@ from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[2]
 
 NETNS_SETUP = "ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo"
 
 
 def _build_dir() -> Path:
-    return Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+    return build_dir()
 
 
 @pytest.fixture(scope="session")

@@ -14,18 +14,19 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 
 from plant_sim import scenario as sc
+from plant_sim.paths import build_dir
+from tools import stack
 from tools.campaign import report, runner, spec
 
 REPO = Path(__file__).resolve().parents[2]
 PY = REPO / ".venv" / "bin" / "python"
-BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+BUILD = build_dir()
 
 
 def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
@@ -283,10 +284,8 @@ def test_a_run_replays_exactly_from_its_scenario_file(small, local_run, tmp_path
 
     out = local_run[0] / "small" / "runs" / "r0001"
     rd = tmp_path / "replay"
-    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", str(out / "scenario.toml"), "--mode", "lockstep",
-                        "--duration", "1", "--bus", "udp", "--run-dir", str(rd), "--no-plots"], cwd=REPO,
-                       capture_output=True, text=True, timeout=300, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)))
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    r = stack.run(out / "scenario.toml", mode="lockstep", duration=1, bus="udp", run_dir=rd, build=BUILD, timeout=300)
+    assert r.returncode == 0, r.output[-4000:]
     got = metrics.extract(rd, out / "scenario.toml")
     head, *rows = table(local_run[0])
     row = dict(zip(head, rows[1]))

@@ -3,17 +3,18 @@ MIC_BUILD_DIR, the firmware build directory, default build/firmware)."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[2]
 
 
 def probe_path() -> Path:
-    build = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+    build = build_dir()
     return build / "core" / "mic_probe"
 
 

@@ -4,7 +4,6 @@ distribution (pyproject.toml reads VERSION), CITATION.cff and every user-facing 
 mic-sffr."""
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from importlib import metadata
@@ -12,8 +11,10 @@ from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+BUILD = build_dir()
 VERSION = (REPO / "VERSION").read_text().strip()
 BINARIES = ("app/mic_controller", "app/mic_controller_float", "app/mic_controller_fixed", "plant/mic_plant",
             "telemetry/mic_lcm_logger")

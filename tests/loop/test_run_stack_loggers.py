@@ -8,11 +8,13 @@ forwards the stop and then exits 1, as the logger does when it drops events."""
 from __future__ import annotations
 
 import os
-import subprocess
+from pathlib import Path
 
 import pytest
 
-from .conftest import PY, REPO, netns_unavailable
+from tools import stack
+
+from .conftest import PY, netns_unavailable
 
 WRAPPER = """#!{py}
 import signal, subprocess, sys
@@ -25,15 +27,13 @@ sys.exit(1)
 
 
 def _build_dir() -> str:
-    return os.environ.get("MIC_BUILD_DIR", str(REPO / "build" / "firmware"))
+    return str(stack.build_dir())
 
 
 def _run(tmp_path, build: str):
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--bus", "udp",
-                        "--mode", "lockstep", "--duration", "0.3", "--no-plots", "--run-dir", str(run_dir)],
-                       cwd=REPO, capture_output=True, text=True, timeout=120,
-                       env=dict(os.environ, MIC_BUILD_DIR=build))
+    r = stack.run("fig4_mdes_1", bus="udp", mode="lockstep", duration=0.3, run_dir=run_dir, build=Path(build),
+                  timeout=120)
     return r, run_dir
 
 

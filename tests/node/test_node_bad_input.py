@@ -18,9 +18,10 @@ from pathlib import Path
 import pytest
 
 from plant_sim.launch import write_run_model
+from plant_sim.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
-BUILD = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
+BUILD = build_dir()
 NODE = BUILD / "plant" / "mic_plant"
 
 

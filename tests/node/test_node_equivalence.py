@@ -10,12 +10,12 @@ trigger, ~3.4 s, and the Fig. 4 contact, ~7.3 s)."""
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import can
 import pytest
+
+from tools import stack
 
 REPO = Path(__file__).resolve().parents[2]
 CASES = ("fig4_mdes_1", "fig4_mdes_0p5", "fig4_mdes_0p2", "fig5_mdes_0p15", "fig5_mdes_1p0")
@@ -33,10 +33,8 @@ def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_net
     from plant_sim.scenario import load
 
     run_dir = tmp_path / case
-    r = subprocess.run([sys.executable, "-m", "tools.run_stack", "--scenario", case, "--mode", "lockstep",
-                        "--bus", "udp", "--duration", str(SECONDS), "--run-dir", str(run_dir), "--no-plots"],
-                       cwd=REPO, capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, r.stderr[-3000:]
+    r = stack.run(case, mode="lockstep", bus="udp", duration=SECONDS, run_dir=run_dir, timeout=600)
+    assert r.returncode == 0, r.output[-3000:]
     from plant_sim.bus.secoc import load_key_file
     codec = Codec()
     db = codec.database

@@ -2,17 +2,18 @@
 MIC_BUILD_DIR, the firmware build directory, default build/firmware)."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
+
+from plant_sim.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="session")
 def controller_exe() -> Path:
-    exe = Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")) / "app" / "mic_controller"
+    exe = build_dir() / "app" / "mic_controller"
     if not exe.exists():
         pytest.fail(f"{exe}: mic_controller not built (make build, or set MIC_BUILD_DIR)")
     return exe

@@ -8,11 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from plant_sim.paths import build_dir
+
 from .telemetry_helpers import NETNS_SETUP, REPO
-
-
-def build_dir() -> Path:
-    return Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware"))
 
 
 @pytest.fixture(scope="session")

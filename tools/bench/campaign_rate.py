@@ -18,6 +18,8 @@ import shutil
 import time
 from pathlib import Path
 
+from plant_sim.paths import build_dir
+
 REPO = Path(__file__).resolve().parents[2]
 
 CAMPAIGN = '''[campaign]
@@ -84,7 +86,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=8)
     ap.add_argument("--duration", type=float, default=4.0)
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "bench" / "campaign_rate")
-    ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+    ap.add_argument("--build-dir", type=Path, default=build_dir())
     a = ap.parse_args(argv)
     r = run(a.out, a.runs, a.duration, a.build_dir.resolve())
     (a.out / "campaign_rate.json").write_text(json.dumps(r, indent=2) + "\n")

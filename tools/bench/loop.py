@@ -254,34 +254,22 @@ def run_stack(mode: str, scenario: str, duration_s: float, run_dir: Path, timeou
               restart_at: float | None = None) -> dict:
     """One ``tools/run_stack.py`` run (no plots) on ``bus`` (udp, or vcan0 where the kernel has
     vcan: the UML guest of tools/vcan/with-vcan.sh); returns run.json plus the wall time of the call."""
-    import subprocess
-    import time
-    py = REPO / ".venv" / "bin" / "python"
-    cmd = [str(py if py.exists() else sys.executable), "-m", "tools.run_stack", "--scenario", scenario,
-           "--mode", mode, "--duration", f"{duration_s:g}", "--bus", bus, "--run-dir", str(run_dir), "--no-plots"]
-    if rate_hz is not None:
-        cmd += ["--rate-hz", f"{rate_hz:g}"]
+    from tools import stack
+    opts = []
     if faults:
-        cmd += ["--faults", faults]
+        opts += ["--faults", faults]
     if attack:
-        cmd += ["--attack", attack]
+        opts += ["--attack", attack]
     if restart_at is not None:
-        cmd += ["--restart-controller-at", repr(restart_at)]
+        opts += ["--restart-controller-at", repr(restart_at)]
     if lockstep_timeout_s is not None:
-        cmd += ["--lockstep-timeout-s", f"{lockstep_timeout_s:g}"]
-    run_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("run.json", "telemetry.lcmlog", "bus.log"):
-        (run_dir / stale).unlink(missing_ok=True)
-    t0 = time.monotonic()
-    with open(run_dir / "run_stack.out", "w") as f:
-        p = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO,
-                           timeout=timeout_s or (120 + 4 * duration_s))
-    wall = time.monotonic() - t0
-    rj = run_dir / "run.json"
-    if not rj.exists():
-        tail = (run_dir / "run_stack.out").read_text(errors="replace").splitlines()[-8:]
-        raise LoopError(f"run_stack ({mode}) wrote no run.json (rc {p.returncode}): " + " | ".join(tail))
-    info = json.loads(rj.read_text())
+        opts += ["--lockstep-timeout-s", f"{lockstep_timeout_s:g}"]
+    p = stack.run(scenario, mode=mode, duration=duration_s, bus=bus, run_dir=run_dir, rate_hz=rate_hz, options=opts,
+                  log=run_dir / "run_stack.out", timeout=timeout_s or (120 + 4 * duration_s))
+    cmd, wall = p.command, p.wall_s
+    if not p.info:
+        raise LoopError(f"run_stack ({mode}) wrote no run.json (rc {p.returncode}): " + p.tail())
+    info = p.info
     info["_rc"] = p.returncode
     info["_wall_s"] = wall
     info["_command"] = " ".join(cmd[2:])

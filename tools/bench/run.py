@@ -26,11 +26,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from plant_sim.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -77,7 +78,7 @@ def main(argv=None) -> int:
     ap.add_argument("--calls", type=int, default=CALLS)
     ap.add_argument("--vcan-host-rt", type=int, default=None,
                     help="section 7: run UML SCHED_FIFO PRIO on the host (default: SCHED_OTHER)")
-    ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+    ap.add_argument("--build-dir", type=Path, default=build_dir())
     ap.add_argument("--campaign-runs", type=int, default=8, help="section 10: runs per executor")
     a = ap.parse_args(argv)
     out = a.out

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_sim.paths import build_dir
 from tools.bench import jitter
 
 REPO = Path(__file__).resolve().parents[2]
@@ -155,22 +156,13 @@ def _pingpong(exe: Path, count: int, prio: int) -> dict:
 
 
 def _stack(mode: str, scenario: str, seconds: float, run_dir: Path, rate_hz: float | None = None) -> dict:
-    cmd = [str(PY), str(REPO / "tools" / "run_stack.py"), "--scenario", scenario, "--mode", mode,
-           "--duration", f"{seconds:g}", "--bus", "vcan0", "--run-dir", str(run_dir), "--no-plots"]
-    if rate_hz:
-        cmd += ["--rate-hz", f"{rate_hz:g}"]
-    run_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("run.json", "telemetry.lcmlog", "bus.log"):
-        (run_dir / stale).unlink(missing_ok=True)
-    t0 = time.monotonic()
-    with open(run_dir / "run_stack.out", "w") as f:
-        p = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, timeout=600 + 20 * seconds)
-    rj = run_dir / "run.json"
-    if not rj.exists():
-        tail = (run_dir / "run_stack.out").read_text(errors="replace").splitlines()[-8:]
-        raise VcanBenchError(f"run_stack ({mode}, vcan0) wrote no run.json (rc {p.returncode}): " + " | ".join(tail))
-    info = json.loads(rj.read_text())
-    info.update(_rc=p.returncode, _wall_s=time.monotonic() - t0, _command=" ".join(cmd[1:]))
+    from tools import stack
+    p = stack.run(scenario, mode=mode, duration=seconds, bus="vcan0", run_dir=run_dir, rate_hz=rate_hz or None,
+                  log=run_dir / "run_stack.out", timeout=600 + 20 * seconds)
+    if not p.info:
+        raise VcanBenchError(f"run_stack ({mode}, vcan0) wrote no run.json (rc {p.returncode}): " + p.tail())
+    info = p.info
+    info.update(_rc=p.returncode, _wall_s=p.wall_s, _command=" ".join(p.command[1:]))
     return info
 
 
@@ -320,7 +312,7 @@ def main(argv=None) -> int:
     ap.add_argument("--priority", type=int, default=80)
     ap.add_argument("--host-rt", type=int, default=None, help="run UML SCHED_FIFO PRIO on the host")
     ap.add_argument("--build-dir", type=Path,
-                    default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+                    default=build_dir())
     ap.add_argument("--inside", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     try:

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from plant_sim.paths import build_dir
+
 from . import report, runner, spec
 
 REPO = spec.REPO
@@ -33,7 +35,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", default=None, help="run numbers and ranges: 0,3,10-19")
     ap.add_argument("--check", action="store_true", help="validate and list the runs, run nothing")
     ap.add_argument("--again", action="store_true", help="re-measure finished runs from kept logs, rerun the others")
-    ap.add_argument("--build-dir", type=Path, default=Path(os.environ.get("MIC_BUILD_DIR", REPO / "build" / "firmware")))
+    ap.add_argument("--build-dir", type=Path, default=build_dir())
     a = ap.parse_args(argv)
     try:
         c = spec.load(a.campaign)

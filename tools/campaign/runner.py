@@ -33,6 +33,8 @@ import time
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
+from tools import stack
+
 from . import spec as cs
 
 REPO = cs.REPO
@@ -42,11 +44,6 @@ _LOGS = ("telemetry.lcmlog", "bus.log")
 _children: dict[int, subprocess.Popen] = {}
 _children_lock = threading.Lock()
 _stopping = threading.Event()      # set by interrupt_children: what ends now is interrupted, not failed
-
-
-def _python() -> str:
-    py = REPO / ".venv" / "bin" / "python"
-    return str(py if py.exists() else sys.executable)
 
 
 def rel(p: Path) -> str:
@@ -100,25 +97,22 @@ def run_one(task: dict) -> dict:
     except sc.ScenarioError as e:
         return done(error=f"scenario: {e}")
     duration = task.get("duration_s") or tomllib.loads(task["scenario_toml"])["scenario"]["duration_s"]
-    cmd = [_python(), "-m", "tools.run_stack", "--scenario", str(scn_path), "--mode", "lockstep",
-           "--duration", f"{duration:g}", "--bus", "udp", "--run-dir", str(run_dir), "--no-plots"]
     # Each run in its own private namespace, also when this worker runs inside one (MIC_NETNS=1:
     # make campaign-cluster): two runs sharing one would hear each other's bus and telemetry.
     env = {k: v for k, v in os.environ.items() if k != "MIC_NETNS"}
-    env["MIC_BUILD_DIR"] = str(here(task["build_dir"]))
-    with open(run_dir / "run_stack.out", "w") as f:
-        p = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env, start_new_session=True)
+    p = stack.start(scn_path, log=run_dir / "run_stack.out", build=here(task["build_dir"]), env=env,
+                    new_session=True, mode="lockstep", duration=duration, bus="udp", run_dir=run_dir)
+    with _children_lock:
+        _children[p.pid] = p
+    try:
+        rc = p.wait(timeout=task.get("timeout_s", 120 + 10 * duration))
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGINT)
+        rc = p.wait()
+        return done(error=f"run_stack timed out after {task.get('timeout_s')} s")
+    finally:
         with _children_lock:
-            _children[p.pid] = p
-        try:
-            rc = p.wait(timeout=task.get("timeout_s", 120 + 10 * duration))
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGINT)
-            rc = p.wait()
-            return done(error=f"run_stack timed out after {task.get('timeout_s')} s")
-        finally:
-            with _children_lock:
-                _children.pop(p.pid, None)
+            _children.pop(p.pid, None)
     if _stopping.is_set():
         return done(status="interrupted", error=f"interrupted (run_stack exit {rc})")
     tail = " | ".join((run_dir / "run_stack.out").read_text(errors="replace").strip().splitlines()[-6:])
