@@ -3,10 +3,13 @@
 
     python -m tools.paper_report RUNS_ROOT        (make paper: tools/paper_report.py runs/paper)
 
-RUNS_ROOT holds one folder per case (fig4_mdes_1, fig4_mdes_0p5, fig4_mdes_0p2,
-fig5_mdes_0p15, fig5_mdes_1p0), each with ``telemetry.lcmlog``. A folder's
-case is the ``scenario`` key of its ``run.json`` when present, else the folder
-name. Measured figures come from the logs only (tools/run_analysis.py); the
+RUNS_ROOT holds one folder per reading (verbatim, unsaturated, governor, sweep, trace), each the
+output of one campaign of campaigns/paper/ (make paper): its runs in RUNS_ROOT/READING/runs/*/,
+each with ``telemetry.lcmlog``, its resolved ``scenario.toml`` and ``result.json``, whose record
+names the run, its case and labels and the parameters it set (``scan_runs``). Or RUNS_ROOT holds
+one folder per case (fig4_mdes_1, fig4_mdes_0p5, fig4_mdes_0p2, fig5_mdes_0p15, fig5_mdes_1p0),
+whose ``run.json`` names the case's scenario: a single (verbatim) reading.
+Measured figures come from the logs only (tools/run_analysis.py); the
 expected values from the scenario files (scenarios/*.toml through
 plant_sim.scenario) and the paper's text. Writes RUNS_ROOT/report.md,
 fig4.png (columns M_des 1, 0.5, 0.2) and fig5.png (columns 0.15, 1.0), rows
@@ -87,50 +90,74 @@ class Case:
     scenario: str = ""
 
 
-def base_case(scenario: str) -> str | None:
-    """The paper case a scenario belongs to: itself, or the case it is a variant of
-    (``fig4_mdes_1_unsat`` -> ``fig4_mdes_1``, ``fig5_mdes_1p0_tq100`` -> ``fig5_mdes_1p0``)."""
-    for c in sorted(CASES, key=len, reverse=True):
-        if scenario == c or scenario.startswith(c + "_"):
-            return c
-    return None
+@dataclass(frozen=True)
+class Run:
+    """One run of a reading, as its record says what it is: its name, folder, paper case,
+    labels and parameters, and the scenario it ran (its own resolved file, or a scenario name)."""
+    name: str
+    path: Path
+    case: str | None
+    scenario: str
+    labels: dict = field(default_factory=dict)
+    params: dict = field(default_factory=dict)
 
 
-def scan_runs(root: Path) -> dict[str, Path]:
-    """{scenario: run folder} of the folders directly under ``root`` that hold a
-    ``telemetry.lcmlog``; the scenario is run.json's "scenario", else the folder name."""
-    out = {}
+def _json(p: Path) -> dict:
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{p}: not JSON: {e}") from None
+
+
+def scan_runs(root: Path) -> dict[str, Run]:
+    """{run name: Run} of one reading's folder, each run from its record, never from a file or
+    folder name:
+    - a campaign's runs (``root/runs/*/``, make paper): result.json's "run" record (tools/campaign:
+      name, labels with the case, parameters) and the run's own scenario.toml;
+    - else run folders directly under ``root`` (one per case, make run): run.json's scenario,
+      which is the run's case when it is one of the paper's (CASES) as it stands.
+    Only runs that hold a telemetry.lcmlog count."""
+    out: dict[str, Run] = {}
     if not root.is_dir():
         return out
-    for d in sorted(p for p in root.iterdir() if p.is_dir()):
-        if not (d / "telemetry.lcmlog").is_file():
+    camp = root / "runs"
+    if camp.is_dir():
+        for d in sorted(p for p in camp.iterdir() if p.is_dir() and (p / "telemetry.lcmlog").is_file()):
+            rec = _json(d / "result.json").get("run") if (d / "result.json").is_file() else None
+            if not rec:
+                raise ValueError(f"{d}: a campaign run without a record (result.json \"run\")")
+            labels = rec.get("labels") or {}
+            out[rec["name"]] = Run(rec["name"], d, labels.get("case"), str(d / "scenario.toml"), labels,
+                                   rec.get("params") or {})
+        return out
+    for d in sorted(p for p in root.iterdir() if p.is_dir() and (p / "telemetry.lcmlog").is_file()):
+        if not (d / "run.json").is_file():
             continue
-        name = d.name
-        rj = d / "run.json"
-        if rj.is_file():
-            try:
-                name = json.loads(rj.read_text()).get("scenario", name)
-            except json.JSONDecodeError as e:
-                raise ValueError(f"{rj}: not JSON: {e}") from None
-            name = Path(str(name)).stem
-        out[name] = d
+        name = Path(str(_json(d / "run.json").get("scenario", ""))).stem
+        if name:
+            out[name] = Run(name, d, name if name in CASES else None, name)
     return out
 
 
-def find_runs(root: Path) -> dict[str, tuple[str, Path]]:
-    """{case: (scenario, run folder)} of one reading's folder: each paper case's run, the
-    scenario being the case itself or a variant of it (one per case)."""
-    out = {}
-    for scn, d in scan_runs(root).items():
-        c = base_case(scn)
-        if c is not None:
-            if c in out:
-                raise ValueError(f"{root}: two runs for case {c}: {out[c][0]} and {scn}")
-            out[c] = (scn, d)
+def find_runs(root: Path) -> dict[str, Run]:
+    """{case: Run} of one reading's folder: each paper case's run (one per case)."""
+    out: dict[str, Run] = {}
+    for name, r in scan_runs(root).items():
+        if r.case is not None:
+            if r.case in out:
+                raise ValueError(f"{root}: two runs for case {r.case}: {out[r.case].name} and {name}")
+            out[r.case] = r
     return out
 
 
-def load_case(name: str, path: Path, scenario_name: str | None = None) -> Case:
+def load_run(r: Run) -> Case:
+    """The Case of a run of a reading, named by its case, labelled by the run's name."""
+    return load_case(r.case, r.path, r.scenario, label=r.name)
+
+
+def load_case(name: str, path: Path, scenario_name: str | None = None, label: str | None = None) -> Case:
+    """Case ``name`` from the run in ``path``, of scenario ``scenario_name`` (a name or a file;
+    default: the case's own), shown as ``label`` (default: the scenario)."""
     from plant_sim import scenario
 
     scn = scenario.load(scenario_name or name)
@@ -140,7 +167,7 @@ def load_case(name: str, path: Path, scenario_name: str | None = None) -> Case:
     if rd.truth is None:
         raise ValueError(f"{path / 'telemetry.lcmlog'}: no MIC_PLANT_TRUTH (contact force and orientation need it)")
     case.contact = ra.contact_onset(rd.truth["t"], rd.truth["contact_force_N"])
-    case.scenario = scenario_name or name
+    case.scenario = label or scenario_name or name
     return case
 
 
@@ -818,10 +845,12 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
          "| base torque clipped after contact | thrust clipped after contact (no target) | final F_c,x | verdict |",
          "|---|---|---|---|---|---|---|---|---|---|"]
     res = {}
-    for scn, d in runs.items():
-        if scn.endswith("_unsat_gov"):
+    lifted = {}
+    for scn, run_ in runs.items():
+        if run_.labels.get("limits") == "lifted":
+            lifted[run_.case] = run_
             continue
-        c = load_case(base_case(scn), d, scn)
+        c = load_run(run_)
         g = governor_metrics(c)
         ok = not governor_misses(g)
         target = c.name in FIG4
@@ -832,8 +861,8 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
                  f"| {_f(g.get('final_force_N'), '.2f')} N | {('PASS' if ok else 'DEPART') if target else ('(no target) ' + ('meets' if ok else 'misses'))} |")
     # identity where no limit binds
     u = readings.get("unsaturated", {}).get("fig4_mdes_1")
-    if "fig4_mdes_1_unsat_gov" in runs and u is not None:
-        g = ra.extract(lcmlog.read(runs["fig4_mdes_1_unsat_gov"] / "telemetry.lcmlog"))
+    if "fig4_mdes_1" in lifted and u is not None:
+        g = ra.extract(lcmlog.read(lifted["fig4_mdes_1"].path / "telemetry.lcmlog"))
         n = min(len(g.t), len(u.rd.t))
         diffs = {k: float(np.max(np.abs(np.asarray(getattr(g, k))[:n] - np.asarray(getattr(u.rd, k))[:n])))
                  for k in ("obj_err", "task_err", "task_err_rate", "fc_est")}
@@ -842,7 +871,7 @@ def governor_section(root: Path, readings: dict[str, dict[str, Case]]) -> tuple[
         worst = max(diffs.values())
         ok = worst <= GOV["identity"] and len(g.t) == len(u.rd.t)
         res["identity"] = {"max_abs_diff": worst, "ok": ok, "rows": n}
-        L += ["", f"Where no limit binds the governor changes nothing: fig4_mdes_1_unsat_gov against fig4_mdes_1_unsat, "
+        L += ["", f"Where no limit binds the governor changes nothing: {lifted['fig4_mdes_1'].name} against {u.scenario}, "
               f"largest difference over errors, rates, contact estimate and commands in {n} status rows: "
               f"**{worst:.3g}** (target <= {GOV['identity']:g}): **{'PASS' if ok else 'DEPART'}**."]
     L += ["", "Default: off (`scenarios/base.toml`). The scenarios are the paper's law, and the paper's verbatim "
@@ -882,14 +911,13 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
             ur, ux, _ = reading_rows({n: c for n, c in readings["unsaturated"].items() if n in FIG5})
             u_rows = ur + ux
         u_pass = {(r.case, r.id) for r in u_rows if r.ok}
-        tables = (("", "Base torque sweep (every other limit the paper's)"),
-                  ("_free", "Base torque sweep with every other limit lifted (thrust, joints, bus range)"))
-        for suffix, title in tables:
+        tables = (("paper", "", "Base torque sweep (every other limit the paper's)"),
+                  ("lifted", "_free", "Base torque sweep with every other limit lifted (thrust, joints, bus range)"))
+        for limits, suffix, title in tables:
             runs: dict[int, dict[str, Case]] = {}
-            for s_, d in sorted(sweep.items(), key=lambda sd: sweep_torque(sd[0]) or (0, "")):
-                tq = sweep_torque(s_)
-                if tq is not None and tq[1] == suffix:
-                    runs.setdefault(tq[0], {})[base_case(s_)] = load_case(base_case(s_), d, s_)
+            for run_ in sorted(sweep.values(), key=lambda r: (sweep_torque(r), r.name)):
+                if run_.labels.get("limits") == limits and sweep_torque(run_) is not None:
+                    runs.setdefault(sweep_torque(run_), {})[run_.case] = load_run(run_)
             if not runs:
                 continue
             L += ["", f"{title}. A Fig. 5 claim *holds at T* when it passes as it does in the unsaturated reading "
@@ -944,11 +972,14 @@ def holding_torques(held_by: dict[int, dict[str, bool]]) -> tuple[int | None, di
     return every, per
 
 
-def sweep_torque(scenario: str) -> tuple[int, str] | None:
-    """(base torque [N m], suffix) of a sweep scenario name: ``fig5_mdes_1p0_tq50`` -> (50, ""),
-    ``fig5_mdes_1p0_tq50_free`` -> (50, "_free"); None for another name."""
-    m = re.search(r"_tq(\d+)(_[a-z]+)?$", scenario)
-    return (int(m.group(1)), m.group(2) or "") if m else None
+SWEEP_KEY = "base.torque_limit_Nm"
+
+
+def sweep_torque(r: Run) -> int | None:
+    """The base torque limit [N m] a sweep run sets (its record's parameter ``base.torque_limit_Nm``),
+    None when it sets none."""
+    v = r.params.get(SWEEP_KEY)
+    return None if v is None else int(round(float(v)))
 
 
 def left_run_at(c: Case) -> float | None:
@@ -988,8 +1019,9 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
          "| experiment (scenario) | what it removes | case | claim | unsaturated | experiment | verdict |",
          "|---|---|---|---|---|---|---|"]
     res = {}
-    for scn, d in runs.items():
-        c = load_case(base_case(scn), d, scn)
+    case_of = {scn: r.case for scn, r in runs.items()}
+    for scn, run_ in runs.items():
+        c = load_run(run_)
         rows = case_rows(c)
         for r in rows:
             k = (r.case, r.id)
@@ -1004,7 +1036,7 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
                                    f"({'; '.join(f'{claims.text(k)} (`{k}`)' for k in passed) or '-'})" if v
                                    else "no departing claim of its case to trace")
                  + (": the cause is confirmed for those." if passed else ": the cause is not confirmed."))
-    rest = untraced(dep, res)
+    rest = untraced(dep, res, case_of)
     n_rest = sum(len(cs) for cs in rest.values())
     if rest:
         L.append("- Not traced to a cause by an experiment that then passes: "
@@ -1016,11 +1048,12 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
     return L + [""], res_all
 
 
-def untraced(dep: dict[tuple[str, str], Row], res: dict[str, dict[str, str]]) -> dict[str, list[str]]:
+def untraced(dep: dict[tuple[str, str], Row], res: dict[str, dict[str, str]],
+             case_of: dict[str, str]) -> dict[str, list[str]]:
     """{claim ID: [cases]} of the departures of the unsaturated reading that no experiment of the
-    same case turned into a PASS. Per (case, claim): an antenna fit traced at M_des 1 does not
-    trace the antenna fit at M_des 0.2."""
-    passed = {(base_case(scn), cl) for scn, v in res.items() for cl, x in v.items() if x == "PASS"}
+    same case turned into a PASS (``case_of``: each experiment's case, from its record). Per
+    (case, claim): an antenna fit traced at M_des 1 does not trace the antenna fit at M_des 0.2."""
+    passed = {(case_of[scn], cl) for scn, v in res.items() for cl, x in v.items() if x == "PASS"}
     out: dict[str, list[str]] = {}
     for case, claim in dep:
         if (case, claim) not in passed:
@@ -1072,8 +1105,7 @@ def load_readings(root: Path) -> tuple[dict[str, dict[str, Case]], dict[str, lis
         dirs = {"verbatim": root}
     readings, missing = {}, {}
     for r, d in dirs.items():
-        found = find_runs(d)
-        readings[r] = {n: load_case(n, p, scn) for n, (scn, p) in found.items()}
+        readings[r] = {n: load_run(run_) for n, run_ in find_runs(d).items()}
         missing[r] = [n for n in CASES if n not in readings[r]]
     return readings, missing
 

@@ -36,6 +36,7 @@ def write(tmp_path: Path, text: str, name: str = "c.toml") -> Path:
 
 
 HEAD = '[campaign]\nname = "t"\nscenario = "fig4_mdes_1_unsat"\nseed = 3\n'
+RUNS = '[campaign]\nname = "t"\nseed = 3\n'
 
 BAD = [
     ("unknown table", HEAD + "[grids]\n", "grids: unknown table"),
@@ -58,6 +59,20 @@ BAD = [
     ("grid and random", HEAD + '[grid]\n"base.mass_kg" = [1.0]\n[random]\n"base.mass_kg" = { dist = "normal", mean = 1, std = 1 }\n',
      "also in [grid]"),
     ("bad noise_seed", HEAD + 'noise_seed = "each"\n', "campaign.noise_seed: 'each'"),
+    ("no scenario and no run list", '[campaign]\nname = "t"\nseed = 3\n', "campaign.scenario: missing (or a [[run]] list)"),
+    ("run without a scenario", RUNS + '[[run]]\nname = "a"\n', "run[0] 'a': scenario: missing"),
+    ("typo in a run key", RUNS + '[[run]]\nname = "a"\nscenario = "base"\nlabel = {}\n',
+     "run[0] 'a': label: unknown key (did you mean labels?)"),
+    ("two runs of one name", RUNS + '[[run]]\nname = "a"\nscenario = "base"\n[[run]]\nname = "a"\nscenario = "base"\n',
+     "run[1] 'a': name: a second run of that name"),
+    ("run name unfit for a folder", RUNS + '[[run]]\nname = "a/b"\nscenario = "base"\n', "name: letters, digits"),
+    ("run sets a key the scenario lacks", RUNS + '[[run]]\nname = "a"\nscenario = "base"\nset = { "obstacle.x" = 1.0 }\n',
+     "run 'a': set: 'obstacle.x': no such key in the scenario (did you mean obstacle.x_m?)"),
+    ("run list and a scenario axis", RUNS + '[[run]]\nname = "a"\nscenario = "base"\n[grid]\nscenario = ["base"]\n',
+     "grid.scenario: not with a [[run]] list"),
+    ("run sets a grid key", RUNS + '[[run]]\nname = "a"\nscenario = "base"\nset = { "base.mass_kg" = 1.0 }\n'
+     '[grid]\n"base.mass_kg" = [2.0]\n', "run 'a': set: 'base.mass_kg': also in [grid]"),
+    ("label not a string or number", RUNS + '[labels]\nx = [1]\n[[run]]\nname = "a"\nscenario = "base"\n', "labels: a table"),
 ]
 
 
@@ -117,6 +132,85 @@ scenario = ["fig4_mdes_1_unsat", "fig5_mdes_1p0_unsat"]
     combos = {(r.scenario, r.params["controller.desired_mass_kg"], tuple(r.params["appendage[1].joint_torque_limit_Nm"]))
               for r in runs}
     assert len(combos) == 8
+
+
+RUN_LIST = RUNS + '''duration_s = 2.0
+[labels]
+reading = "r"
+[[run]]
+name = "gov"
+scenario = "fig4_mdes_1"
+set = { "controller.authority_governor" = true }
+labels = { case = "fig4_mdes_1" }
+[[run]]
+name = "cm"
+scenario = "fig4_mdes_1_unsat"
+description = "the wall on the CM"
+set = { "obstacle.x_m" = 2.9, "obstacle.contact_point" = "cm" }
+labels = { case = "fig4_mdes_1", reading = "own" }
+[[run]]
+name = "plain"
+scenario = "fig5_mdes_1p0"
+'''
+
+
+def test_a_run_list_names_its_runs_and_records_what_each_is(tmp_path):
+    """[[run]]: each run is its entry's base scenario with the entry's keys set, named by the
+    entry (its folder); its record carries the campaign's labels overridden by the entry's;
+    the resolved scenario is the merged base with those keys, the entry's description, and a
+    named run that sets nothing keeps its scenario's description."""
+    c = spec.load(write(tmp_path, RUN_LIST))
+    runs = spec.expand(c)
+    assert [r.run_id for r in runs] == ["gov", "cm", "plain"] and c.n_runs == 3
+    assert c.scenarios == ["fig4_mdes_1", "fig4_mdes_1_unsat", "fig5_mdes_1p0"]
+    assert runs[1].record(c) == dict(campaign="t", name="cm", index=1, scenario="fig4_mdes_1_unsat",
+                                     params={"obstacle.x_m": 2.9, "obstacle.contact_point": "cm"},
+                                     labels={"reading": "own", "case": "fig4_mdes_1"}, seed=runs[1].seed)
+    assert runs[0].labels == {"reading": "r", "case": "fig4_mdes_1"} and runs[2].labels == {"reading": "r"}
+    d = spec.resolved_scenario(runs[1], c)
+    base = spec.base_data("fig4_mdes_1_unsat")
+    assert d["obstacle"] == dict(base["obstacle"], x_m=2.9, contact_point="cm")
+    assert d["scenario"]["name"] == "cm" and d["scenario"]["description"] == "the wall on the CM"
+    assert d["scenario"]["duration_s"] == 2.0
+    assert spec.resolved_scenario(runs[0], c)["controller"]["authority_governor"] is True
+    assert spec.resolved_scenario(runs[2], c)["scenario"]["description"] == \
+        spec.base_data("fig5_mdes_1p0")["scenario"]["description"]
+
+
+def test_a_run_list_times_a_grid_names_each_point_and_sets_both(tmp_path):
+    """A run list with a grid: every entry at every grid point (entry by entry), each run
+    named ENTRY.rNNNN by its number, with the entry's keys and the point's."""
+    c = spec.load(write(tmp_path, RUN_LIST + '[grid]\n"base.torque_limit_Nm" = [50.0, 100.0]\n'))
+    runs = spec.expand(c)
+    assert [r.run_id for r in runs] == ["gov.r0000", "gov.r0001", "cm.r0002", "cm.r0003", "plain.r0004", "plain.r0005"]
+    assert [r.params.get("base.torque_limit_Nm") for r in runs] == [50.0, 100.0] * 3
+    assert all(r.params["obstacle.contact_point"] == "cm" for r in runs[2:4])
+    assert spec.resolved_scenario(runs[3], c)["scenario"]["name"] == "cm_r0003"
+
+
+def test_the_run_key_changes_with_the_run_length(tmp_path):
+    """A finished run is reused only for the same run: the campaign's duration is part of it."""
+    a = spec.expand(spec.load(write(tmp_path, RUN_LIST)))[0]
+    b = spec.expand(spec.load(write(tmp_path, RUN_LIST.replace("duration_s = 2.0", "duration_s = 3.0"), "b.toml")))[0]
+    assert a.params == b.params and a.seed == b.seed and a.key() != b.key()
+
+
+def test_every_paper_reading_is_a_campaign_whose_runs_name_their_case(tmp_path):
+    """make paper's readings (campaigns/paper/*.toml): each run's record names a paper case, its
+    reading, and, in the sweep, the base torque it sets; run names are unique across readings
+    (they label the report's rows)."""
+    from tools import paper_report as pr
+    from tools import paper_run
+
+    names = []
+    for s_ in paper_run.SETS:
+        c = spec.load(REPO / "campaigns" / "paper" / f"{s_}.toml")
+        for r in spec.expand(c):
+            assert r.labels["case"] in pr.CASES and r.labels["reading"] == s_, (s_, r.run_id)
+            names.append(r.run_id)
+            if s_ == "sweep":
+                assert r.labels["limits"] in ("paper", "lifted") and r.params[pr.SWEEP_KEY] > 20.0
+    assert len(names) == len(set(names))
 
 
 def test_resolved_scenario_is_standalone_and_sets_the_parameters(tmp_path):

@@ -174,12 +174,13 @@ def test_a_trace_confirms_a_departure_only_for_its_own_case():
     ant = "imp_antenna"
     dep = {("fig4_mdes_1", ant): pr.Row("fig4_mdes_1", ant, "-25 %", "0 %", False),
            ("fig4_mdes_0p2", ant): pr.Row("fig4_mdes_0p2", ant, "-30 %", "0 %", False)}
-    res = {"fig4_mdes_1_unsat_trace_antennastep": {ant: "PASS"}}
-    assert pr.untraced(dep, res) == {ant: ["fig4_mdes_0p2"]}
-    res["fig4_mdes_0p2_unsat_trace_slowfilter"] = {ant: "DEPART"}
-    assert pr.untraced(dep, res) == {ant: ["fig4_mdes_0p2"]}
-    res["fig4_mdes_0p2_unsat_trace_antennastep"] = {ant: "PASS"}
-    assert pr.untraced(dep, res) == {}
+    case_of = {"step_1": "fig4_mdes_1", "filter_0p2": "fig4_mdes_0p2", "step_0p2": "fig4_mdes_0p2"}
+    res = {"step_1": {ant: "PASS"}}
+    assert pr.untraced(dep, res, case_of) == {ant: ["fig4_mdes_0p2"]}
+    res["filter_0p2"] = {ant: "DEPART"}
+    assert pr.untraced(dep, res, case_of) == {ant: ["fig4_mdes_0p2"]}
+    res["step_0p2"] = {ant: "PASS"}
+    assert pr.untraced(dep, res, case_of) == {}
 
 
 def test_a_sweep_holds_from_a_torque_only_if_every_larger_one_holds():
@@ -194,9 +195,37 @@ def test_a_sweep_holds_from_a_torque_only_if_every_larger_one_holds():
     held[1000]["b"] = False
     assert pr.holding_torques(held) == (None, {"a": 100, "b": None, "c": 1000})
     assert pr.holding_torques({}) == (None, {})
-    assert pr.sweep_torque("fig5_mdes_1p0_tq50") == (50, "")
-    assert pr.sweep_torque("fig5_mdes_0p15_tq1000_free") == (1000, "_free")
-    assert pr.sweep_torque("fig5_mdes_0p15_unsat") is None
+
+
+def _campaign_run(d: Path, record: dict | None) -> None:
+    d.mkdir(parents=True)
+    (d / "telemetry.lcmlog").write_bytes(b"")
+    (d / "scenario.toml").write_text("")
+    (d / "result.json").write_text(json.dumps({"status": "ok", **({"run": record} if record else {})}))
+
+
+def test_a_reading_is_read_from_each_runs_record_never_from_its_name(tmp_path):
+    """Experiments as data: a campaign run's case, labels and swept torque are its record's
+    (result.json "run"), whatever its folder or run is called; a run folder of a campaign
+    without a record is an error that names the folder; two runs of one case in one reading
+    are an error naming both."""
+    root = tmp_path / "sweep"
+    _campaign_run(root / "runs" / "anything", dict(name="a", labels={"case": "fig5_mdes_1p0", "limits": "lifted"},
+                                                   params={"base.torque_limit_Nm": 200.0}))
+    _campaign_run(root / "runs" / "fig4_mdes_1_tq50", dict(name="b", labels={"case": "fig5_mdes_0p15"}, params={}))
+    runs = pr.scan_runs(root)
+    assert sorted(runs) == ["a", "b"]
+    assert runs["a"].case == "fig5_mdes_1p0" and runs["a"].labels["limits"] == "lifted"
+    assert runs["a"].scenario == str(root / "runs" / "anything" / "scenario.toml")
+    assert pr.sweep_torque(runs["a"]) == 200 and pr.sweep_torque(runs["b"]) is None
+    assert runs["b"].case == "fig5_mdes_0p15"          # not fig4_mdes_1, which its folder is named after
+    assert {c: r.name for c, r in pr.find_runs(root).items()} == {"fig5_mdes_1p0": "a", "fig5_mdes_0p15": "b"}
+    _campaign_run(root / "runs" / "c", dict(name="c", labels={"case": "fig5_mdes_1p0"}))
+    with pytest.raises(ValueError, match="two runs for case fig5_mdes_1p0: a and c"):
+        pr.find_runs(root)
+    _campaign_run(root / "runs" / "norecord", None)
+    with pytest.raises(ValueError, match="norecord: a campaign run without a record"):
+        pr.scan_runs(root)
 
 
 def _fake_case(t, mode, sat, tau, dist_on_s):

@@ -83,3 +83,32 @@ def test_a_shipped_scenarios_name_is_its_file_stem(path):
     """[scenario] name is what SCENARIO= takes and what the reports print: it must be the file's
     stem, or a report names a case the command line does not know."""
     assert sc.load(path).scenario.name == path.stem
+
+
+def _paper_runs() -> list[tuple[str, dict]]:
+    """Every run of make paper's campaigns (campaigns/paper/), as its resolved scenario."""
+    from tools import paper_run
+    from tools.campaign import spec
+
+    out = []
+    for s in paper_run.SETS:
+        c = spec.load(REPO / "campaigns" / "paper" / f"{s}.toml")
+        out += [(f"{s}/{r.run_id}", spec.resolved_scenario(r, c)) for r in spec.expand(c)]
+    return out
+
+
+PAPER_RUNS = _paper_runs()
+
+
+@pytest.mark.parametrize("data", [d for _, d in PAPER_RUNS], ids=[n for n, _ in PAPER_RUNS])
+def test_both_accept_every_run_of_the_paper_campaigns(controller_exe, data, tmp_path):
+    """The runs of make paper are scenario files too (written by the campaign runner from a base
+    scenario and the keys a run sets): both loaders accept each, as the shipped files above."""
+    import tomli_w
+
+    path = tmp_path / "scenario.toml"
+    path.write_text(tomli_w.dumps(data))
+    sc.load(path)
+    r = run_controller(controller_exe, path)
+    assert "scenario" not in r.stderr and path.name not in r.stderr, r.stderr
+    assert "bus" in r.stderr, r.stderr

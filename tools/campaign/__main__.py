@@ -44,9 +44,9 @@ def main(argv=None) -> int:
         print(f"campaign: {e}", file=sys.stderr)
         return 2
     if a.check:
-        print(f"{c.name}: {len(runs)} runs from {c.scenario}")
+        print(f"{c.name}: {len(runs)} runs from {', '.join(c.scenarios)}")
         for r in runs:
-            print(f"  {r.run_id} {r.scenario} seed {r.seed} {r.params}")
+            print(f"  {r.run_id} {r.scenario} seed {r.seed} {r.params}" + (f" {r.labels}" if r.labels else ""))
         return 0
     only = None
     if a.only:

@@ -36,10 +36,10 @@ def _cell(v):
     return v
 
 
-def param_keys(results: list[dict]) -> list[str]:
+def param_keys(results: list[dict], field: str = "params") -> list[str]:
     keys: list[str] = []
     for r in results:
-        for k in r.get("params") or {}:
+        for k in r.get(field) or {}:
             if k not in keys:
                 keys.append(k)
     return keys
@@ -51,9 +51,9 @@ def _in_repo(out: Path) -> str:
 
 
 def write_tables(out: Path, results: list[dict]) -> None:
-    pk = param_keys(results)
+    pk, lk = param_keys(results), param_keys(results, "labels")
     cols = [c for c in mt.columns() if c not in TIMING]
-    head = ["run_id", "status", "error", "scenario", "seed"] + [f"p:{k}" for k in pk] + cols
+    head = ["run_id", "status", "error", "scenario", "seed"] + [f"l:{k}" for k in lk] + [f"p:{k}" for k in pk] + cols
     with open(out / "results.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(head)
@@ -62,6 +62,7 @@ def write_tables(out: Path, results: list[dict]) -> None:
             # paths relative to the campaign folder, whether the run named it absolute or from the repository
             err = (r.get("error") or "").replace(f"{out}/", "").replace(f"{_in_repo(out)}/", "")
             w.writerow([r["run_id"], r["status"], err, r["scenario"], r["seed"]]
+                       + [_cell((r.get("labels") or {}).get(k)) for k in lk]
                        + [_cell((r.get("params") or {}).get(k)) for k in pk] + [_cell(m.get(c)) for c in cols])
     with open(out / "timing.csv", "w", newline="") as f:
         w = csv.writer(f)
@@ -248,7 +249,7 @@ def write_report(out: Path, campaign, results: list[dict], info: dict) -> Path:
     by = {s: [r for r in results if r["status"] == s] for s in ("ok", "failed", "interrupted", "not run")}
     sel = campaign.metrics or ["claims_passed", "contact_time_s", "final_ex_m", "final_ey_m"]
     L = [f"# Campaign {campaign.name}", "", campaign.description, "",
-         f"Base scenario {campaign.scenario}; {n} runs ({campaign.samples} sample(s) per grid point, master seed "
+         f"Base scenario{'s' if len(campaign.scenarios) > 1 else ''} {', '.join(campaign.scenarios)}; {n} runs ({campaign.samples} sample(s) per grid point, master seed "
          f"{campaign.seed}); lockstep, {campaign.duration_s or 'the scenario'} s each. "
          f"This invocation ran {info.get('ran', 0)} run(s) in {info.get('wall_s', 0):.0f} s "
          f"on {info.get('executor', 'local')}" + (" and was **interrupted**" if info.get("interrupted") else "") + ".", "",

@@ -16,7 +16,9 @@ task (``run_one``) is a plain function of a dict, so the same task runs on:
   into the client's run folders too; the logs stay on the worker.
 
 Layout: runs/campaigns/NAME/{campaign.toml, results.csv, results.json, report.md, *.png} and
-runs/NAME/rNNNN/{scenario.toml, result.json, run.json, ...}. A run is finished when its
+runs/NAME/runs/RUN/{scenario.toml, result.json, run.json, ...}, RUN the run's name or rNNNN;
+result.json's "run" is the run's record (spec.RunSpec.record: campaign, name, base scenario,
+parameters, labels, seed), what a report reads. A run is finished when its
 result.json says ``ok`` for the same run key (scenario, parameters, seed); a re-run skips it.
 Ctrl-C stops the campaign: queued runs are cancelled, running ones get SIGINT (run_stack
 stops its stack and cleans up) and are not marked finished, so the next run resumes there.
@@ -81,7 +83,7 @@ def run_one(task: dict) -> dict:
     scn_path.write_text(task["scenario_toml"])
     t0 = time.monotonic()
     res = dict(run_id=task["run_id"], key=task["key"], status="failed", error=None, metrics=None,
-               host=os.uname().nodename, repo=str(REPO), run_dir=task["run_dir"])
+               host=os.uname().nodename, repo=str(REPO), run_dir=task["run_dir"], run=task.get("record"))
 
     def done(**kw) -> dict:
         if kw.get("error"):
@@ -101,7 +103,7 @@ def run_one(task: dict) -> dict:
     # make campaign-cluster): two runs sharing one would hear each other's bus and telemetry.
     env = {k: v for k, v in os.environ.items() if k != "MIC_NETNS"}
     p = stack.start(scn_path, log=run_dir / "run_stack.out", build=here(task["build_dir"]), env=env,
-                    new_session=True, mode="lockstep", duration=duration, bus="udp", run_dir=run_dir)
+                    new_session=True, mode="lockstep", duration=duration, bus=task.get("bus", "udp"), run_dir=run_dir)
     with _children_lock:
         _children[p.pid] = p
     try:
@@ -176,9 +178,10 @@ class Progress:
         todo = self.total - self.skipped - n
         el = time.monotonic() - self.t0
         eta = el / n * todo if n else float("nan")
-        err = f"  ({res['run_id']} {res['status']}: {str(res.get('error'))[:120]})" if res["status"] != "ok" else ""
+        err = f": {str(res.get('error'))[:120]}" if res["status"] != "ok" else ""
         print(f"campaign: {self.skipped + n}/{self.total} runs (done {self.done}, failed {self.failed}, "
-              f"skipped {self.skipped}), elapsed {el:.0f} s, ETA {eta:.0f} s{err}", file=self.out, flush=True)
+              f"skipped {self.skipped}), elapsed {el:.0f} s, ETA {eta:.0f} s  ({res['run_id']} {res['status']}{err})",
+              file=self.out, flush=True)
 
 
 def _local(tasks: list[dict], workers: int, progress: Progress) -> tuple[list[dict], bool]:
@@ -275,13 +278,16 @@ def _previous(result_json: Path) -> dict:
 
 
 def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str = "local",
-                 workers: int | None = None, only: list[int] | None = None, again: bool = False) -> dict:
+                 workers: int | None = None, only: list[int] | None = None, again: bool = False,
+                 bus: str = "udp") -> dict:
     """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
     executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address.
     again: every finished run is measured again from its kept logs, or run again without them.
     only: run these run numbers, again if they finished before (asked for by number: never a
     silent reuse); every other run of the grid keeps its earlier result, or is "not run", so the
-    report still covers the whole campaign and says what it lacks."""
+    report still covers the whole campaign and says what it lacks. bus: run_stack's --bus; udp
+    and vcan give each run its own bus in its own namespace, so runs go side by side; a real
+    interface (can0) is one bus for all: one run at a time, as two on it would hear each other."""
     import tomli_w
 
     out = out_root / c.name
@@ -316,8 +322,9 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         text = (f"# campaign {c.name}, run {r.index} (key {r.key()}, seed {r.seed}): standalone, replay with\n"
                 f"# make run SCENARIO={rel(rd / 'scenario.toml')} MODE=lockstep"
                 + (f" DURATION={c.duration_s:g}" if c.duration_s else "") + "\n" + tomli_w.dumps(data))
-        tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), scenario_toml=text, duration_s=c.duration_s,
-                          run_dir=rel(rd), keep_logs=c.keep_logs, build_dir=rel(build_dir),
+        tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), record=r.record(c), scenario_toml=text,
+                          duration_s=c.duration_s,
+                          run_dir=rel(rd), keep_logs=c.keep_logs, build_dir=rel(build_dir), bus=bus,
                           timeout_s=120 + 10 * (c.duration_s or 20.0)))
     progress = Progress(len(runs) - len(skipped), len(finished))
     if only is not None:
@@ -330,7 +337,8 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
     if not tasks:
         new, interrupted = [], False
     elif executor in ("local", "serial"):
-        new, interrupted = _local(tasks, 1 if executor == "serial" else (workers or os.cpu_count() or 1), progress)
+        shared = not (bus in ("auto", "udp") or bus.startswith(("udp:", "vcan")))   # a real canX
+        new, interrupted = _local(tasks, 1 if executor == "serial" or shared else (workers or os.cpu_count() or 1), progress)
     else:
         new, interrupted = _dask(tasks, executor, progress)
     wall = time.monotonic() - t0
@@ -341,7 +349,7 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         if res is None:
             why = "not asked for (--only) and no earlier result" if r.run_id in skipped else "interrupted before it started"
             res = dict(run_id=r.run_id, key=r.key(), status="not run", error=why)
-        res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed,
+        res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed, labels=r.labels,
                    replay=f"make run SCENARIO={rel(out / 'runs' / r.run_id / 'scenario.toml')} MODE=lockstep"
                    + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
         results.append(res)

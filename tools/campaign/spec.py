@@ -23,6 +23,24 @@ A campaign is a TOML file (campaigns/NAME.toml)::
     "plant_truth.link_inertia_scale" = { dist = "normal", mean = 1.0, std = 0.05 }
     "controller.stiffness_N_per_m" = { dist = "uniform", low = -0.1, high = 0.1, relative = true }
 
+An explicit run list instead of (or times) the grid: each ``[[run]]`` names its base scenario, the
+keys it sets, and labels that its record carries (what a report reads: the case, the reading);
+``[labels]`` are carried by every run. With a run list, ``campaign.scenario`` is not needed and
+``grid.scenario`` is not allowed (each run names its scenario); a grid and samples multiply
+each entry::
+
+    [labels]
+    reading = "trace"
+
+    [[run]]
+    name = "fig4_mdes_1_unsat_trace_cmcontact"     # the run's folder (runs/NAME) and its name
+    scenario = "fig4_mdes_1_unsat"
+    description = "the wall on the object's CM"    # the run's scenario description (optional)
+    set = { "obstacle.x_m" = 2.9, "obstacle.contact_point" = "cm" }
+    labels = { case = "fig4_mdes_1" }
+
+A named run's folder is its name when the entry is one run, else ``NAME.rNNNN``.
+
 ``relative = true`` draws a fraction d and sets base * (1 + d). Dotted keys name scenario
 keys (``appendage[1].link_mass_kg`` indexes an array of tables); a key that the base scenario
 does not have is an error naming the campaign file and the key, at load time. Values are
@@ -57,7 +75,8 @@ CAMPAIGN_DIR = REPO / "campaigns"
 
 _CAMPAIGN_KEYS = {"name": str, "description": str, "scenario": str, "duration_s": (int, float), "seed": int,
                   "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool, "paired": bool}
-_REQUIRED = ("name", "scenario", "seed")
+_REQUIRED = ("name", "seed")
+_RUN_KEYS = {"name": str, "scenario": str, "description": str, "set": dict, "labels": dict}
 _DISTS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 _SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
@@ -91,31 +110,64 @@ class Campaign:
     random: dict[str, Draw]
     raw: dict = field(repr=False, default_factory=dict)
     paired: bool = False
+    entries: list["Entry"] = field(default_factory=list)   # the [[run]] list; empty: the grid alone
+    labels: dict = field(default_factory=dict)              # [labels]: carried by every run
+
+    @property
+    def scenarios(self) -> list[str]:
+        """The base scenarios the campaign runs."""
+        if self.entries:
+            return list(dict.fromkeys(e.scenario for e in self.entries))
+        return list(self.grid.get("scenario", [self.scenario]))
 
     @property
     def n_runs(self) -> int:
-        n = self.samples
+        n = self.samples * max(1, len(self.entries))
         for v in self.grid.values():
             n *= len(v)
         return n
 
 
+@dataclass(frozen=True)
+class Entry:
+    """One ``[[run]]`` of a run list: a name, a base scenario, the keys it sets, its labels."""
+    name: str
+    scenario: str
+    set: dict
+    labels: dict
+    description: str | None = None
+
+
 @dataclass
 class RunSpec:
     """One run of a campaign: its number, the base scenario, the parameters it sets
-    (dotted key -> value), and its seed."""
+    (dotted key -> value), and its seed; a run of a run list also its name, labels (the
+    campaign's and the entry's) and description."""
     index: int
     scenario: str
     params: dict
     seed: int
+    name: str | None = None
+    labels: dict = field(default_factory=dict)
+    description: str | None = None
+    duration_s: float | None = None      # the campaign's run length (None: the scenario's)
 
     @property
     def run_id(self) -> str:
-        return f"r{self.index:04d}"
+        return self.name or f"r{self.index:04d}"
+
+    def record(self, campaign: "Campaign") -> dict:
+        """What the run is, as its result.json keeps it and a report reads it (never from a
+        file or folder name): campaign, name, base scenario, parameters, labels, seed."""
+        return dict(campaign=campaign.name, name=self.run_id, index=self.index, scenario=self.scenario,
+                    params=self.params, labels=self.labels, seed=self.seed)
 
     def key(self) -> str:
         """A digest of what the run is: a finished run is reused only while it matches."""
-        blob = json.dumps(dict(scenario=self.scenario, params=self.params, seed=self.seed), sort_keys=True, default=float)
+        what = dict(scenario=self.scenario, params=self.params, seed=self.seed)
+        if self.duration_s is not None:
+            what["duration_s"] = self.duration_s
+        blob = json.dumps(what, sort_keys=True, default=float)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -204,8 +256,8 @@ def load(path_or_name) -> Campaign:
     except tomllib.TOMLDecodeError as e:
         raise CampaignError(f"{disp}: TOML syntax error: {e}") from None
     for k in raw:
-        if k not in ("campaign", "grid", "random"):
-            raise CampaignError(f"{disp}: {k}: unknown table (known: campaign, grid, random)")
+        if k not in ("campaign", "grid", "random", "run", "labels"):
+            raise CampaignError(f"{disp}: {k}: unknown table (known: campaign, grid, random, run, labels)")
     c = raw.get("campaign")
     if not isinstance(c, dict):
         raise CampaignError(f"{disp}: campaign: missing table [campaign]")
@@ -216,9 +268,9 @@ def load(path_or_name) -> Campaign:
         want = _CAMPAIGN_KEYS[k]
         if not isinstance(v, want) or (want is int and isinstance(v, bool)):
             raise CampaignError(f"{disp}: campaign.{k}: wrong type {type(v).__name__}")
-    for k in _REQUIRED:
+    for k in _REQUIRED + (() if "run" in raw else ("scenario",)):
         if k not in c:
-            raise CampaignError(f"{disp}: campaign.{k}: missing")
+            raise CampaignError(f"{disp}: campaign.{k}: missing" + (" (or a [[run]] list)" if k == "scenario" else ""))
     if not _NAME.match(c["name"]):
         raise CampaignError(f"{disp}: campaign.name: {c['name']!r}: letters, digits, '_', '.', '-' only")
     samples = c.get("samples", 1)
@@ -240,15 +292,30 @@ def load(path_or_name) -> Campaign:
     rand_raw = raw.get("random", {})
     if not isinstance(grid_raw, dict) or not isinstance(rand_raw, dict):
         raise CampaignError(f"{disp}: grid and random must be tables")
-    scenarios = grid_raw.get("scenario", [c["scenario"]])
-    if not isinstance(scenarios, list) or not scenarios or not all(isinstance(s, str) for s in scenarios):
-        raise CampaignError(f"{disp}: grid.scenario: a non-empty list of scenario names")
+    labels = raw.get("labels", {})
+    if not isinstance(labels, dict) or not all(isinstance(v, (str, int, float, bool)) for v in labels.values()):
+        raise CampaignError(f"{disp}: labels: a table of names to strings or numbers")
+    entries = _entries(disp, raw.get("run"), grid_raw)
     datas = {}
-    for s in scenarios:
-        try:
-            datas[s] = base_data(s)
-        except sc.ScenarioError as e:
-            raise CampaignError(f"{disp}: {'grid.scenario' if 'scenario' in grid_raw else 'campaign.scenario'}: {e}") from None
+    if entries:
+        for e in entries:
+            try:
+                datas.setdefault(e.scenario, base_data(e.scenario))
+            except sc.ScenarioError as err:
+                raise CampaignError(f"{disp}: run {e.name!r}: scenario: {err}") from None
+            for k in e.set:
+                check_key(f"{disp}: run {e.name!r}: set", k, datas[e.scenario])
+                if k in grid_raw or k in rand_raw:
+                    raise CampaignError(f"{disp}: run {e.name!r}: set: {k!r}: also in [grid] or [random]")
+    else:
+        scenarios = grid_raw.get("scenario", [c["scenario"]])
+        if not isinstance(scenarios, list) or not scenarios or not all(isinstance(s, str) for s in scenarios):
+            raise CampaignError(f"{disp}: grid.scenario: a non-empty list of scenario names")
+        for s in scenarios:
+            try:
+                datas[s] = base_data(s)
+            except sc.ScenarioError as e:
+                raise CampaignError(f"{disp}: {'grid.scenario' if 'scenario' in grid_raw else 'campaign.scenario'}: {e}") from None
     grid: dict[str, list] = {}
     for k, vals in grid_raw.items():
         if k == "scenario":
@@ -286,10 +353,44 @@ def load(path_or_name) -> Campaign:
         if not isinstance(rel, bool):
             raise CampaignError(f"{where}: relative: true or false")
         random[k] = Draw(spec["dist"], a, b, rel)
-    return Campaign(path=path, name=c["name"], description=c.get("description", ""), scenario=c["scenario"],
+    return Campaign(path=path, name=c["name"], description=c.get("description", ""),
+                    scenario=c.get("scenario", entries[0].scenario if entries else ""),
                     duration_s=float(dur) if dur is not None else None, seed=c["seed"], samples=samples,
                     noise_seed=ns, metrics=list(metrics), keep_logs=c.get("keep_logs", False),
-                    grid=grid, random=random, raw=raw, paired=c.get("paired", False))
+                    grid=grid, random=random, raw=raw, paired=c.get("paired", False), entries=entries,
+                    labels=dict(labels))
+
+
+def _entries(disp: str, runs, grid_raw: dict) -> list[Entry]:
+    """The [[run]] list, checked: names unique and fit for a folder, scenario given, tables typed."""
+    if runs is None:
+        return []
+    if not isinstance(runs, list) or not runs or not all(isinstance(r, dict) for r in runs):
+        raise CampaignError(f"{disp}: run: a non-empty array of tables ([[run]])")
+    if "scenario" in grid_raw:
+        raise CampaignError(f"{disp}: grid.scenario: not with a [[run]] list (each run names its scenario)")
+    out, seen = [], set()
+    for i, r in enumerate(runs):
+        where = f"{disp}: run[{i}]" + (f" {r['name']!r}" if isinstance(r.get("name"), str) else "")
+        for k, v in r.items():
+            if k not in _RUN_KEYS:
+                close = difflib.get_close_matches(k, _RUN_KEYS, n=1)
+                raise CampaignError(f"{where}: {k}: unknown key" + (f" (did you mean {close[0]}?)" if close else ""))
+            if not isinstance(v, _RUN_KEYS[k]):
+                raise CampaignError(f"{where}: {k}: wrong type {type(v).__name__}")
+        for k in ("name", "scenario"):
+            if k not in r:
+                raise CampaignError(f"{where}: {k}: missing")
+        if not _NAME.match(r["name"]):
+            raise CampaignError(f"{where}: name: letters, digits, '_', '.', '-' only")
+        if r["name"] in seen:
+            raise CampaignError(f"{where}: name: a second run of that name")
+        seen.add(r["name"])
+        lab = r.get("labels", {})
+        if not all(isinstance(v, (str, int, float, bool)) for v in lab.values()):
+            raise CampaignError(f"{where}: labels: a table of names to strings or numbers")
+        out.append(Entry(r["name"], r["scenario"], dict(r.get("set", {})), dict(lab), r.get("description")))
+    return out
 
 
 def _draw(rng: np.random.Generator, d: Draw, base):
@@ -302,16 +403,21 @@ def _draw(rng: np.random.Generator, d: Draw, base):
 
 
 def expand(c: Campaign) -> list[RunSpec]:
-    """Every run of the campaign, in its fixed order."""
+    """Every run of the campaign, in its fixed order: for a run list, entry by entry, each
+    times the grid's points and the samples."""
     keys = list(c.grid)
-    points = list(itertools.product(*(c.grid[k] for k in keys))) if keys else [()]
+    points = [dict(zip(keys, p)) for p in itertools.product(*(c.grid[k] for k in keys))] if keys else [{}]
+    if c.entries:
+        points = [dict(e.set, **p, _entry=e) for e in c.entries for p in points]
     datas: dict[str, dict] = {}
     order = ([(p, j) for j in range(c.samples) for p in range(len(points))] if c.paired
              else [(p, j) for p in range(len(points)) for j in range(c.samples)])
+    per_entry = len(points) * c.samples // max(1, len(c.entries))
     out = []
     for i, (ip, j) in enumerate(order):
-        fixed = dict(zip(keys, points[ip]))
-        scn = fixed.pop("scenario", c.scenario)
+        fixed = dict(points[ip])
+        e: Entry | None = fixed.pop("_entry", None)
+        scn = e.scenario if e else fixed.pop("scenario", c.scenario)
         data = datas.setdefault(scn, base_data(scn))
         rng = np.random.default_rng([c.seed, j if c.paired else i])
         params = dict(fixed)
@@ -320,19 +426,24 @@ def expand(c: Campaign) -> list[RunSpec]:
         seed = int(rng.integers(0, 2**31 - 1))
         if c.noise_seed == "per_run":
             params["plant.seed"] = seed
-        out.append(RunSpec(i, scn, params, seed))
+        name = None if e is None else (e.name if per_entry == 1 else f"{e.name}.r{i:04d}")
+        labels = dict(c.labels, **(e.labels if e else {}))
+        out.append(RunSpec(i, scn, params, seed, name, labels, e.description if e else None, c.duration_s))
     return out
 
 
 def resolved_scenario(run: RunSpec, campaign: Campaign) -> dict:
     """The run's scenario as one standalone TOML-shaped dict: the base scenario merged, the
-    run's parameters set, the name made the run's, the campaign's duration."""
+    run's parameters set, the name made the run's, the description the run's (a named run that
+    sets nothing keeps its scenario's), the campaign's duration."""
     data = copy.deepcopy(base_data(run.scenario))
     for k, v in run.params.items():
         _set(data, parse_key(k), v)
-    data["scenario"]["name"] = f"{campaign.name}_{run.run_id}"
-    data["scenario"]["description"] = (f"campaign {campaign.name} run {run.index}: {run.scenario} with "
-                                       + (", ".join(f"{k} = {v}" for k, v in run.params.items()) or "no changes"))
+    data["scenario"]["name"] = run.run_id.replace(".", "_") if run.name else f"{campaign.name}_{run.run_id}"
+    if run.description or run.params or not run.name:
+        data["scenario"]["description"] = run.description or (
+            f"campaign {campaign.name} run {run.index}: {run.scenario} with "
+            + (", ".join(f"{k} = {v}" for k, v in run.params.items()) or "no changes"))
     if campaign.duration_s is not None:
         data["scenario"]["duration_s"] = campaign.duration_s
     return data
