@@ -91,11 +91,20 @@ def load_results(out: Path, name: str) -> list[dict]:
     return data["runs"] if isinstance(data, dict) and "runs" in data else data
 
 
+def variant(r: dict) -> str:
+    """A run's reading: its [[run]] entry (fig4_mdes_1_gov: the case with the governor on), else its
+    base scenario."""
+    from tools.campaign.spec import variant as v
+    return v(r)
+
+
 def point_of(r: dict) -> tuple:
     """The grid point of a run without the law and the Monte Carlo's random plant errors:
-    (scenario, other parameters)."""
-    p = {k: v for k, v in (r.get("params") or {}).items() if k != LAW_KEY and not k.startswith("plant_truth.")}
-    return (r["scenario"], json.dumps(p, sort_keys=True))
+    (reading, other parameters); the keys a run list's entry sets are its reading's, not the point's."""
+    own = set((r.get("run") or {}).get("entry_set") or ())
+    p = {k: v for k, v in (r.get("params") or {}).items()
+         if k != LAW_KEY and not k.startswith("plant_truth.") and k not in own}
+    return (variant(r), json.dumps(p, sort_keys=True))
 
 
 def by_point(results: list[dict]) -> dict[tuple, dict[str, dict]]:
@@ -241,7 +250,7 @@ def robustness(out: Path, name: str, results: list[dict], key: str, title: str,
             continue
         v = r["params"].get(key)
         x = float(np.max(v)) if isinstance(v, list) else float(v)
-        rows.setdefault((r["scenario"], r["params"][LAW_KEY]), {}).setdefault(x, []).append(r["metrics"])
+        rows.setdefault((variant(r), r["params"][LAW_KEY]), {}).setdefault(x, []).append(r["metrics"])
     scenarios = sorted({s for s, _ in rows})
     fig, axs = plt.subplots(len(scenarios), 2, figsize=(10, 3.0 * len(scenarios)), squeeze=False)
     for i, scn in enumerate(scenarios):
@@ -287,7 +296,7 @@ def traces(out: Path, figs: list[dict], scenario: str) -> Path | None:
     from tools.campaign.runner import here
 
     runs = {r["params"][LAW_KEY]: here(r["run_dir"]) for r in figs
-            if r.get("status") == "ok" and r["scenario"] == scenario}
+            if r.get("status") == "ok" and variant(r) == scenario}
     runs = {l: d for l, d in runs.items() if (d / "telemetry.lcmlog").exists()}
     if not runs:
         return None

@@ -163,7 +163,8 @@ def test_a_run_list_names_its_runs_and_records_what_each_is(tmp_path):
     runs = spec.expand(c)
     assert [r.run_id for r in runs] == ["gov", "cm", "plain"] and c.n_runs == 3
     assert c.scenarios == ["fig4_mdes_1", "fig4_mdes_1_unsat", "fig5_mdes_1p0"]
-    assert runs[1].record(c) == dict(campaign="t", name="cm", index=1, scenario="fig4_mdes_1_unsat",
+    assert runs[1].record(c) == dict(campaign="t", name="cm", entry="cm", entry_set=["obstacle.x_m", "obstacle.contact_point"],
+                                     index=1, scenario="fig4_mdes_1_unsat",
                                      params={"obstacle.x_m": 2.9, "obstacle.contact_point": "cm"},
                                      labels={"reading": "own", "case": "fig4_mdes_1"}, seed=runs[1].seed)
     assert runs[0].labels == {"reading": "r", "case": "fig4_mdes_1"} and runs[2].labels == {"reading": "r"}

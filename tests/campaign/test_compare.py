@@ -83,6 +83,23 @@ def _run(law, i, scenario="fig4_mdes_1_unsat", **m):
             "metrics": base}
 
 
+def test_a_run_list_variant_is_its_own_grid_point_labelled_by_its_entry():
+    """A reading made by a run list's entry (the paper's case with the governor on) is a grid point
+    of its own, apart from the case without it (same base scenario, same law), labelled by the
+    entry; the keys the entry sets are its reading's, not the point's, while a grid's keys are."""
+    def gov(law, i):
+        r = _run(law, i, scenario="fig4_mdes_1")
+        r["params"] = {"controller.law": law, "controller.authority_governor": True, "controller.rate_Hz": 250.0}
+        r["run"] = {"entry": "fig4_mdes_1_gov", "entry_set": ["controller.authority_governor"]}
+        return r
+    plain = _run("mic", 0, scenario="fig4_mdes_1")
+    plain["params"]["controller.rate_Hz"] = 250.0
+    pts = compare.by_point([plain, gov("mic", 1), gov("oic", 2)])
+    assert sorted(compare.point_label(p) for p in pts) == ["fig4_mdes_1, controller.rate_Hz = 250.0",
+                                                           "fig4_mdes_1_gov, controller.rate_Hz = 250.0"]
+    assert sorted(len(v) for v in pts.values()) == [1, 2]
+
+
 def test_where_mic_loses_counts_strict_wins_only():
     cell1 = {l: _run(l, i, rms_base_force_N=v) for i, (l, v) in enumerate(zip(compare.LAWS, (60.0, 30.0, 60.0, 90.0)))}
     cell2 = {l: _run(l, i, rms_base_force_N=v) for i, (l, v) in enumerate(zip(compare.LAWS, (20.0, 20.0, 25.0, 90.0)))}

@@ -1,5 +1,6 @@
 """The authority governor (issue 10, firmware/core/include/mic/governor.hpp) in the hardest Fig. 4
-case, M_des = 0.2 with the paper's limits (scenarios/fig4_mdes_0p2_gov.toml), over the bus in
+case, M_des = 0.2 with the paper's limits (make paper's run fig4_mdes_0p2_gov of
+campaigns/paper/governor.toml: fig4_mdes_0p2 with controller.authority_governor on), over the bus in
 lockstep, judged by tools/paper_report.py's own governor targets. Without the governor this case
 loses contact (the verbatim reading), and with the governor's bound alone it bounced off the wall
 with the thrust saturated in 88 % and the base torque in 93 % of the cycles after contact.
@@ -7,15 +8,22 @@ with the thrust saturated in 88 % and the base torque in 93 % of the cycles afte
 One 20 s lockstep run (about 15-60 s of wall time)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from tools import paper_report as pr
+from tools.campaign import spec
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
 def gov_case(stack, tmp_path_factory):
-    d = stack("fig4_mdes_0p2_gov", "lockstep", 20.0, tmp_path_factory.mktemp("gov") / "fig4_mdes_0p2_gov")
-    return pr.load_case("fig4_mdes_0p2", d, "fig4_mdes_0p2_gov")
+    tmp = tmp_path_factory.mktemp("gov")
+    scn = spec.write_run_scenario(REPO / "campaigns" / "paper" / "governor.toml", "fig4_mdes_0p2_gov", tmp / "scenario.toml")
+    d = stack(str(scn), "lockstep", 20.0, tmp / "fig4_mdes_0p2_gov")
+    return pr.load_case("fig4_mdes_0p2", d, str(scn))
 
 
 def test_governed_fig4_mdes_0p2_holds_contact_within_its_actuators(gov_case):

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics as mt
+from . import spec as cs
 
 TIMING = ("wall_s", "cycles_per_s", "deadline_share_met", "host")
 
@@ -91,8 +92,8 @@ def thresholds(results: list[dict], key: str, grid: list | None = None) -> dict[
     `grid` (the key's values), a scenario that lacks a result at any of them gets no threshold but
     'partial grid: not run at ...' (a threshold needs every larger value)."""
     out: dict[str, dict[str, object]] = {}
-    for scn in sorted({r["scenario"] for r in results}):
-        rs = sorted((r for r in results if r["scenario"] == scn and r["status"] == "ok"
+    for scn in sorted({cs.variant(r) for r in results}):
+        rs = sorted((r for r in results if cs.variant(r) == scn and r["status"] == "ok"
                      and _num((r.get("params") or {}).get(key))), key=lambda r: r["params"][key])
         if not rs:
             continue
@@ -121,8 +122,6 @@ def perturbation(r: dict, campaign, bases: dict) -> float:
     """The size of a run's random draws: the RMS over every element of every [random] parameter
     of its relative deviation v / base - 1 from the base scenario's value (v - base where base is
     0). One number for a draw of many parameters: the model's overall error in that run."""
-    from . import spec as cs
-
     devs = []
     for k in campaign.random:
         base = bases.setdefault((r["scenario"], k), cs._lookup(cs.base_data(r["scenario"]), cs.parse_key(k)))
@@ -177,8 +176,8 @@ def _plot_map(out: Path, results: list[dict], key: str, metrics: list[str], name
         return None
     fig, axes = plt.subplots(len(ms), 1, figsize=(7, 2.2 * len(ms)), sharex=True, squeeze=False)
     for ax, m in zip(axes[:, 0], ms):
-        for scn in sorted({r["scenario"] for r in results}):
-            pts = sorted((r["params"][key], r["metrics"][m]) for r in results if r["scenario"] == scn
+        for scn in sorted({cs.variant(r) for r in results}):
+            pts = sorted((r["params"][key], r["metrics"][m]) for r in results if cs.variant(r) == scn
                          and r["status"] == "ok" and _num(r["params"].get(key)) and _num(r["metrics"].get(m)))
             if pts:
                 x, y = zip(*pts)
@@ -351,7 +350,7 @@ def _fmt(v) -> str:
 
 def _params(r: dict) -> str:
     ps = r.get("params") or {}
-    parts = [f"{r['scenario']}"]
+    parts = [cs.variant(r)]
     for k, v in ps.items():
         if isinstance(v, list):
             parts.append(f"{k.split('.')[-1]}=[{', '.join(f'{x:.3g}' for x in v)}]")
@@ -365,11 +364,11 @@ def _grid_table(ok: list[dict], key: str, sel: list[str], others: list[dict] = (
     row that says so; a metric a run did not measure as '-'."""
     L = [f"| scenario | {key} | " + " | ".join(sel) + " |", "|---" * (len(sel) + 2) + "|"]
     rows = [(r, None) for r in ok] + [(r, r["status"]) for r in others if r.get("params") is not None]
-    for r, status in sorted(rows, key=lambda rs: (rs[0]["scenario"], _num(rs[0]["params"].get(key)) and rs[0]["params"][key] or 0)):
+    for r, status in sorted(rows, key=lambda rs: (cs.variant(rs[0]), _num(rs[0]["params"].get(key)) and rs[0]["params"][key] or 0)):
         if status:
-            L.append(f"| {r['scenario']} | {_fmt(r['params'].get(key))} | {status} |" + " |" * (len(sel) - 1))
+            L.append(f"| {cs.variant(r)} | {_fmt(r['params'].get(key))} | {status} |" + " |" * (len(sel) - 1))
             continue
         m = r["metrics"]
-        L.append(f"| {r['scenario']} | {_fmt(r['params'].get(key))} | "
+        L.append(f"| {cs.variant(r)} | {_fmt(r['params'].get(key))} | "
                  + " | ".join(_fmt(round(m[c], 6)) if _num(m.get(c)) else "-" for c in sel) + " |")
     return L + [""]

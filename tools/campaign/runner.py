@@ -350,6 +350,7 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
             why = "not asked for (--only) and no earlier result" if r.run_id in skipped else "interrupted before it started"
             res = dict(run_id=r.run_id, key=r.key(), status="not run", error=why)
         res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed, labels=r.labels,
+                   run=r.record(c),
                    replay=f"make run SCENARIO={rel(out / 'runs' / r.run_id / 'scenario.toml')} MODE=lockstep"
                    + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
         results.append(res)

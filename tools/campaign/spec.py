@@ -151,6 +151,8 @@ class RunSpec:
     labels: dict = field(default_factory=dict)
     description: str | None = None
     duration_s: float | None = None      # the campaign's run length (None: the scenario's)
+    entry: str | None = None             # the [[run]] it comes from
+    entry_set: tuple = ()                # the keys that entry sets (its variant's, not a grid's)
 
     @property
     def run_id(self) -> str:
@@ -159,8 +161,8 @@ class RunSpec:
     def record(self, campaign: "Campaign") -> dict:
         """What the run is, as its result.json keeps it and a report reads it (never from a
         file or folder name): campaign, name, base scenario, parameters, labels, seed."""
-        return dict(campaign=campaign.name, name=self.run_id, index=self.index, scenario=self.scenario,
-                    params=self.params, labels=self.labels, seed=self.seed)
+        return dict(campaign=campaign.name, name=self.run_id, entry=self.entry, entry_set=list(self.entry_set),
+                    index=self.index, scenario=self.scenario, params=self.params, labels=self.labels, seed=self.seed)
 
     def key(self) -> str:
         """A digest of what the run is: a finished run is reused only while it matches."""
@@ -428,8 +430,15 @@ def expand(c: Campaign) -> list[RunSpec]:
             params["plant.seed"] = seed
         name = None if e is None else (e.name if per_entry == 1 else f"{e.name}.r{i:04d}")
         labels = dict(c.labels, **(e.labels if e else {}))
-        out.append(RunSpec(i, scn, params, seed, name, labels, e.description if e else None, c.duration_s))
+        out.append(RunSpec(i, scn, params, seed, name, labels, e.description if e else None, c.duration_s,
+                           e.name if e else None, tuple(e.set) if e else ()))
     return out
+
+
+def variant(result: dict) -> str:
+    """What a campaign's tables group a run by: its [[run]] entry's name (one of a run list's
+    variants, e.g. a scenario with the governor on), else its base scenario (a grid's)."""
+    return (result.get("run") or {}).get("entry") or result["scenario"]
 
 
 def resolved_scenario(run: RunSpec, campaign: Campaign) -> dict:
@@ -447,3 +456,18 @@ def resolved_scenario(run: RunSpec, campaign: Campaign) -> dict:
     if campaign.duration_s is not None:
         data["scenario"]["duration_s"] = campaign.duration_s
     return data
+
+
+def write_run_scenario(campaign, name: str, path: Path) -> Path:
+    """The standalone scenario file of one run of a campaign (a file, a name, or a Campaign),
+    by the run's name: what the campaign runner writes for it, for a run of its own (a test, a
+    replay). CampaignError naming the campaign when it has no run of that name."""
+    import tomli_w
+
+    c = campaign if isinstance(campaign, Campaign) else load(campaign)
+    runs = {r.run_id: r for r in expand(c)}
+    if name not in runs:
+        raise CampaignError(f"{_display(c.path)}: no run {name!r} (runs: {', '.join(runs)})")
+    path = Path(path)
+    path.write_text(tomli_w.dumps(resolved_scenario(runs[name], c)))
+    return path
