@@ -128,16 +128,16 @@ fuzz: setup  ## libFuzzer/atheris campaign, 1e7 runs per target (FUZZ_RUNS=, FUZ
 	$(PY) -m tools.fuzz.run --runs $(FUZZ_RUNS) --seconds $(FUZZ_SECONDS) --jobs $(JOBS)
 
 # Bus faults (tools/faults.py): fig4_mdes_1 in lockstep under each fault (loss, bursts, reorder,
-# duplicates, bit flips, injected by the nodes' FaultDriver) against the clean run -> runs/faults/report.md
-FAULT_SECONDS ?= 8
+# duplicates, bit flips, injected by the nodes' FaultDriver) against the clean run -> runs/faults/report.md;
+# the cases are campaigns/faults.toml (FAULT_SECONDS= overrides its run length)
 faults: build-quiet  ## fig4_mdes_1 lockstep under each bus fault, a controller restart, each attack, vs the clean run -> runs/faults/report.md (FAULT_SECONDS=, FAULT_CASES=a,b, BUS=vcan0: in UML, FAULT_OUT=, FAULT_LOCKSTEP_TIMEOUT=s)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(if $(filter vcan%,$(BUS)),bash tools/vcan/with-vcan.sh) \
-	  $(PY) -m tools.faults --seconds $(FAULT_SECONDS) $(if $(BUS),--bus $(BUS)) \
+	  $(PY) -m tools.faults $(if $(FAULT_SECONDS),--seconds $(FAULT_SECONDS)) $(if $(BUS),--bus $(BUS)) \
 	  $(if $(FAULT_CASES),--only $(FAULT_CASES)) $(if $(FAULT_OUT),--out $(FAULT_OUT)) \
 	  $(if $(FAULT_LOCKSTEP_TIMEOUT),--lockstep-timeout-s $(FAULT_LOCKSTEP_TIMEOUT))
 
 faults-realtime: build-quiet  ## the attack cases in real time, judged by the deadline share vs the clean run -> runs/faults-realtime/report.md (FAULT_SECONDS=, FAULT_CASES=)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.faults --realtime --seconds $(FAULT_SECONDS) \
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.faults --realtime $(if $(FAULT_SECONDS),--seconds $(FAULT_SECONDS)) \
 	  $(if $(FAULT_CASES),--only $(FAULT_CASES)) --out $(or $(FAULT_OUT),runs/faults-realtime)
 
 # Campaigns (tools/campaign): sweeps and Monte Carlo over scenarios, each run a lockstep run in its

@@ -1,14 +1,16 @@
 """`make faults`: fig4_mdes_1 in lockstep under each bus fault, a controller restart and each attack
 of a rogue node without the key, against the clean run.
 
-    python -m tools.faults [--seconds 8] [--scenario fig4_mdes_1] [--out runs/faults] [--only NAME,...]
+    python -m tools.faults [--seconds S] [--scenario fig4_mdes_1] [--out runs/faults] [--only NAME,...]
                            [--bus udp|vcan0] [--lockstep-timeout-s S] [--realtime]
 
 --realtime runs the clean case and the attack cases in real time (make faults-realtime): each
 attack is judged by the sensor-deadline share against the clean run's (at most 0.1 point lower)
 instead of bit-identity.
 
-Each case is one `tools/run_stack.py --mode lockstep --faults RULES` run (udp in the stack's
+The cases are campaigns/faults.toml, one [[run]] each with its run options; they run on the
+campaign runner (tools/campaign), one at a time, into OUT/runs/CASE/ (each with its standalone
+scenario.toml and result.json). Each case is one `tools/run_stack.py --mode lockstep --faults RULES` run (udp in the stack's
 network namespace, or SocketCAN vcan0: `make faults BUS=vcan0` runs the whole campaign inside the
 user-mode-Linux guest of tools/vcan/with-vcan.sh where the host kernel has no vcan; the faults are injected in both nodes' receive path by the FaultDriver,
 firmware/bus/include/mic/bus/fault_driver.hpp, seeded, so every case is reproducible). Rules name
@@ -48,63 +50,17 @@ import numpy as np
 
 from tools import lcmlog
 from tools import telemetry_types as tt
-from tools.bench import loop
 
 REPO = Path(__file__).resolve().parents[1]
 
-#: (name, rules with DBC message names, what the contract says should happen)
-CASES: list[tuple[str, str, str]] = [
-    ("clean", "", "the reference run"),
-    ("sensor_loss_1pct", "SENSOR_NAV:drop:0.01,SENSOR_ARMS:drop:0.01",
-     "one-cycle holds; error <= 2x clean; no safe"),
-    ("sensor_loss_5pct", "SENSOR_NAV:drop:0.05,SENSOR_ARMS:drop:0.05",
-     "more holds; the supervisor's hold window may end it in safe (holds_too_frequent)"),
-    ("command_loss_1pct", "CMD_ACTUATORS:drop:0.01",
-     "the plant keeps the last command for that cycle; the next one is accepted, its counter gap counted"),
-    ("sensor_burst_5ms", "SENSOR_NAV:burst:5@3000,SENSOR_ARMS:burst:5@3000", "hold 5 cycles, then run"),
-    ("sensor_burst_20ms", "SENSOR_NAV:burst:20@3000,SENSOR_ARMS:burst:20@3000",
-     "hold, safe after safe_after_missed_cycles, reset and run when the sensors return"),
-    ("sensor_burst_100ms", "SENSOR_NAV:burst:100@3000,SENSOR_ARMS:burst:100@3000",
-     "hold, safe after safe_after_missed_cycles, reset and run when the sensors return"),
-    ("command_burst_100ms", "CMD_ACTUATORS:burst:100@3000",
-     "after plant.command_timeout_s the plant's watchdog zeroes the actuators, until commands return"),
-    ("sensor_reorder_1pct", "SENSOR_NAV:delay:0.01:1,SENSOR_ARMS:delay:0.01:1",
-     "held one arrival, a frame still arrives inside its cycle's drain: no hold in lockstep"),
-    ("sensor_duplicate_1pct", "SENSOR_NAV:dup:0.01,SENSOR_ARMS:dup:0.01",
-     "each copy rejected (repeated counter, or stale when read in the next cycle); the original was used: no hold"),
-    ("sensor_bitflip_1pct", "SENSOR_NAV:flip:0.01,SENSOR_ARMS:flip:0.01", "E2E rejects them (CRC): holds"),
-    ("sync_loss_1pct", "SYNC:drop:0.01",
-     "the plant misses that cycle (the next SYNC is a cycle ahead: counted); the controller holds"),
-]
-#: (name, tools/attack.py attacks, what should happen): a rogue node without the key on the bus
-#: for the whole run (it captures the first 0.5 s of frames, then attacks); every case must leave
-#: the run bit-identical to the clean one (every field of MIC_CONTROLLER_STATUS and
-#: MIC_PLANT_TRUTH, every cycle), with no hold or safe, and each node must count every frame the
-#: rogue sent as a rejection (by kind in the table: nothing dropped silently).
-ATTACK_EXPECTED = "bit-identical to clean, no hold/safe; each node rejects every rogue frame"
-#: (name, controller time of the restart, what should happen): the controller exits and a new one
-#: joins the plant under way (run_stack --restart-controller-at)
-RESTART_CASES: list[tuple[str, float, str]] = [
-    ("controller_restart_4s", 4.0, "the new controller joins the plant under way, re-anchored: no safe, "
-                                   "object within mm of the clean run"),
-]
-ATTACK_CASES: list[tuple[str, str, str]] = [
-    ("replay_sync_1khz", "replay:SYNC:1000", ATTACK_EXPECTED),
-    ("replay_cmd_1khz", "replay:CMD_ACTUATORS:1000", ATTACK_EXPECTED),
-    ("replay_sensor_nav_1khz", "replay:SENSOR_NAV:1000", ATTACK_EXPECTED),
-    ("replay_sensor_arms_1khz", "replay:SENSOR_ARMS:1000", ATTACK_EXPECTED),
-    ("replay_heartbeats_1khz", "replay:HB_CONTROLLER+HB_PLANT:1000", ATTACK_EXPECTED),
-    ("replay_mixed_1khz", "replay:all:1000", ATTACK_EXPECTED),
-    ("replay_mixed_burst_10khz", "burst:all:100", ATTACK_EXPECTED),
-    ("forged_sensor_frames", "forge-sensor", ATTACK_EXPECTED),
-    ("forged_heartbeats", "forge-hb", ATTACK_EXPECTED),
-    ("random_frames_every_id", "random:1000", ATTACK_EXPECTED),
-    ("garbage_datagrams", "garbage:200", ATTACK_EXPECTED),
-]
-#: real time only: the control experiment, the rogue's own load without a frame reaching a node
-DECOY_CASE = ("decoy_1khz", "decoy:1000", "the rogue's CPU and network cost alone (no frame reaches a node): "
-              "the share it costs is the machine's, not the nodes'")
-SEED = 7
+#: the cases: campaigns/faults.toml, one [[run]] each (its run options: faults with DBC message
+#: names, an attack of tools/attack.py, or a controller restart; labels.kind: clean, fault,
+#: restart, attack or decoy; labels.expected: what the cycle contract says should happen). Every
+#: attack must leave the run bit-identical to the clean one (every field of MIC_CONTROLLER_STATUS
+#: and MIC_PLANT_TRUTH, every cycle), with no hold or safe, and each node must count every frame the
+#: rogue sent as a rejection (by kind in the table: nothing dropped silently). The decoy (real time
+#: only) is the control experiment: the rogue's own load without a frame reaching a node.
+CAMPAIGN = REPO / "campaigns" / "faults.toml"
 #: the controller's wait for sensor frames that will never come (wall time), per bus: it must exceed
 #: every SYNC-to-sensor latency of the host, or a late frame becomes a hold (counted: late frames)
 LOCKSTEP_TIMEOUT_S = {"udp": 0.05, "vcan": 2.0}
@@ -130,7 +86,7 @@ def dbc_ids() -> dict[str, int]:
     return {m.name: m.frame_id for m in db.messages}
 
 
-def rules_with_ids(rules: str, ids: dict[str, int]) -> str:
+def rules_with_ids(rules: str, ids: dict[str, int], seed: int) -> str:
     """'SENSOR_NAV:drop:0.01' -> '0x180:drop:0.01' (names from the DBC), plus the seed."""
     out = []
     for r in filter(None, rules.split(",")):
@@ -138,7 +94,7 @@ def rules_with_ids(rules: str, ids: dict[str, int]) -> str:
         if name not in ids:
             raise SystemExit(f"faults: {r!r}: no message {name!r} in firmware/can/mic.dbc")
         out.append(f"0x{ids[name]:x}:{rest}")
-    return ",".join(out + [f"seed={SEED}"]) if out else ""
+    return ",".join(out + [f"seed={seed}"]) if out else ""
 
 
 def fault_lines(run_dir: Path) -> dict[str, dict]:
@@ -251,11 +207,12 @@ def attack_result(info: dict, traj: dict, clean_traj: dict | None, r: dict, clea
 
 
 def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
-             timeout_s: float | None = None, realtime: bool = False) -> str:
+             timeout_s: float | None = None, realtime: bool = False, seed: int | None = None) -> str:
     where = "udp multicast in the stack's network namespace" if bus == "udp" else f"SocketCAN {bus}"
     timeout_s = lockstep_timeout_s(bus) if timeout_s is None else timeout_s
     mode = "real time" if realtime else "lockstep"
-    L = [f"# Bus faults: {scenario}, {seconds:g} s {mode} per case (seed {SEED}), on {where}", "",
+    seed = load_campaign().seed if seed is None else seed
+    L = [f"# Bus faults: {scenario}, {seconds:g} s {mode} per case (seed {seed}), on {where}", "",
          ("The controller's sensor deadline: 0.6 of the period after its release." if realtime else
           f"Lockstep timeout (the controller's wait for a cycle's sensor frames): {timeout_s:g} s."), "",
          "Faults are injected on reception in both nodes (FaultDriver); the bus log holds the wire. "
@@ -363,10 +320,33 @@ def markdown(rows: list[dict], seconds: float, scenario: str, bus: str = "udp",
     return "\n".join(L) + "\n"
 
 
+def load_campaign(path: Path = CAMPAIGN):
+    from tools.campaign import spec
+    return spec.load(path)
+
+
+def cases(c, realtime: bool, only: list[str] | None) -> list:
+    """The campaign's runs this invocation makes (spec.Entry): in lockstep every one but the decoy;
+    in real time the clean run, the attacks and the decoy; --only: those and the clean run."""
+    kinds = ("clean", "attack", "decoy") if realtime else ("clean", "fault", "restart", "attack")
+    every = [e for e in c.entries if e.labels.get("kind") in kinds]
+    if only:
+        unknown = sorted(set(only) - {e.name for e in every})
+        if unknown:
+            raise SystemExit(f"faults: --only: no case {unknown[0]!r} (cases: {', '.join(e.name for e in every)})")
+        every = [e for e in every if e.labels.get("kind") == "clean" or e.name in only]
+    return every
+
+
 def main(argv=None) -> int:
+    import dataclasses
+
+    from tools import stack
+    from tools.campaign import runner
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=8.0)
-    ap.add_argument("--scenario", default="fig4_mdes_1")
+    ap.add_argument("--seconds", type=float, default=None, help="run length (default: the campaign's)")
+    ap.add_argument("--scenario", default=None, help="the scenario of every case (default: the campaign's)")
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "faults")
     ap.add_argument("--only", default=None, help="comma-separated case names (clean is always run)")
     ap.add_argument("--bus", default="udp", help="udp (default) or a SocketCAN vcan interface (vcan0)")
@@ -374,67 +354,89 @@ def main(argv=None) -> int:
                     help="the attack cases in real time (judged by the deadline share against the clean run's)")
     ap.add_argument("--lockstep-timeout-s", type=float, default=None,
                     help="the controller's wait for sensor frames (default: 0.05 on udp, 2 on vcan)")
+    ap.add_argument("--campaign", type=Path, default=CAMPAIGN, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     timeout = lockstep_timeout_s(a.bus) if a.lockstep_timeout_s is None else a.lockstep_timeout_s
     if not timeout > 0:
         raise SystemExit(f"faults: --lockstep-timeout-s {a.lockstep_timeout_s}: must be > 0")
+    c = load_campaign(a.campaign)
     ids, modes = dbc_ids(), tt.node_states()
-    every = ([(n, r, e, None, None) for n, r, e in CASES] + [(n, "", e, None, t) for n, t, e in RESTART_CASES]
-             + [(n, "", e, at, None) for n, at, e in ATTACK_CASES])
-    if a.realtime:
-        every = [c for c in every if c[0] == "clean" or c[3] is not None] + [
-            (DECOY_CASE[0], "", DECOY_CASE[2], DECOY_CASE[1], None)]
-    cases = every if not a.only else [c for c in every if c[0] == "clean" or c[0] in a.only.split(",")]
-    unknown = set(a.only.split(",")) - {c[0] for c in every} if a.only else set()
-    if unknown:
-        raise SystemExit(f"faults: --only: no case {sorted(unknown)[0]!r} (cases: {', '.join(c[0] for c in every)})")
+    entries = []
+    for e in cases(c, a.realtime, a.only.split(",") if a.only else None):
+        opts = dict(e.options)
+        if opts.get("faults"):
+            opts["faults"] = rules_with_ids(opts["faults"], ids, c.seed)
+        if not a.realtime:
+            opts["lockstep_timeout_s"] = timeout
+        entries.append(dataclasses.replace(e, scenario=a.scenario or e.scenario, options=opts))
+    seconds = a.seconds or c.duration_s
+    # one campaign run per case, in the output folder's runs/ (the campaign runner: the one loop
+    # for many runs); a real-time campaign runs one case at a time
+    c = dataclasses.replace(c, name=a.out.name, entries=entries, duration_s=seconds,
+                            mode="realtime" if a.realtime else "lockstep")
+    scenario = entries[0].scenario
+    runner.interruptible()
+    # one at a time: in lockstep a case's frames must come within the lockstep timeout, and a
+    # second run beside it (with its rogue) would make late frames more likely
+    res = runner.run_campaign(c, a.out.parent, stack.build_dir(), workers=1, bus=a.bus, only=list(range(len(entries))),
+                              timeout_s=300 + 60 * seconds + WAITING_SHARE * seconds * 1000 * timeout,  # 1 kHz cycles
+                              measure=False)
+    if res["interrupted"]:
+        print("faults: interrupted", file=sys.stderr)
+        return 130
+    by_name = {r["run_id"]: r for r in res["results"]}
+    order = sorted(entries, key=lambda e: e.labels.get("kind") != "clean")    # the clean run first: the reference
     rows, clean, clean_traj = [], None, None
-    for i, (name, rules, expected, attack, restart_at) in enumerate(cases, 1):
-        spec = rules_with_ids(rules, ids)
-        print(f"[{i}/{len(cases)}] {name} {spec or (f'attack {attack}' if attack else '(no faults)')} ...", flush=True)
-        run_dir = a.out / name
-        try:
-            info = loop.run_stack("realtime" if a.realtime else "lockstep", a.scenario, a.seconds, run_dir,
-                                  faults=spec or None,
-                                  lockstep_timeout_s=timeout, bus=a.bus, attack=attack, restart_at=restart_at,
-                                  timeout_s=300 + 60 * a.seconds + WAITING_SHARE * a.seconds * 1000 * timeout)  # 1 kHz cycles
-        except Exception as e:   # a run that did not finish is a finding, not the end of the campaign
+    for e in order:
+        name, rules, attack = e.name, e.options.get("faults", ""), e.options.get("attack")
+        restart_at, expected = e.options.get("restart_controller_at_s"), e.labels.get("expected", "")
+        res_ = by_name[name]
+        run_dir = runner.here(res_["run_dir"])
+        info = _run_info(run_dir)
+        if res_["status"] != "ok" or info is None:
             rows.append(dict(case=name, expected=expected, crashed=True, hold_entries=0, safe_entries=0,
-                             final_mode=None, final_reason=str(e)[:200], sensor_timeouts=None, stale_frames=None,
-                             attack=attack))
-            print(f"  FAILED: {e}", flush=True)
+                             final_mode=None, final_reason=str(res_.get("error"))[:200], sensor_timeouts=None,
+                             stale_frames=None, attack=attack))
+            print(f"{name}: FAILED: {res_.get('error')}", flush=True)
             continue
-        s = series(Path(info["run_dir"]))
+        s = series(run_dir)
         if name == "clean":
             clean = dict(rms=None, truth_cycle=s["truth_cycle"], truth_pos=s["truth_pos"])
-            clean_traj = trajectory(Path(info["run_dir"]))
+            clean_traj = trajectory(run_dir)
         r = analyse(name, info, s, clean if name != "clean" else None, modes)
         if name == "clean":
             clean["rms"] = r["rms_object_error_m"]
             clean["rejected"] = (r["controller_rejected_total"], r["plant_rejected_total"])
             clean["share"] = (info.get("controller_summary") or {}).get("deadline_share_met")
-        r["expected"], r["rules"], r["attack"] = expected, spec, attack
+        r["expected"], r["rules"], r["attack"] = expected, rules, attack
         if restart_at is not None:
             first = info.get("controller_summary_before_restart") or {}
             r.update(restart_at_s=restart_at, joined_running_plant=(info.get("controller_summary") or {}).get(
                 "joined_running_plant"), final_mode_before_restart=first.get("final_mode"))
         if attack:
-            r.update(attack_result(info, trajectory(Path(info["run_dir"])), clean_traj, r, clean, a.realtime))
+            r.update(attack_result(info, trajectory(run_dir), clean_traj, r, clean, a.realtime))
         rows.append(r)
-        print(f"  holds {r['hold_entries']}, safe {r['safe_entries']}, final {r['final_mode']} "
+        print(f"{name}: holds {r['hold_entries']}, safe {r['safe_entries']}, final {r['final_mode']} "
               f"({r['final_reason']}), ratio {r.get('error_ratio', 1.0):.2f}"
               + (f", LATE FRAMES {late_frames(r)}" if late_frames(r) else "")
               + (f", sent {r['attack_sent']}, identical {r['identical_to_clean']}, verdict {r['attack_verdict']}"
                  if attack else ""), flush=True)
+    rows.sort(key=lambda r: [e.name for e in entries].index(r["case"]))
     a.out.mkdir(parents=True, exist_ok=True)
     (a.out / "report.json").write_text(json.dumps(rows, indent=1, default=float) + "\n")
-    (a.out / "report.md").write_text(markdown(rows, a.seconds, a.scenario, a.bus, timeout, a.realtime))
+    (a.out / "report.md").write_text(markdown(rows, seconds, scenario, a.bus, timeout, a.realtime, c.seed))
     print(f"faults: {a.out / 'report.md'}")
     if any(late_frames(r) for r in rows) and not a.realtime:
         print(f"faults: WARNING: sensor frames later than the lockstep timeout ({timeout:g} s) in "
               f"{', '.join(r['case'] for r in rows if late_frames(r))}: the host's timing entered those verdicts "
               "(--lockstep-timeout-s)", flush=True)
     return 1 if any(r.get("crashed") or r.get("attack_verdict") == "MISS" for r in rows) else 0
+
+
+def _run_info(run_dir: Path) -> dict | None:
+    """A case's run.json (what analyse reads), None when the run left none."""
+    p = run_dir / "run.json"
+    return json.loads(p.read_text()) if p.exists() else None
 
 
 if __name__ == "__main__":

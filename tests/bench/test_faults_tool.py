@@ -10,14 +10,14 @@ from tools import faults
 def test_rules_take_their_ids_from_the_dbc_and_carry_the_seed():
     ids = faults.dbc_ids()
     assert ids["SENSOR_NAV"] == 384 and ids["SYNC"] == 128
-    spec = faults.rules_with_ids("SENSOR_NAV:drop:0.01,CMD_ACTUATORS:burst:5@10", ids)
-    assert spec == f"0x180:drop:0.01,0x100:burst:5@10,seed={faults.SEED}"
-    assert faults.rules_with_ids("", ids) == ""
+    spec = faults.rules_with_ids("SENSOR_NAV:drop:0.01,CMD_ACTUATORS:burst:5@10", ids, 7)
+    assert spec == "0x180:drop:0.01,0x100:burst:5@10,seed=7"
+    assert faults.rules_with_ids("", ids, 7) == ""
 
 
 def test_an_unknown_message_name_is_refused_by_name():
     with pytest.raises(SystemExit, match="SENSOR_FOO"):
-        faults.rules_with_ids("SENSOR_FOO:drop:0.1", faults.dbc_ids())
+        faults.rules_with_ids("SENSOR_FOO:drop:0.1", faults.dbc_ids(), 7)
 
 
 def row(case, **kw):
@@ -109,3 +109,26 @@ def test_a_realtime_attack_is_judged_by_its_deadline_share_and_the_decoy_is_a_co
     decoy = faults.attack_result(info(0.9960), {}, None, row("decoy_1khz", attack="decoy:1000",
                                  controller_rejected_total=0, plant_rejected_total=0), clean, realtime=True)
     assert decoy["attack_verdict"] == "control"
+
+
+def test_the_cases_are_the_faults_campaign_and_each_reading_picks_its_own():
+    """campaigns/faults.toml is the one list of cases: every run is labelled with its kind and what
+    the contract expects, every fault rule names DBC messages; lockstep runs every case but the
+    real-time decoy, real time the clean run, the attacks and the decoy; --only keeps the clean
+    reference and refuses an unknown case by name."""
+    c = faults.load_campaign()
+    ids = faults.dbc_ids()
+    kinds = {e.name: e.labels["kind"] for e in c.entries}
+    assert set(kinds.values()) == {"clean", "fault", "restart", "attack", "decoy"}
+    assert list(kinds.values()).count("clean") == 1
+    for e in c.entries:
+        assert e.labels["expected"], e.name
+        if "faults" in e.options:
+            assert faults.rules_with_ids(e.options["faults"], ids, c.seed).endswith(f"seed={c.seed}")
+    lock = faults.cases(c, False, None)
+    assert {kinds[e.name] for e in lock} == {"clean", "fault", "restart", "attack"}
+    real = faults.cases(c, True, None)
+    assert {kinds[e.name] for e in real} == {"clean", "attack", "decoy"}
+    assert [e.name for e in faults.cases(c, False, ["sync_loss_1pct"])] == ["clean", "sync_loss_1pct"]
+    with pytest.raises(SystemExit, match="no case 'decoy_1khz'"):
+        faults.cases(c, False, ["decoy_1khz"])

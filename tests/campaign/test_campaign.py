@@ -72,6 +72,12 @@ BAD = [
      "grid.scenario: not with a [[run]] list"),
     ("run sets a grid key", RUNS + '[[run]]\nname = "a"\nscenario = "base"\nset = { "base.mass_kg" = 1.0 }\n'
      '[grid]\n"base.mass_kg" = [2.0]\n', "run 'a': set: 'base.mass_kg': also in [grid]"),
+    ("unknown run option", RUNS + '[[run]]\nname = "a"\nscenario = "base"\noptions = { fault = "x" }\n',
+     "options.fault: unknown run option (known: faults, attack, restart_controller_at_s, lockstep_timeout_s) (did you mean faults?)"),
+    ("run option of the wrong type", RUNS + '[[run]]\nname = "a"\nscenario = "base"\noptions = { restart_controller_at_s = "4" }\n',
+     "options.restart_controller_at_s: wrong type str"),
+    ("unknown option axis", HEAD + '[grid]\n"options.atack" = ["x"]\n', "grid: options.atack: unknown run option"),
+    ("bad mode", HEAD + 'mode = "fast"\n', "campaign.mode: 'fast': want 'lockstep' or 'realtime'"),
     ("label not a string or number", RUNS + '[labels]\nx = [1]\n[[run]]\nname = "a"\nscenario = "base"\n', "labels: a table"),
 ]
 
@@ -164,7 +170,7 @@ def test_a_run_list_names_its_runs_and_records_what_each_is(tmp_path):
     assert [r.run_id for r in runs] == ["gov", "cm", "plain"] and c.n_runs == 3
     assert c.scenarios == ["fig4_mdes_1", "fig4_mdes_1_unsat", "fig5_mdes_1p0"]
     assert runs[1].record(c) == dict(campaign="t", name="cm", entry="cm", entry_set=["obstacle.x_m", "obstacle.contact_point"],
-                                     index=1, scenario="fig4_mdes_1_unsat",
+                                     index=1, scenario="fig4_mdes_1_unsat", options={}, mode="lockstep",
                                      params={"obstacle.x_m": 2.9, "obstacle.contact_point": "cm"},
                                      labels={"reading": "own", "case": "fig4_mdes_1"}, seed=runs[1].seed)
     assert runs[0].labels == {"reading": "r", "case": "fig4_mdes_1"} and runs[2].labels == {"reading": "r"}
@@ -187,6 +193,32 @@ def test_a_run_list_times_a_grid_names_each_point_and_sets_both(tmp_path):
     assert [r.params.get("base.torque_limit_Nm") for r in runs] == [50.0, 100.0] * 3
     assert all(r.params["obstacle.contact_point"] == "cm" for r in runs[2:4])
     assert spec.resolved_scenario(runs[3], c)["scenario"]["name"] == "cm_r0003"
+
+
+def test_run_options_become_run_stack_arguments_and_part_of_the_run(tmp_path):
+    """Run options (a [[run]]'s, and a grid axis over one): they reach run_stack as its own
+    arguments, the record keeps them, and they are part of the run's key (another attack is
+    another run); a run without options keeps the key it had before options existed."""
+    c = spec.load(write(tmp_path, RUNS + '''[[run]]
+name = "restart"
+scenario = "fig4_mdes_1"
+options = { restart_controller_at_s = 4, lockstep_timeout_s = 0.05 }
+[[run]]
+name = "plain"
+scenario = "fig4_mdes_1"
+[grid]
+"options.attack" = ["replay:SYNC:1000", "forge-hb"]
+'''))
+    runs = spec.expand(c)
+    assert [r.run_id for r in runs] == ["restart.r0000", "restart.r0001", "plain.r0002", "plain.r0003"]
+    assert runs[0].argv() == ["--restart-controller-at", "4.0", "--lockstep-timeout-s", "0.05",
+                              "--attack", "replay:SYNC:1000"]
+    assert runs[3].argv() == ["--attack", "forge-hb"] and runs[3].params == {}
+    assert runs[1].record(c)["options"] == {"restart_controller_at_s": 4, "lockstep_timeout_s": 0.05,
+                                            "attack": "forge-hb"}
+    assert len({r.key() for r in runs}) == 4
+    plain = spec.expand(spec.load(write(tmp_path, RUNS + '[[run]]\nname = "p"\nscenario = "fig4_mdes_1"\n', "p.toml")))[0]
+    assert plain.argv() == [] and plain.key() == spec.RunSpec(0, "fig4_mdes_1", {}, plain.seed).key()
 
 
 def test_the_run_key_changes_with_the_run_length(tmp_path):

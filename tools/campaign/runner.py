@@ -103,7 +103,8 @@ def run_one(task: dict) -> dict:
     # make campaign-cluster): two runs sharing one would hear each other's bus and telemetry.
     env = {k: v for k, v in os.environ.items() if k != "MIC_NETNS"}
     p = stack.start(scn_path, log=run_dir / "run_stack.out", build=here(task["build_dir"]), env=env,
-                    new_session=True, mode="lockstep", duration=duration, bus=task.get("bus", "udp"), run_dir=run_dir)
+                    new_session=True, mode=task.get("mode", "lockstep"), duration=duration, bus=task.get("bus", "udp"),
+                    run_dir=run_dir, options=task.get("argv", ()))
     with _children_lock:
         _children[p.pid] = p
     try:
@@ -129,7 +130,7 @@ def run_one(task: dict) -> dict:
         return done(error=f"run_stack exit {rc} (exit codes {info.get('exit_codes')}): {tail}")
     try:
         from . import metrics
-        m = metrics.extract(run_dir, scn_path)
+        m = metrics.extract(run_dir, scn_path) if task.get("measure", True) else None
     except Exception as e:        # a run whose logs cannot be measured is a failed run, named
         return done(error=f"metrics: {type(e).__name__}: {e}")
     if not task.get("keep_logs"):
@@ -277,9 +278,20 @@ def _previous(result_json: Path) -> dict:
         return {}
 
 
+def replay(r: cs.RunSpec, c: cs.Campaign, rd: Path) -> str:
+    """The command that makes run ``r`` again from its folder's scenario file, relative to the
+    repository: make run, or run_stack itself for a run with run options."""
+    scn = rel(rd / "scenario.toml")
+    if not r.argv():
+        return f"make run SCENARIO={scn} MODE={c.mode}" + (f" DURATION={c.duration_s:g}" if c.duration_s else "")
+    import shlex
+    return (f"python -m tools.run_stack --scenario {scn} --mode {c.mode}"
+            + (f" --duration {c.duration_s:g}" if c.duration_s else "") + " " + shlex.join(r.argv()))
+
+
 def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str = "local",
                  workers: int | None = None, only: list[int] | None = None, again: bool = False,
-                 bus: str = "udp") -> dict:
+                 bus: str = "udp", timeout_s: float | None = None, measure: bool = True) -> dict:
     """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
     executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address.
     again: every finished run is measured again from its kept logs, or run again without them.
@@ -287,7 +299,10 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
     silent reuse); every other run of the grid keeps its earlier result, or is "not run", so the
     report still covers the whole campaign and says what it lacks. bus: run_stack's --bus; udp
     and vcan give each run its own bus in its own namespace, so runs go side by side; a real
-    interface (can0) is one bus for all: one run at a time, as two on it would hear each other."""
+    interface (can0) is one bus for all: one run at a time, as two on it would hear each other.
+    A real-time campaign (mode "realtime") runs one run at a time, on the local executor only.
+    timeout_s: each run's limit (default 120 s + 10 x its duration). measure: the metrics of
+    tools/campaign/metrics.py per run (the paper's claims); off for a caller that measures its own."""
     import tomli_w
 
     out = out_root / c.name
@@ -320,12 +335,11 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
                     continue
         data = cs.resolved_scenario(r, c)
         text = (f"# campaign {c.name}, run {r.index} (key {r.key()}, seed {r.seed}): standalone, replay with\n"
-                f"# make run SCENARIO={rel(rd / 'scenario.toml')} MODE=lockstep"
-                + (f" DURATION={c.duration_s:g}" if c.duration_s else "") + "\n" + tomli_w.dumps(data))
+                f"# {replay(r, c, rd)}\n" + tomli_w.dumps(data))
         tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), record=r.record(c), scenario_toml=text,
-                          duration_s=c.duration_s,
+                          duration_s=c.duration_s, mode=c.mode, argv=r.argv(), measure=measure,
                           run_dir=rel(rd), keep_logs=c.keep_logs, build_dir=rel(build_dir), bus=bus,
-                          timeout_s=120 + 10 * (c.duration_s or 20.0)))
+                          timeout_s=timeout_s or 120 + 10 * (c.duration_s or 20.0)))
     progress = Progress(len(runs) - len(skipped), len(finished))
     if only is not None:
         print(f"campaign {c.name}: --only: {len(tasks)} run(s) asked for, run again if they finished before; "
@@ -336,8 +350,11 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
     t0 = time.monotonic()
     if not tasks:
         new, interrupted = [], False
+    elif c.mode == "realtime" and executor not in ("local", "serial"):
+        raise cs.CampaignError(f"{c.path}: campaign.mode realtime: runs on the local executor only "
+                               f"(one at a time: its timing is what it measures), not {executor}")
     elif executor in ("local", "serial"):
-        shared = not (bus in ("auto", "udp") or bus.startswith(("udp:", "vcan")))   # a real canX
+        shared = c.mode == "realtime" or not (bus in ("auto", "udp") or bus.startswith(("udp:", "vcan")))
         new, interrupted = _local(tasks, 1 if executor == "serial" or shared else (workers or os.cpu_count() or 1), progress)
     else:
         new, interrupted = _dask(tasks, executor, progress)
@@ -351,7 +368,6 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
             res = dict(run_id=r.run_id, key=r.key(), status="not run", error=why)
         res = dict(res, index=r.index, scenario=r.scenario, params=r.params, seed=r.seed, labels=r.labels,
                    run=r.record(c),
-                   replay=f"make run SCENARIO={rel(out / 'runs' / r.run_id / 'scenario.toml')} MODE=lockstep"
-                   + (f" DURATION={c.duration_s:g}" if c.duration_s else ""))
+                   replay=replay(r, c, out / "runs" / r.run_id))
         results.append(res)
     return dict(results=results, interrupted=interrupted, out=out, wall_s=wall, ran=len(new))

@@ -41,6 +41,12 @@ each entry::
 
 A named run's folder is its name when the entry is one run, else ``NAME.rNNNN``.
 
+Run options are what a run does beside its scenario (run_stack's options, ``OPTIONS``): a
+[[run]]'s ``options = { faults = "SENSOR_NAV:drop:0.01", attack = "replay:SYNC:1000",
+restart_controller_at_s = 4.0, lockstep_timeout_s = 0.05 }``, or a grid axis over one,
+``"options.faults" = ["", "..."]``. ``[campaign] mode = "realtime"`` runs the campaign in real time,
+one run at a time (a run's timing is part of what it measures); the default is lockstep.
+
 ``relative = true`` draws a fraction d and sets base * (1 + d). Dotted keys name scenario
 keys (``appendage[1].link_mass_kg`` indexes an array of tables); a key that the base scenario
 does not have is an error naming the campaign file and the key, at load time. Values are
@@ -74,9 +80,16 @@ REPO = Path(__file__).resolve().parents[2]
 CAMPAIGN_DIR = REPO / "campaigns"
 
 _CAMPAIGN_KEYS = {"name": str, "description": str, "scenario": str, "duration_s": (int, float), "seed": int,
-                  "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool, "paired": bool}
+                  "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool, "paired": bool,
+                  "mode": str}
+#: run options (run_stack's, beside the scenario): a [[run]]'s ``options`` table or a grid axis
+#: ``"options.NAME"``; name -> (type, run_stack option)
+OPTIONS = {"faults": (str, "--faults"), "attack": (str, "--attack"),
+           "restart_controller_at_s": ((int, float), "--restart-controller-at"),
+           "lockstep_timeout_s": ((int, float), "--lockstep-timeout-s")}
+MODES = ("lockstep", "realtime")
 _REQUIRED = ("name", "seed")
-_RUN_KEYS = {"name": str, "scenario": str, "description": str, "set": dict, "labels": dict}
+_RUN_KEYS = {"name": str, "scenario": str, "description": str, "set": dict, "labels": dict, "options": dict}
 _DISTS = {"uniform": ("low", "high"), "normal": ("mean", "std")}
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 _SEG = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
@@ -112,6 +125,7 @@ class Campaign:
     paired: bool = False
     entries: list["Entry"] = field(default_factory=list)   # the [[run]] list; empty: the grid alone
     labels: dict = field(default_factory=dict)              # [labels]: carried by every run
+    mode: str = "lockstep"                                  # lockstep, or realtime (one run at a time)
 
     @property
     def scenarios(self) -> list[str]:
@@ -136,6 +150,7 @@ class Entry:
     set: dict
     labels: dict
     description: str | None = None
+    options: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -153,6 +168,8 @@ class RunSpec:
     duration_s: float | None = None      # the campaign's run length (None: the scenario's)
     entry: str | None = None             # the [[run]] it comes from
     entry_set: tuple = ()                # the keys that entry sets (its variant's, not a grid's)
+    options: dict = field(default_factory=dict)   # run options (OPTIONS): the entry's and a grid's
+    mode: str = "lockstep"
 
     @property
     def run_id(self) -> str:
@@ -162,13 +179,25 @@ class RunSpec:
         """What the run is, as its result.json keeps it and a report reads it (never from a
         file or folder name): campaign, name, base scenario, parameters, labels, seed."""
         return dict(campaign=campaign.name, name=self.run_id, entry=self.entry, entry_set=list(self.entry_set),
-                    index=self.index, scenario=self.scenario, params=self.params, labels=self.labels, seed=self.seed)
+                    index=self.index, scenario=self.scenario, params=self.params, options=self.options,
+                    mode=self.mode, labels=self.labels, seed=self.seed)
+
+    def argv(self) -> list[str]:
+        """The run options as run_stack arguments."""
+        out: list[str] = []
+        for k, v in self.options.items():
+            out += [OPTIONS[k][1], repr(float(v)) if OPTIONS[k][0] != str else str(v)]
+        return out
 
     def key(self) -> str:
         """A digest of what the run is: a finished run is reused only while it matches."""
         what = dict(scenario=self.scenario, params=self.params, seed=self.seed)
         if self.duration_s is not None:
             what["duration_s"] = self.duration_s
+        if self.options:
+            what["options"] = self.options
+        if self.mode != "lockstep":
+            what["mode"] = self.mode
         blob = json.dumps(what, sort_keys=True, default=float)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -286,6 +315,9 @@ def load(path_or_name) -> Campaign:
     ns = c.get("noise_seed", "fixed")
     if ns not in ("fixed", "per_run"):
         raise CampaignError(f"{disp}: campaign.noise_seed: {ns!r}: want 'fixed' or 'per_run'")
+    mode = c.get("mode", "lockstep")
+    if mode not in MODES:
+        raise CampaignError(f"{disp}: campaign.mode: {mode!r}: want {' or '.join(map(repr, MODES))}")
     metrics = c.get("metrics", [])
     if not all(isinstance(m, str) for m in metrics):
         raise CampaignError(f"{disp}: campaign.metrics: a list of column names")
@@ -325,6 +357,11 @@ def load(path_or_name) -> Campaign:
             continue
         if not isinstance(vals, list) or not vals:
             raise CampaignError(f"{disp}: grid.{k!r}: a non-empty list of values")
+        if k.startswith("options."):
+            for v in vals:
+                _check_option(f"{disp}: grid", k[len("options."):], v)
+            grid[k] = list(vals)
+            continue
         for s, d in datas.items():
             check_key(f"{disp}: grid", k, d)
         grid[k] = list(vals)
@@ -360,7 +397,17 @@ def load(path_or_name) -> Campaign:
                     duration_s=float(dur) if dur is not None else None, seed=c["seed"], samples=samples,
                     noise_seed=ns, metrics=list(metrics), keep_logs=c.get("keep_logs", False),
                     grid=grid, random=random, raw=raw, paired=c.get("paired", False), entries=entries,
-                    labels=dict(labels))
+                    labels=dict(labels), mode=mode)
+
+
+def _check_option(where: str, name: str, value) -> None:
+    if name not in OPTIONS:
+        close = difflib.get_close_matches(name, OPTIONS, n=1)
+        raise CampaignError(f"{where}: options.{name}: unknown run option (known: {', '.join(OPTIONS)})"
+                            + (f" (did you mean {close[0]}?)" if close else ""))
+    want = OPTIONS[name][0]
+    if not isinstance(value, want) or isinstance(value, bool):
+        raise CampaignError(f"{where}: options.{name}: wrong type {type(value).__name__}")
 
 
 def _entries(disp: str, runs, grid_raw: dict) -> list[Entry]:
@@ -391,7 +438,10 @@ def _entries(disp: str, runs, grid_raw: dict) -> list[Entry]:
         lab = r.get("labels", {})
         if not all(isinstance(v, (str, int, float, bool)) for v in lab.values()):
             raise CampaignError(f"{where}: labels: a table of names to strings or numbers")
-        out.append(Entry(r["name"], r["scenario"], dict(r.get("set", {})), dict(lab), r.get("description")))
+        for k, v in r.get("options", {}).items():
+            _check_option(where, k, v)
+        out.append(Entry(r["name"], r["scenario"], dict(r.get("set", {})), dict(lab), r.get("description"),
+                         dict(r.get("options", {}))))
     return out
 
 
@@ -422,6 +472,9 @@ def expand(c: Campaign) -> list[RunSpec]:
         scn = e.scenario if e else fixed.pop("scenario", c.scenario)
         data = datas.setdefault(scn, base_data(scn))
         rng = np.random.default_rng([c.seed, j if c.paired else i])
+        options = dict(e.options) if e else {}
+        for k in [k for k in fixed if k.startswith("options.")]:
+            options[k[len("options."):]] = fixed.pop(k)
         params = dict(fixed)
         for k, d in c.random.items():
             params[k] = _draw(rng, d, _lookup(data, parse_key(k)))
@@ -431,7 +484,7 @@ def expand(c: Campaign) -> list[RunSpec]:
         name = None if e is None else (e.name if per_entry == 1 else f"{e.name}.r{i:04d}")
         labels = dict(c.labels, **(e.labels if e else {}))
         out.append(RunSpec(i, scn, params, seed, name, labels, e.description if e else None, c.duration_s,
-                           e.name if e else None, tuple(e.set) if e else ()))
+                           e.name if e else None, tuple(e.set) if e else (), options, c.mode))
     return out
 
 
