@@ -148,7 +148,7 @@ compare: build-quiet  ## MIC vs OIC, decentralized, J^T PD: campaigns/compare/ -
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.compare \
 	  $(if $(COMPARE_ONLY),--only $(COMPARE_ONLY)) $(if $(COMPARE_MC_RUNS),--mc-runs $(COMPARE_MC_RUNS))
 
-robots: build-quiet  ## every robot of tools/robots_report.py (the paper's first) over its own bus in lockstep -> runs/robots/report.md (ROBOTS_ONLY=a,b DURATION=)
+robots: build-quiet  ## every robot of campaigns/robots.toml (the paper's first) over its own bus in lockstep -> runs/robots/report.md (ROBOTS_ONLY=a,b DURATION=)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m tools.robots_report \
 	  $(if $(ROBOTS_ONLY),--only $(ROBOTS_ONLY)) $(if $(DURATION),--duration $(DURATION))
 

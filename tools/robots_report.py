@@ -10,6 +10,9 @@ zeta = Kd / (2 sqrt(Kp M_des)); every coordinate the run excites: a fit that fai
 maneuver does not excite is shown as such), with the run's figures linked.
 
     python -m tools.robots_report [--out runs/robots] [--only NAME,NAME] [--duration S]
+
+The robots are campaigns/robots.toml (a [[run]] each; labels.shows: what it shows), run on the
+campaign runner into OUT/runs/NAME/.
 """
 from __future__ import annotations
 
@@ -22,15 +25,7 @@ from pathlib import Path
 from tools import stack
 
 REPO = Path(__file__).resolve().parents[1]
-
-#: (scenario, what it shows); the paper's robot first, as the baseline of the others.
-CASES = (
-    ("fig4_mdes_1_unsat", "the paper's robot (two 2-joint arms, an antenna), limits lifted"),
-    ("two_arm_fig4", "the paper's free-flyer without its antenna (4 joints), limits lifted"),
-    ("cepheus_reach_unsat", "NTUA Cepheus (xacro parameters), limits lifted"),
-    ("cepheus_reach", "NTUA Cepheus with its 0.87 N thrusters (the saturated reading)"),
-    ("urdf_cepheus_reach", "the same robot read from robots/cepheus.urdf"),
-)
+CAMPAIGN = REPO / "campaigns" / "robots.toml"
 #: a fit within this of the designed omega_n and zeta holds (issue 21's target)
 TOLERANCE = 0.05
 
@@ -40,8 +35,10 @@ def designed(ctl: dict) -> tuple[float, float]:
     return math.sqrt(k / m), d / (2.0 * math.sqrt(k * m))
 
 
-def robot_row(name: str, run_dir: Path) -> dict:
-    """What the report shows of one run (its summary.json, scenario.json, bus.dbc, run.json)."""
+def robot_row(name: str, run_dir: Path, link: str | None = None) -> dict:
+    """What the report shows of one run (its summary.json, scenario.json, bus.dbc, run.json; its
+    scenario.toml when a campaign ran it, else scenario ``name``); ``link``: the run folder as the
+    report links it (default: ``name``)."""
     import cantools
 
     from plant_sim.bus.robot_dbc import layout_id
@@ -70,8 +67,8 @@ def robot_row(name: str, run_dir: Path) -> dict:
     if st:
         eq27 = dict(force_N=st["force_N"], asked_N=-(ctl["stiffness_N_per_m"] * st["error_m"]
                                                       + ctl["damping_Ns_per_m"] * st["error_rate_m_per_s"]))
-    robot = load(name)
-    return dict(scenario=name, joints=len(joint_tags(robot)),
+    robot = load(run_dir / "scenario.toml" if (run_dir / "scenario.toml").exists() else name)
+    return dict(scenario=name, link=link or name, joints=len(joint_tags(robot)),
                 end_effectors=sum(a.end_effector != "none" for a in robot.appendages),
                 rate_hz=ctl["rate_Hz"], sensor_arms_bytes=lengths["SENSOR_ARMS"], cmd_bytes=lengths["CMD_ACTUATORS"],
                 own_bus=layout_id(db) != "mic",
@@ -98,7 +95,7 @@ def markdown(rows: list[dict], what: dict[str, str]) -> str:
         k = r["clipped"] or {}
         modes = ", ".join(f"{m} {n}" for m, n in (r["modes"] or {}).items())
         deadline = "-" if r["deadline"] is None else f"{100 * r['deadline']:.2f} %"
-        L.append(f"| [{r['scenario']}]({r['scenario']}/errors.png) | {what.get(r['scenario'], '')} | "
+        L.append(f"| [{r['scenario']}]({r.get('link', r['scenario'])}/errors.png) | {what.get(r['scenario'], '')} | "
                  f"{r['joints']}, {r['end_effectors']} | {'own' if r['own_bus'] else 'mic.dbc'} "
                  f"({r['sensor_arms_bytes']} B, {r['cmd_bytes']} B) | {r['rate_hz']:g} Hz | {modes} | "
                  f"{deadline} | "
@@ -124,36 +121,40 @@ def markdown(rows: list[dict], what: dict[str, str]) -> str:
 
 
 def main(argv=None) -> int:
+    import dataclasses
+
+    from tools.campaign import runner, spec
+
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=REPO / "runs" / "robots")
-    ap.add_argument("--only", default="", help="comma-separated scenario names (default: every case)")
+    ap.add_argument("--only", default="", help="comma-separated run names (default: every robot)")
     ap.add_argument("--duration", type=float, default=None, help="seconds per run (default: each scenario's)")
     a = ap.parse_args(argv)
-    names = [n for n, _ in CASES]
+    c = spec.load(CAMPAIGN)
+    names = [e.name for e in c.entries]
     if a.only:
         unknown = [n for n in a.only.split(",") if n not in names]
         if unknown:
             print(f"robots_report: --only {', '.join(unknown)}: not a case ({', '.join(names)})", file=sys.stderr)
             return 2
-        names = a.only.split(",")
+    entries = [e for e in c.entries if not a.only or e.name in a.only.split(",")]
     out = a.out.resolve()
-    out.mkdir(parents=True, exist_ok=True)
+    c = dataclasses.replace(c, name=out.name, entries=entries, duration_s=a.duration or None)
+    runner.interruptible()
+    res = runner.run_campaign(c, out.parent, stack.build_dir(), bus="auto", only=list(range(len(entries))),
+                              measure=False)
+    if res["interrupted"]:
+        return 130
     rows = []
-    for n in names:
-        run_dir = out / n
-        if run_dir.exists():
-            import shutil
-            shutil.rmtree(run_dir)
-        print(f"robots_report: {n}", flush=True)
-        r = stack.run(n, mode="lockstep", bus="auto", run_dir=run_dir, duration=a.duration or None, plots=True,
-                      log=out / f"{n}.log")
-        if r.returncode != 0 or not (run_dir / "summary.json").exists():
-            print(f"robots_report: {n}: the run failed (exit {r.returncode}), see {out / (n + '.log')}",
+    for r in res["results"]:
+        rd = runner.here(r["run_dir"]) if r.get("run_dir") else None
+        if r["status"] != "ok" or rd is None or not (rd / "summary.json").exists():
+            print(f"robots_report: {r['run_id']}: the run failed: {r.get('error')} (see {rd}/run_stack.out)",
                   file=sys.stderr)
             return 1
-        rows.append(robot_row(n, run_dir))
+        rows.append(robot_row(r["run_id"], rd, link=f"runs/{r['run_id']}"))
     (out / "report.json").write_text(json.dumps(rows, indent=1))
-    (out / "report.md").write_text(markdown(rows, dict(CASES)))
+    (out / "report.md").write_text(markdown(rows, {e.name: e.labels.get("shows", "") for e in entries}))
     print(f"robots_report: wrote {out / 'report.md'}")
     return 0
 

@@ -104,7 +104,7 @@ def run_one(task: dict) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "MIC_NETNS"}
     p = stack.start(scn_path, log=run_dir / "run_stack.out", build=here(task["build_dir"]), env=env,
                     new_session=True, mode=task.get("mode", "lockstep"), duration=duration, bus=task.get("bus", "udp"),
-                    run_dir=run_dir, options=task.get("argv", ()))
+                    run_dir=run_dir, options=task.get("argv", ()), plots=task.get("plots", False))
     with _children_lock:
         _children[p.pid] = p
     try:
@@ -337,7 +337,7 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
         text = (f"# campaign {c.name}, run {r.index} (key {r.key()}, seed {r.seed}): standalone, replay with\n"
                 f"# {replay(r, c, rd)}\n" + tomli_w.dumps(data))
         tasks.append(dict(campaign=c.name, run_id=r.run_id, key=r.key(), record=r.record(c), scenario_toml=text,
-                          duration_s=c.duration_s, mode=c.mode, argv=r.argv(), measure=measure,
+                          duration_s=c.duration_s, mode=c.mode, argv=r.argv(), measure=measure, plots=c.plots,
                           run_dir=rel(rd), keep_logs=c.keep_logs, build_dir=rel(build_dir), bus=bus,
                           timeout_s=timeout_s or 120 + 10 * (c.duration_s or 20.0)))
     progress = Progress(len(runs) - len(skipped), len(finished))

@@ -46,6 +46,7 @@ Run options are what a run does beside its scenario (run_stack's options, ``OPTI
 restart_controller_at_s = 4.0, lockstep_timeout_s = 0.05 }``, or a grid axis over one,
 ``"options.faults" = ["", "..."]``. ``[campaign] mode = "realtime"`` runs the campaign in real time,
 one run at a time (a run's timing is part of what it measures); the default is lockstep.
+``plots = true`` keeps each run's plots and summary.json (tools/plot_run.py), as make run does.
 
 ``relative = true`` draws a fraction d and sets base * (1 + d). Dotted keys name scenario
 keys (``appendage[1].link_mass_kg`` indexes an array of tables); a key that the base scenario
@@ -81,7 +82,7 @@ CAMPAIGN_DIR = REPO / "campaigns"
 
 _CAMPAIGN_KEYS = {"name": str, "description": str, "scenario": str, "duration_s": (int, float), "seed": int,
                   "samples": int, "noise_seed": str, "metrics": list, "keep_logs": bool, "paired": bool,
-                  "mode": str}
+                  "mode": str, "plots": bool}
 #: run options (run_stack's, beside the scenario): a [[run]]'s ``options`` table or a grid axis
 #: ``"options.NAME"``; name -> (type, run_stack option)
 OPTIONS = {"faults": (str, "--faults"), "attack": (str, "--attack"),
@@ -126,6 +127,7 @@ class Campaign:
     entries: list["Entry"] = field(default_factory=list)   # the [[run]] list; empty: the grid alone
     labels: dict = field(default_factory=dict)              # [labels]: carried by every run
     mode: str = "lockstep"                                  # lockstep, or realtime (one run at a time)
+    plots: bool = False                                     # each run's plots (tools/plot_run.py) and summary.json
 
     @property
     def scenarios(self) -> list[str]:
@@ -397,7 +399,7 @@ def load(path_or_name) -> Campaign:
                     duration_s=float(dur) if dur is not None else None, seed=c["seed"], samples=samples,
                     noise_seed=ns, metrics=list(metrics), keep_logs=c.get("keep_logs", False),
                     grid=grid, random=random, raw=raw, paired=c.get("paired", False), entries=entries,
-                    labels=dict(labels), mode=mode)
+                    labels=dict(labels), mode=mode, plots=c.get("plots", False))
 
 
 def _check_option(where: str, name: str, value) -> None:
