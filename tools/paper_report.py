@@ -502,13 +502,20 @@ def _panels(col, c: Case, t_view: float, first: bool, ylims=None):
             ax.axvline(tc, color="k", lw=0.8, ls=":")
         if off:
             ax.text(0.99, 0.03, "off scale later", transform=ax.transAxes, ha="right", va="bottom",
-                    fontsize=7, color="C3")
+                    fontsize=FONT["note"], color="C3")
         ax.grid(True, lw=0.3)
+        ax.tick_params(labelsize=FONT["tick"])
         if first:
-            ax.set_ylabel(labels[k], fontsize=8)
-        ax.legend(fontsize=6, loc="upper right", ncol=2)
-    col[-1].set_xlabel("t [s]")
+            ax.set_ylabel(labels[k], fontsize=FONT["label"])
+        ax.legend(fontsize=FONT["legend"], loc="upper right", ncol=2)
+    col[-1].set_xlabel("t [s]", fontsize=FONT["label"])
     return [ax.get_ylim() for ax in col]
+
+
+#: the figures' font sizes [pt]: at FIG_DPI, a pt is 1.5 px, so the smallest text (legends) is
+#: 12 px high in the PNG, legible without zooming
+FONT = {"note": 9, "tick": 9, "label": 10, "legend": 8, "title": 10, "suptitle": 13}
+FIG_DPI = 110
 
 
 def paper_figure(readings: dict[str, dict[str, Case]], names, titles, out: Path, suptitle: str) -> Path:
@@ -522,7 +529,7 @@ def paper_figure(readings: dict[str, dict[str, Case]], names, titles, out: Path,
 
     rnames = [r for r in ("verbatim", "unsaturated") if r in readings] or list(readings)
     ncol = len(names) * len(rnames)
-    fig, axs = plt.subplots(4, ncol, figsize=(3.3 * ncol, 10.5), sharex=True, squeeze=False)
+    fig, axs = plt.subplots(4, ncol, figsize=(3.8 * ncol, 12.0), sharex=True, squeeze=False)
     for j, (n, ti) in enumerate(zip(names, titles)):
         ylims = None
         order = sorted(range(len(rnames)), key=lambda k: rnames[k] != "unsaturated")
@@ -532,17 +539,17 @@ def paper_figure(readings: dict[str, dict[str, Case]], names, titles, out: Path,
             c = readings[r].get(n)
             head = f"{ti}\n{r} ({READING_STYLE.get(r, r)})"
             if c is None:
-                col[0].set_title(head + ": run missing", fontsize=8)
+                col[0].set_title(head + ": run missing", fontsize=FONT["title"])
                 continue
             tc = c.contact["time_s"]
-            col[0].set_title(head + (f"\ncontact {tc:.2f} s" if tc is not None else "\nno contact"), fontsize=8)
+            col[0].set_title(head + (f"\ncontact {tc:.2f} s" if tc is not None else "\nno contact"), fontsize=FONT["title"])
             lims = _panels(col, c, t_view=np.inf if r == "unsaturated" else 10.0, first=(j == 0 and k == 0),
                            ylims=ylims)
             if ylims is None:
                 ylims = lims
-    fig.suptitle(suptitle, fontsize=10)
+    fig.suptitle(suptitle, fontsize=FONT["suptitle"])
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
+    fig.savefig(out, dpi=FIG_DPI)
     plt.close(fig)
     return out
 
@@ -732,6 +739,33 @@ def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
             cells += [_esc(row.measured), row.verdict] if row else ["(no run)", "-"]
         L.append(f"| {_esc(k[0])} | {_esc(any_row.claim)} (`{k[1]}`) | {_esc(expected_cell(by[k]))} | {_esc(any_row.tol)} | "
                  + " | ".join(cells) + " |")
+    return L
+
+
+CLAIMS_HEAD = "## Claims of Sec. 4, both readings"
+
+
+def verdict_tables(all_rows: dict[str, list[Row]]) -> list[str]:
+    """Per case one short table: each claim's verdict in each reading (what it expects, its
+    tolerance and what each run measured: claims_table, in claims.md)."""
+    rnames = list(all_rows)
+    keys: list[tuple[str, str]] = []
+    by: dict[tuple[str, str], dict[str, Row]] = {}
+    for r in rnames:
+        for row in all_rows[r]:
+            k = (row.case, row.id)
+            if k not in by:
+                keys.append(k)
+                by[k] = {}
+            by[k][r] = row
+    L = []
+    for case in dict.fromkeys(k[0] for k in keys):
+        L += [f"### {case}", "", "| claim | " + " | ".join(rnames) + " |", "|---|" + "---|" * len(rnames)]
+        for k in (k for k in keys if k[0] == case):
+            row = next(iter(by[k].values()))
+            L.append(f"| {_esc(row.claim)} (`{k[1]}`) | "
+                     + " | ".join(by[k][r].verdict if r in by[k] else "(no run)" for r in rnames) + " |")
+        L.append("")
     return L
 
 
@@ -936,7 +970,9 @@ def fig5_section(root: Path, readings: dict[str, dict[str, Case]], att_limit: fl
                 left = "; ".join(f"{n}: " + ("stays in run" if (t_l := left_run_at(c)) is None else f"{t_l:.3f} s")
                                  for n, c in cs.items())
                 res.setdefault(key, {})[T] = {"held": len(held), "asked": len(asked), "departing": miss}
-                L.append(f"| {T} N m | {len(held)} / {len(asked)} | {_esc('; '.join(miss)) or '-'} | {left} | {clip} |")
+                dep_ids = "; ".join(f"{n_}: " + ", ".join(f"`{r.id}`" for r in asked if not r.ok and r.case == n_)
+                                    for n_ in dict.fromkeys(r.case for r in asked if not r.ok))
+                L.append(f"| {T} N m | {len(held)} / {len(asked)} | {dep_ids or '-'} | {left} | {clip} |")
             t_min, t_case = holding_torques(held_by)
             res["min_torque_Nm" + suffix] = t_min
             res["min_torque_Nm_per_case" + suffix] = t_case
@@ -1008,16 +1044,24 @@ def torque_demand_after_onset(c: Case) -> tuple[float, float, float]:
     return tuple(float(x) for x in np.percentile(tau, [50, 95, 100]))
 
 
+TRACE_HEAD = "# Chain of evidence: each departure of the unsaturated reading against each experiment"
+
+
 def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
+    """The report's chain-of-evidence section (per experiment: how many traced claims pass) and
+    its results; writes root/trace.md, every traced claim's figures in the case and in the experiment."""
     runs = scan_runs(root / "trace")
     if not runs:
         return [], {}
     dep = {(r.case, r.id): r for r in unsat_rows if r.ok is False}
-    L = ["## Chain of evidence: departures of the unsaturated reading", "",
-         "Each experiment removes one suspected cause from the unsaturated case (its scenario file says "
-         "what it changes) and re-measures the claims that departed there.", "",
-         "| experiment (scenario) | what it removes | case | claim | unsaturated | experiment | verdict |",
+    T = [TRACE_HEAD, "", "Each experiment removes one suspected cause from the unsaturated case (its run in "
+         "campaigns/paper/trace.toml says what it sets and why) and re-measures the claims that departed there.", "",
+         "| experiment (run) | what it removes | case | claim | unsaturated | experiment | verdict |",
          "|---|---|---|---|---|---|---|"]
+    L = ["## Chain of evidence: departures of the unsaturated reading", "",
+         "Each experiment removes one suspected cause from the unsaturated case (its run in "
+         "campaigns/paper/trace.toml says what it sets and why) and re-measures the claims that departed "
+         "there; each claim's figures before and after: [trace.md](trace.md).", ""]
     res = {}
     case_of = {scn: r.case for scn, r in runs.items()}
     for scn, run_ in runs.items():
@@ -1027,9 +1071,9 @@ def trace_section(root: Path, unsat_rows: list[Row]) -> tuple[list[str], dict]:
             k = (r.case, r.id)
             if k in dep:
                 res.setdefault(scn, {})[r.id] = r.verdict
-                L.append(f"| {scn} | {_esc(c.scn.scenario.description)} | {r.case} | {_esc(r.claim)} | "
+                T.append(f"| {scn} | {_esc(c.scn.scenario.description)} | {r.case} | {_esc(r.claim)} | "
                          f"{_esc(dep[k].measured)} (DEPART) | {_esc(r.measured)} | {r.verdict} |")
-    L.append("")
+    (root / "trace.md").write_text("\n".join(T) + "\n")
     for scn, v in res.items():
         passed = [k for k, x in v.items() if x == "PASS"]
         L.append(f"- `{scn}`: " + (f"with the cause removed, {len(passed)} of {len(v)} traced claims pass "
@@ -1079,11 +1123,26 @@ def write_report(root: Path, readings: dict[str, dict[str, Case]], missing: dict
           "range (CMD_ACTUATORS in mic.dbc carries +-8388.607 N / N m; the controller clips there itself and "
           "counts it). The saturation table below is the evidence: no clipping at all in the unsaturated reading.",
           "", "Figures: `fig4.png`, `fig5.png` (each case: verbatim | unsaturated side by side), "
-          "`maneuver.png` and `maneuver.gif` (the unsaturated fig4_mdes_1 run), `maneuver_verbatim.png`.", "",
+          "`maneuver.png` and `maneuver.gif` (the unsaturated fig4_mdes_1 run), `maneuver_verbatim.png`. "
+          "The paper's panels and the figures here:", "",
+          "| the paper's panel | here (fig4.png: Fig. 4, fig5.png: Fig. 5; a column per case and reading) | claims read from it |",
+          "|---|---|---|",
+          "| a) object position error | row a): e_x, e_y of the object; dotted: the contact | `contact`, `y_before`, "
+          "`y_after`, `final_x_literal`, `final_x_edge`, `imp_object` |",
+          "| b) error rates | row b): de_x/dt, de_y/dt | `eq27` (the rate term at rest) |",
+          "| c) orientation error | row c): theta_des - theta of the object (plant truth; not controlled with "
+          "pivot grasps) | - |",
+          "| d) base and end-effector errors | row d): x0, y0, xE1, yE1, xE2, yE2 | `imp_base`, `imp_ee1`, `imp_ee2` |",
+          "",
           "## Actuator authority: share of control cycles clipped (controller saturation mask)", ""]
     L += saturation_lines(readings)
-    L += ["", "## Claims of Sec. 4, both readings", ""]
-    L += claims_table(all_rows)
+    L += ["", CLAIMS_HEAD, "", "Each claim's verdict, per case and reading. What each claim expects, its tolerance and "
+          "what each run measured: [claims.md](claims.md).", ""]
+    L += verdict_tables(all_rows)
+    (root / "claims.md").write_text("\n".join(["# Paper Sec. 4: every claim, measured", "",
+                                                "The table behind [report.md](report.md): per case and claim, what "
+                                                "it expects, its tolerance, and what each reading's run measured.", "",
+                                                CLAIMS_HEAD, ""] + claims_table(all_rows)) + "\n")
     for r, rows in all_rows.items():
         L += ["", f"## Where the {r} reading departs, and why", ""]
         L += departures(rows)

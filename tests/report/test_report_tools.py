@@ -93,16 +93,31 @@ def _table_rows(md: str, header: str) -> list[list[str]]:
 CLAIMS = "## Claims of Sec. 4, both readings"
 
 
+def _verdicts_per_case(md: str) -> dict[tuple[str, str], list[str]]:
+    """{(case, claim ID): [verdict per reading]} of report.md's short tables (### CASE, then
+    | claim (`id`) | verdict | ...)."""
+    out, case = {}, None
+    for ln in md.split(CLAIMS, 1)[1].split("\n## ", 1)[0].splitlines():
+        if ln.startswith("### "):
+            case = ln[4:].strip()
+        elif ln.startswith("| ") and not ln.startswith("| claim"):
+            cells = [c.strip() for c in ln.strip("|").split(" | ")]
+            out[(case, re.fullmatch(r".* \(`(\w+)`\)", cells[0]).group(1))] = cells[1:]
+    return out
+
+
 def test_paper_report_one_row_per_claim_per_case(synth_runs):
-    """report.md has exactly one row per claim per case, each with expected, tolerance,
-    measured and a verdict, the cross-case rows (Eq. 39 ratio), the headline with PASS and
-    DEPART counts, a departures section, the figures and the maneuver picture and GIF."""
+    """claims.md has exactly one row per claim per case, each with expected, tolerance,
+    measured and a verdict, the cross-case rows (Eq. 39 ratio); report.md gives per case the
+    same verdicts in a short table, the headline with PASS and DEPART counts, a departures
+    section, the figures and the maneuver picture and GIF."""
     root, answers = synth_runs
     r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], capture_output=True, text=True,
                        env=_env())
     assert r.returncode == 0, r.stderr
     md = (root / "report.md").read_text()
-    rows = _table_rows(md, CLAIMS)
+    rows = _table_rows((root / "claims.md").read_text(), CLAIMS)
+    assert _verdicts_per_case(md) == {(row[0], row[1]): [row[-1]] for row in rows}
     for case in answers:
         claims = [row[1] for row in rows if row[0] == case and row[-1] != "n/a"]
         assert sorted(claims) == sorted(CASE_CLAIMS), case
@@ -127,7 +142,7 @@ def test_paper_report_verdicts_on_the_ideal_loop(synth_runs):
     root, _ = synth_runs
     if not (root / "report.md").exists():
         subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], check=True, env=_env())
-    rows = _table_rows((root / "report.md").read_text(), CLAIMS)
+    rows = _table_rows((root / "claims.md").read_text(), CLAIMS)
     for row in rows:
         if row[1].startswith("imp_") or row[1] in ("final_x_edge", "contact"):
             assert row[-1] == "PASS", row
