@@ -57,9 +57,11 @@ test-vcan-qemu: build  ## the same tests in a QEMU guest of Debian's stock kerne
 describe: setup  ## print the resolved scenario and initial state (SCENARIO=...)
 	$(PY) -m plant_sim describe --scenario $(SCENARIO)
 
-scenarios:  ## list the scenarios (SCENARIO=NAME for make run)
+scenarios:  ## list the scenarios (SCENARIO=NAME for make run) and make paper's runs (SCENARIO=CAMPAIGN.toml:RUN)
 	@for f in scenarios/*.toml; do n=$$(basename $$f .toml); \
 	  d=$$(sed -nE 's/^description *= *"(.*)"/\1/p' $$f | head -1); printf '%-22s %s\n' "$$n" "$$d"; done
+	@echo; echo "one run of a campaign: SCENARIO=CAMPAIGN.toml:RUN (the runs of make paper):"
+	@for f in campaigns/paper/*.toml; do $(PY) -m tools.campaign $$f --check | sed -nE "s#^  ([^ ]+) ([^ ]+) .*#  $$f:\1  (on \2)#p"; done
 
 mjcf: build-quiet  ## write the plant's compiled MJCF of SCENARIO to stdout
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m plant_sim mjcf --scenario $(SCENARIO) -o -

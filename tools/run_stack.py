@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
 """`make run`: the whole stack in ONE private network namespace (tools/netns-run).
 
-    python -m tools.run_stack [--scenario NAME] [--mode realtime|lockstep] [--duration S]
+    python -m tools.run_stack [--scenario NAME|PATH|CAMPAIGN.toml:RUN] [--mode realtime|lockstep] [--duration S]
                               [--bus auto|vcan0|udp] [--run-dir DIR] [--controller auto|standin|PATH]
+
+``--scenario CAMPAIGN.toml:RUN`` runs one run of a campaign (campaigns/paper/trace.toml:NAME): the
+standalone scenario its runner writes for it, in RUN_DIR/scenario.toml, with its run options.
 
 Children (each with its stdout/stderr in a log file of the run dir):
   bus logger   build/firmware/bus/mic_bus_logger          -> bus.log (candump -l)   logger.log
@@ -182,6 +185,40 @@ class Child:
             return ""
 
 
+def campaign_run_name(scenario: str) -> str | None:
+    """RUN of a scenario given as one run of a campaign, ``campaigns/paper/trace.toml:RUN``; else None."""
+    path, sep, name = str(scenario).rpartition(":")
+    return name if sep and path.endswith(".toml") and name else None
+
+
+def campaign_run_scenario(a, run_dir: Path, created: bool) -> str:
+    """``CAMPAIGN.toml:RUN``: that run's standalone scenario (what the campaign runner writes for it),
+    written to run_dir/scenario.toml, and its run options where this run has none of its own (a
+    fault rule names DBC messages: make faults translates them, so it is refused here by name)."""
+    from tools.campaign import spec
+    path, _, name = a.scenario.rpartition(":")
+    try:
+        c = spec.load(path)
+        run = {r.run_id: r for r in spec.expand(c)}.get(name)
+        if run is None:
+            raise spec.CampaignError(f"{path}: no run {name!r} (runs: {', '.join(r.run_id for r in spec.expand(c))})")
+        if run.options.get("faults") and not a.faults:
+            raise spec.CampaignError(f"{path}: run {name!r} sets options.faults (rules by DBC message name): "
+                                     f"make faults FAULT_CASES={name} runs it")
+        out = spec.write_run_scenario(c, name, run_dir / "scenario.toml")
+    except spec.CampaignError as e:
+        if created:
+            cleanup_failed_start(run_dir, created)
+        die(f"scenario: {e}")
+    if a.attack is None:
+        a.attack = run.options.get("attack")
+    if a.restart_controller_at is None:
+        a.restart_controller_at = run.options.get("restart_controller_at_s")
+    if a.lockstep_timeout_s is None:
+        a.lockstep_timeout_s = run.options.get("lockstep_timeout_s")
+    return str(out)
+
+
 def outer(a) -> int:
     """Outside the namespace: decide bus and run dir, re-exec inside tools/netns-run."""
     from plant_sim.bus.transport import resolve_bus_spec
@@ -196,7 +233,9 @@ def outer(a) -> int:
         created = not run_dir.exists()
         run_dir.mkdir(parents=True, exist_ok=True)
     else:
-        run_dir, created = new_run_dir(REPO / "runs", Path(a.scenario).stem), True
+        run_dir, created = new_run_dir(REPO / "runs", campaign_run_name(a.scenario) or Path(a.scenario).stem), True
+    if campaign_run_name(a.scenario):
+        a.scenario = campaign_run_scenario(a, run_dir, created)
     argv = [str(PY if PY.exists() else sys.executable), "-m", "tools.run_stack", "--inside",
             "--scenario", a.scenario, "--mode", a.mode, "--bus", bus, "--run-dir", str(run_dir),
             "--controller", a.controller]

@@ -79,3 +79,38 @@ def test_a_stack_whose_run_folder_is_outside_runs_is_found_by_join_stack(tmp_pat
         p.wait(timeout=120)
     assert p.returncode == 130, p.stderr.read()[-2000:]
     assert not live.exists(), "runs/.live keeps a stack that ended"
+
+
+def test_a_campaign_run_by_name_is_refused_by_name_when_it_has_no_such_run(tmp_path):
+    """SCENARIO=CAMPAIGN.toml:RUN (one run of a campaign, the scenario its runner writes): an unknown
+    run is a start-up error naming the campaign file and the run, and leaves no run folder."""
+    run_dir = tmp_path / "run"
+    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "campaigns/paper/trace.toml:no_such_run",
+                        "--bus", "udp", "--run-dir", str(run_dir), "--duration", "0.1"],
+                       cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert "campaigns/paper/trace.toml" in r.stderr and "no run 'no_such_run'" in r.stderr, r.stderr
+    assert not run_dir.exists(), "a refused start must not leave a run folder"
+
+
+def test_a_campaign_run_by_name_runs_the_scenario_its_campaign_runs(tmp_path):
+    """make run SCENARIO=campaigns/paper/governor.toml:fig4_mdes_1_unsat_gov: the run's folder holds the
+    same standalone scenario the campaign runner writes for that run (the base with the keys the
+    run sets), and the stack runs it."""
+    import tomllib
+
+    from tools.campaign import spec
+
+    why = netns_unavailable()
+    if why:
+        pytest.skip(why)
+    run_dir = tmp_path / "run"
+    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario",
+                        "campaigns/paper/governor.toml:fig4_mdes_1_unsat_gov", "--mode", "lockstep", "--bus", "udp",
+                        "--run-dir", str(run_dir), "--duration", "0.5", "--no-plots"],
+                       cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-2000:])
+    want = spec.write_run_scenario(REPO / "campaigns" / "paper" / "governor.toml", "fig4_mdes_1_unsat_gov",
+                                   tmp_path / "want.toml")
+    assert tomllib.loads((run_dir / "scenario.toml").read_text()) == tomllib.loads(want.read_text())
+    assert tomllib.loads(want.read_text())["controller"]["authority_governor"] is True
