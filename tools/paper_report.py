@@ -717,18 +717,20 @@ def headline(all_rows: dict[str, list[Row]], trace: dict | None = None) -> str:
     return h
 
 
+def by_claim(all_rows: dict[str, list[Row]]) -> dict[tuple[str, str], dict[str, Row]]:
+    """{(case, claim ID): {reading: Row}}, in the order the claims first appear."""
+    by: dict[tuple[str, str], dict[str, Row]] = {}
+    for r, rows in all_rows.items():
+        for row in rows:
+            by.setdefault((row.case, row.id), {})[r] = row
+    return by
+
+
 def claims_table(all_rows: dict[str, list[Row]]) -> list[str]:
     """One row per (case, claim): expected and tolerance once, then measured and verdict per reading."""
     rnames = list(all_rows)
-    keys: list[tuple[str, str]] = []
-    by: dict[tuple[str, str], dict[str, Row]] = {}
-    for r in rnames:
-        for row in all_rows[r]:
-            k = (row.case, row.id)
-            if k not in by:
-                keys.append(k)
-                by[k] = {}
-            by[k][r] = row
+    by = by_claim(all_rows)
+    keys = list(by)
     L = ["| case | claim | expected | tolerance | " + " | ".join(f"{r}: measured | {r}: verdict" for r in rnames) + " |",
          "|---|---|---|---|" + "---|---|" * len(rnames)]
     for k in keys:
@@ -749,15 +751,8 @@ def verdict_tables(all_rows: dict[str, list[Row]]) -> list[str]:
     """Per case one short table: each claim's verdict in each reading (what it expects, its
     tolerance and what each run measured: claims_table, in claims.md)."""
     rnames = list(all_rows)
-    keys: list[tuple[str, str]] = []
-    by: dict[tuple[str, str], dict[str, Row]] = {}
-    for r in rnames:
-        for row in all_rows[r]:
-            k = (row.case, row.id)
-            if k not in by:
-                keys.append(k)
-                by[k] = {}
-            by[k][r] = row
+    by = by_claim(all_rows)
+    keys = list(by)
     L = []
     for case in dict.fromkeys(k[0] for k in keys):
         L += [f"### {case}", "", "| claim | " + " | ".join(rnames) + " |", "|---|" + "---|" * len(rnames)]
