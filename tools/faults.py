@@ -378,7 +378,7 @@ def main(argv=None) -> int:
     runner.interruptible()
     # one at a time: in lockstep a case's frames must come within the lockstep timeout, and a
     # second run beside it (with its rogue) would make late frames more likely
-    res = runner.run_campaign(c, a.out.parent, stack.build_dir(), workers=1, bus=a.bus, only=list(range(len(entries))),
+    res = runner.run_campaign(c, a.out.parent, stack.build_dir(), workers=1, bus=a.bus, reuse=False,
                               timeout_s=300 + 60 * seconds + WAITING_SHARE * seconds * 1000 * timeout,  # 1 kHz cycles
                               measure=False)
     if res["interrupted"]:

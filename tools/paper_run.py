@@ -68,10 +68,8 @@ def main(argv=None) -> int:
         for c in camps:
             if a.duration:
                 c.duration_s = a.duration
-            runs = spec.expand(c)
             t0 = time.monotonic()
-            res = runner.run_campaign(c, root, stack.build_dir(), workers=a.workers, bus=a.bus,
-                                      only=None if a.reuse else [r.index for r in runs])
+            res = runner.run_campaign(c, root, stack.build_dir(), workers=a.workers, bus=a.bus, reuse=a.reuse)
             report.write_report(res["out"], c, res["results"],
                                 dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor="local",
                                      interrupted=res["interrupted"]))

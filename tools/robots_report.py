@@ -141,8 +141,7 @@ def main(argv=None) -> int:
     out = a.out.resolve()
     c = dataclasses.replace(c, name=out.name, entries=entries, duration_s=a.duration or None)
     runner.interruptible()
-    res = runner.run_campaign(c, out.parent, stack.build_dir(), bus="auto", only=list(range(len(entries))),
-                              measure=False)
+    res = runner.run_campaign(c, out.parent, stack.build_dir(), bus="auto", reuse=False, measure=False)
     if res["interrupted"]:
         return 130
     rows = []

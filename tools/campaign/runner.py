@@ -291,7 +291,8 @@ def replay(r: cs.RunSpec, c: cs.Campaign, rd: Path) -> str:
 
 def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str = "local",
                  workers: int | None = None, only: list[int] | None = None, again: bool = False,
-                 bus: str = "udp", timeout_s: float | None = None, measure: bool = True) -> dict:
+                 bus: str = "udp", timeout_s: float | None = None, measure: bool = True,
+                 reuse: bool = True) -> dict:
     """Run (or resume) a campaign; returns dict(results=[...], interrupted=bool, out=Path).
     executor: 'local', 'serial', 'local:N' (Dask LocalCluster) or a Dask scheduler address.
     again: every finished run is measured again from its kept logs, or run again without them.
@@ -302,7 +303,8 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
     interface (can0) is one bus for all: one run at a time, as two on it would hear each other.
     A real-time campaign (mode "realtime") runs one run at a time, on the local executor only.
     timeout_s: each run's limit (default 120 s + 10 x its duration). measure: the metrics of
-    tools/campaign/metrics.py per run (the paper's claims); off for a caller that measures its own."""
+    tools/campaign/metrics.py per run (the paper's claims); off for a caller that measures its own.
+    reuse: keep finished runs of the same key (resume); False runs every run again."""
     import tomli_w
 
     out = out_root / c.name
@@ -326,7 +328,7 @@ def run_campaign(c: cs.Campaign, out_root: Path, build_dir: Path, executor: str 
             else:
                 skipped.append(r.run_id)
             continue
-        if only is None:
+        if only is None and reuse:
             pr = _previous(prev)
             if pr.get("status") == "ok" and pr.get("key") == r.key():
                 pr = remeasure(dict(pr, run_dir=rel(rd))) if again else pr
