@@ -37,7 +37,8 @@ def reason_names() -> dict[int, str]:
     return out
 
 
-TASK = ("x0", "y0", "psi0", "xE1", "yE1", "xE2", "yE2", "phi3")
+#: the task coordinates X~ of MIC_CONTROLLER_STATUS (a robot with fewer sends NaN in the others)
+from tools.run_analysis import TASK_NAMES as TASK  # noqa: E402
 
 
 def _v(xs, fmt="{:+.3e}"):
@@ -87,7 +88,7 @@ class Monitor:
                        f"   angle err {s.object_angle_error_rad:+.3e} rad")
             out.append(f"base        pos {_v(s.base_position_m, '{:+.4f}')} m  psi {s.base_angle_rad:+.4f} rad"
                        f"   desired {_v(s.base_desired_position_m, '{:+.4f}')} m")
-            out.append("task e~     " + "  ".join(f"{n} {e:+.2e}" for n, e in zip(TASK, s.task_error)))
+            out.append("task e~     " + "  ".join(f"{n} {e:+.2e}" for n, e in zip(TASK, s.task_error) if math.isfinite(e)))
             out.append(f"forces      Fc est {_v(s.contact_force_est_N, '{:+8.2f}')} N"
                        f"   EE1 meas {_v(s.ee_force_measured_N[0], '{:+7.2f}')} req {_v(s.ee_force_required_N[0], '{:+7.2f}')}"
                        f"   EE2 meas {_v(s.ee_force_measured_N[1], '{:+7.2f}')} req {_v(s.ee_force_required_N[1], '{:+7.2f}')} N")

@@ -32,3 +32,22 @@ def test_monitor_shows_live_stream(build, netns):
     assert max(rates) > 900 and max(rates) < 1100, rates
     total = re.search(r"MIC_CONTROLLER_STATUS (\d+),", text.splitlines()[-1])
     assert total and int(total.group(1)) == 1500 + 1, text.splitlines()[-1]
+
+
+def test_monitor_names_only_the_task_coordinates_the_robot_has(build):
+    """A robot with fewer task coordinates than MIC_CONTROLLER_STATUS holds sends NaN in the others
+    (two_arm_fig4: no antenna, no phi3): the monitor's task line names the ones it has, by
+    run_analysis's names (the one list), and leaves the NaN slot out."""
+    import math
+
+    from tools import monitor
+    from tools.run_analysis import TASK_NAMES
+
+    m = monitor.Monitor()
+    cls = m.chan["MIC_CONTROLLER_STATUS"]
+    msg = cls()
+    msg.task_error = [0.001 * (i + 1) for i in range(7)] + [math.nan]
+    m.on_message("MIC_CONTROLLER_STATUS", msg.encode())
+    line = next(ln for ln in m.render().splitlines() if ln.startswith("task e~"))
+    assert [w for w in line.split()[2::2]] == list(TASK_NAMES[:7]), line
+    assert "phi3" not in line and "nan" not in line
