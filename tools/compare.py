@@ -32,6 +32,8 @@ import numpy as np
 from plant_sim.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[1]
+#: the Fig. 5 cases (disturbances on), by their labels.case
+FIG5 = ("fig5_mdes_0p15", "fig5_mdes_1p0")
 CAMPAIGNS = REPO / "campaigns" / "compare"
 LAWS = ("mic", "oic", "decentralized", "jt_pd")
 LAW_KEY = "controller.law"
@@ -176,18 +178,20 @@ def verdicts(figs: list[dict], dist: list[dict]) -> list[str]:
     """The paper's two central claims, per law, over the runs that test them: the designed
     impedance of every participant (the unsaturated Fig. 4-5 runs), and negligible tracking
     errors under significant disturbances (the y error before contact, when the disturbances
-    act: the unsaturated Fig. 5 runs and the disturbance sweep's unsaturated runs)."""
+    act: the unsaturated Fig. 5 runs and the disturbance sweep's unsaturated runs). A run's reading and
+    case are its record's labels (campaigns/compare/*.toml), not its scenario's name."""
     imp = {l: [0, 0] for l in LAWS}
     trk = {l: [0, 0] for l in LAWS}
     after = {l: [0, 0] for l in LAWS}
     for r in figs + dist:
-        if r.get("status") != "ok" or not r["scenario"].endswith("_unsat"):
+        labels = r.get("labels") or {}
+        if r.get("status") != "ok" or labels.get("reading") != "unsaturated":
             continue
         law, m = r["params"][LAW_KEY], r["metrics"]
         if r in figs:
             imp[law][1] += 1
             imp[law][0] += int(all(m.get(f"pass_{s}") == 1 for s in IMPEDANCE))
-        if r["scenario"].startswith("fig5"):
+        if labels.get("case") in FIG5:
             for d, s in ((trk, "y_before"), (after, "y_after")):
                 d[law][1] += 1
                 d[law][0] += int(m.get(f"pass_{s}") == 1)

@@ -77,9 +77,12 @@ def test_contact_held_and_breaks_from_the_truth():
 
 
 def _run(law, i, scenario="fig4_mdes_1_unsat", **m):
+    """A run of the comparison; its labels say its reading and case (as campaigns/compare/ does)."""
     base = {"final_mode": "run", "claims_passed": 5, "claims_total": 12}
     base.update(m)
+    unsat = scenario.endswith("_unsat")
     return {"run_id": f"r{i:04d}", "status": "ok", "scenario": scenario, "params": {"controller.law": law},
+            "labels": {"reading": "unsaturated" if unsat else "verbatim", "case": scenario[:-6] if unsat else scenario},
             "metrics": base}
 
 
@@ -121,6 +124,13 @@ def test_verdicts_count_a_run_only_when_every_impedance_claim_passes():
     assert "| 1/1 runs | 0/1 runs | 0/0 runs | 1/1 runs |" in v[2]   # the limits run is not a reading of the claim
     assert "| 0/1 runs | 0/0 runs | 0/0 runs | 1/1 runs |" in v[3]   # tracking: Fig. 5 and the sweep
     assert "| 0/1 runs | 0/0 runs | 0/0 runs | 0/1 runs |" in v[4]
+    # the reading is the record's label, not the name: an unsaturated run whose scenario is named
+    # otherwise still counts, a run named *_unsat but labelled another reading does not
+    odd = _run("oic", 5, scenario="my_case", **ok)
+    odd["labels"] = {"reading": "unsaturated", "case": "fig4_mdes_1"}
+    named = _run("mic", 6, **ok)
+    named["labels"]["reading"] = "governor"
+    assert "| 1/1 runs | 1/2 runs | 0/0 runs | 1/1 runs |" in compare.verdicts(figs + [odd, named], [])[2]
 
 
 def test_a_run_whose_object_passed_the_wall_is_not_survived():
