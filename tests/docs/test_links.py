@@ -29,6 +29,7 @@ TRACKED_NAMES = {Path(p).name for p in subprocess.run(["git", "ls-files"], cwd=R
                                                      text=True, check=True).stdout.split()}
 #: names a build or a run writes (generated code, reports, a run's files): not tracked
 GENERATED = {"mic.h", "mic.c", "mic_can_db.hpp", "mic_lcm_channels.h", "report.md", "soak.md", "scenario.toml",
+             "claims.md", "trace.md",
              "bus.dbc", "robot.dbc"}
 PLACEHOLDER = re.compile(r"[*<>{}$]|\.\.\.|NAME|RUN_DIR|LAW|SCENARIO|rNNNN|\bX\b|OUT")
 
