@@ -7,7 +7,7 @@
 #   mic_lcm_types_cpp   INTERFACE: include dir with mic_lcm/*.hpp and
 #                       mic_lcm_channels.h, links the wheel's liblcm (lcm::lcm)
 #   mic_lcm_types_py    the Python package mic_lcm in lcm_types/python
-#                       (tools/telemetry_types.py imports it by file location)
+#                       (mic_sffr/telemetry/telemetry_types.py imports it by file location)
 #   mic_lcm_types_jar   mic_lcm_types.jar (javac against the wheel's lcm.jar),
 #                       what lcm-spy needs to decode the channels
 # Variables for other folders: MIC_LCM_PREFIX (wheel root), MIC_LCM_JAR,

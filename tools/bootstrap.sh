@@ -3,7 +3,7 @@
 #  1. the Debian packages of tools/apt-packages.txt, firmware/arm/apt-packages.txt,
 #     tools/fuzz/apt-packages.txt and tools/vcan/apt-packages.txt (apt-get, root);
 #  2. a virtual environment .venv with the pinned packages of requirements.txt, and the project
-#     itself installed editable (pyproject.toml: plant_sim, tools), so no module edits sys.path.
+#     itself installed editable (pyproject.toml: mic_sffr, tools), so no module edits sys.path.
 # Idempotent: does nothing that is already done. Called by `make setup`.
 set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
@@ -36,6 +36,6 @@ if [ ! -x .venv/bin/python ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; th
   # setuptools is pinned in requirements.txt, hence no build isolation (nothing unpinned fetched)
   .venv/bin/pip install -q --no-build-isolation --no-deps -e . 2>&1 | grep -v -e BuildBackendWarning \
     -e '^ *!!' -e '^ *\*\*\*' -e 'Please be careful' -e 'name as your package' -e '^ *$' || true
-  .venv/bin/python -c 'import plant_sim, tools' || { echo "bootstrap: editable install of the project failed" >&2; exit 1; }
+  .venv/bin/python -c 'import mic_sffr.scenario.scenario, mic_sffr.stack.stack' || { echo "bootstrap: editable install of the project failed" >&2; exit 1; }
   echo "$want" > "$stamp"
 fi

@@ -2,7 +2,7 @@
 # `make spy-shot`: a screenshot of lcm-spy decoding a running system.
 # lcm-spy (tools/spy.sh) on an Xvfb display, inside the network namespace of the running stack
 # when there is one (tools/join-stack: the newest `make run`), else of a lockstep run of the
-# stack it starts itself (tools/run_stack.py, runs/spy-shot); after SPY_WAIT_S seconds of
+# stack it starts itself (mic_sffr/stack/run_stack.py, runs/spy-shot); after SPY_WAIT_S seconds of
 # traffic the screen is grabbed (Pillow's X grab; with xdotool the status channel's decoded view
 # is opened first) into OUT (default runs/spy-shot/lcm-spy.png; `OUT=docs/lcm-spy.png` renews
 # the README's). Everything it started is stopped by PID.
@@ -27,7 +27,7 @@ Xvfb "$disp" -screen 0 1400x900x24 -nolisten tcp >/dev/null 2>&1 &
 xvfb=$!
 stack=
 if [ "$own" = 1 ]; then
-  "$py" -m tools.run_stack --scenario "${SCENARIO:-fig4_mdes_1}" --mode lockstep --duration 30 \
+  "$py" -m mic_sffr.stack.run_stack --scenario "${SCENARIO:-fig4_mdes_1}" --mode lockstep --duration 30 \
     --run-dir "$run_dir/run" --no-plots > /dev/null 2>&1 &
   stack=$!
   # wait (60 s at most) until the controller reports its first status line: the loop is running

@@ -51,15 +51,15 @@ def wrap_angle(a: float) -> float:
 def read_run(run_dir: Path) -> dict:
     """Per cycle: the decoded SENSOR_NAV, SENSOR_ARMS and CMD_ACTUATORS of a lockstep run, and
     the run's period (scenario.json's controller rate)."""
-    from plant_sim.bus import Codec
+    from mic_sffr.bus import Codec
     log = run_dir / "bus.log"
     if not log.exists():
-        raise BusLogError(f"{log}: no bus log (a run of tools/run_stack.py writes one)")
+        raise BusLogError(f"{log}: no bus log (a run of mic_sffr/stack/run_stack.py writes one)")
     info = json.loads((run_dir / "run.json").read_text()) if (run_dir / "run.json").exists() else {}
     summary = info.get("controller_summary") or {}
     if summary.get("mode") not in (None, "lockstep"):
         raise BusLogError(f"{run_dir}: a {summary.get('mode')} run; the replay needs lockstep (every cycle complete)")
-    from plant_sim.bus import Database
+    from mic_sffr.bus import Database
     # the run's own bus database (a robot beyond the paper's has its own; run_stack keeps it)
     codec = Codec(Database(run_dir / "bus.dbc")) if (run_dir / "bus.dbc").exists() else Codec()
     db = codec.database

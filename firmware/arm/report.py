@@ -4,7 +4,7 @@
         --scenario fig4_mdes_1 --seconds 20 --out runs/arm
 
 1. The measurements (``measurements.bin``): by default (``--source stack``) a
-   lockstep run of the whole stack (tools/run_stack.py: mic_controller and the
+   lockstep run of the whole stack (mic_sffr/stack/run_stack.py: mic_controller and the
    MuJoCo plant over the bus), every cycle's SENSOR_NAV + SENSOR_ARMS from its
    bus log (firmware/arm/buslog.py); the host's double replay must reproduce
    the run's CMD_ACTUATORS to half the bus quantum (5e-4). ``--source record``:
@@ -85,8 +85,8 @@ def channel_names(nj: int) -> list[str]:
 
 
 def channel_limits(scenario: Path, nj: int) -> np.ndarray:
-    """Actuator limits from the scenario (through plant_sim's loader); contact estimate: the thrust limit."""
-    from plant_sim import scenario as scn_mod
+    """Actuator limits from the scenario (through mic_sffr's loader); contact estimate: the thrust limit."""
+    from mic_sffr.scenario import scenario as scn_mod
     scn = scn_mod.load(str(scenario))
     thrust = list(scn.base.thrust_limit_N)
     lims = [thrust[0], thrust[1], scn.base.torque_limit_Nm]
@@ -320,11 +320,11 @@ def main(argv: list[str] | None = None) -> int:
     if a.source == "stack":
         from firmware.arm import buslog
         run_dir = out / "stack_run"
-        from tools import stack
+        from mic_sffr.stack import stack
         run(stack.command(a.scenario, mode="lockstep", bus="auto", duration=a.seconds, run_dir=run_dir), cwd=ROOT)
         bl = buslog.measurements_from_run(run_dir, meas)
         stack_cmd = bl["commands"]
-        rec = (f"a lockstep run of the stack (tools/run_stack.py, {run_dir}): {bl['n_cycles']} cycles of "
+        rec = (f"a lockstep run of the stack (mic_sffr/stack/run_stack.py, {run_dir}): {bl['n_cycles']} cycles of "
                f"SENSOR_NAV + SENSOR_ARMS from its bus log (firmware/arm/buslog.py)")
     else:
         rec = run([hb / "mic_replay_record", scenario, meas, a.seconds]).stdout.strip()
@@ -357,7 +357,7 @@ def main(argv: list[str] | None = None) -> int:
         stack_diff = dict(max=float(np.nanmax(d)), cycles=int((~np.isnan(d)).all(axis=1).sum()), n=k)
     n = host["double"].cmd.shape[0]
     run_cycles = int((host["double"].info[:, 0] == 1).sum())
-    from plant_sim import scenario as scn_mod
+    from mic_sffr.scenario import scenario as scn_mod
     rate_hz = scn_mod.load(str(scenario)).controller.rate_Hz   # the headroom is against this period
 
     lines = [f"# Cortex-M7 build of the controller core: {a.scenario}, {n} cycles", "",

@@ -3,8 +3,8 @@
 #   mic_can_db.hpp     gen_db_header.py (E2E data IDs, cycle times, senders, signal ranges)
 # Both land in the build directory; nothing generated is committed.
 # MIC_DBC: the bus of the robot the build is for; default mic.dbc, the paper's robot (another
-# robot's: python -m plant_sim dbc; make run builds it in <build>/robots/<layout> itself,
-# tools/robot_build.py).
+# robot's: python -m mic_sffr.plant dbc; make run builds it in <build>/robots/<layout> itself,
+# mic_sffr/stack/robot_build.py).
 set(MIC_DBC ${CMAKE_CURRENT_SOURCE_DIR}/mic.dbc CACHE FILEPATH "the bus message database")
 set(MIC_CAN_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 

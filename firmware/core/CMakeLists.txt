@@ -9,7 +9,7 @@ target_compile_features(mic_core INTERFACE cxx_std_17)
 
 # Start-up only: reads the scenario TOML (toml++, header-only, no exceptions).
 # The key schema comes from scenarios/schema/keys.toml (one list of keys, rules and units, which
-# plant_sim's validator reads too); the generator needs only Python's standard library.
+# mic_sffr's validator reads too); the generator needs only Python's standard library.
 set(MIC_SCENARIO_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
 add_custom_command(
   OUTPUT ${MIC_SCENARIO_GEN_DIR}/mic_scenario_schema.hpp

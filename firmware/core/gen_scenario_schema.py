@@ -1,8 +1,8 @@
 """Generate mic_scenario_schema.hpp from the scenario schema, scenarios/schema/keys.toml (the one list
 of scenario keys, kinds, lengths, rules, bounds, choices and unit suffixes), so that the
 controller's loader (firmware/core/src/scenario.cpp) rejects exactly the keys, types, lengths
-and values the Python validator (plant_sim/scenario.py, built from the same file) rejects.
-Standard library only: the controller's build needs no part of plant_sim.
+and values the Python validator (mic_sffr/scenario/scenario.py, built from the same file) rejects.
+Standard library only: the controller's build needs no part of mic_sffr.
 
     python3 gen_scenario_schema.py SCHEMA.toml OUT.hpp
 

@@ -3,7 +3,7 @@
 #    reproducers (corpus/<target>, regressions/<target>) plus deterministic
 #    mutations of them, as ctest fuzz_replay.<target> (any compiler);
 #  - MIC_FUZZ=ON with clang: <target> is a libFuzzer binary
-#    (-fsanitize=fuzzer,address,undefined), driven by tools/fuzz/run.py.
+#    (-fsanitize=fuzzer,address,undefined), driven by mic_sffr/fuzz/run.py.
 option(MIC_FUZZ "build the libFuzzer binaries (clang)" OFF)
 
 set(MIC_FUZZ_DIR ${CMAKE_CURRENT_SOURCE_DIR})

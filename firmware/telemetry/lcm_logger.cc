@@ -6,7 +6,7 @@
 // at 1 kHz (3-4 messages per cycle) loses telemetry. This one subscribes with
 // no queue limit; its handler copies each event into memory and a writer
 // thread writes it (lcm::LogFile, the library's own log format; lcm-logplayer,
-// lcm-spy and tools/lcmlog.py read it).
+// lcm-spy and mic_sffr/telemetry/lcmlog.py read it).
 //
 // Host tool, not firmware: it allocates freely.
 //

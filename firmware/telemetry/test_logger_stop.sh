@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # test_logger_stop.sh LOGGER (ctest telemetry_logger_stops_on_signal, inside tools/netns-run):
 # the property: mic_lcm_logger stopped by SIGINT or SIGTERM while it waits for messages (the way
-# tools/run_stack.py stops it) exits 0 with its log file written. A stop signal is the normal end,
+# mic_sffr/stack/run_stack.py stops it) exits 0 with its log file written. A stop signal is the normal end,
 # not "LCM receive failed": under ThreadSanitizer the handler runs after the interrupted wait has
 # returned, and the logger exited 1 on every stop (make test-tsan, 2026-12-17).
 set -u

@@ -15,14 +15,14 @@ set_target_properties(mic_plant_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MIC_
 # the build whose plugin the Python MJCF writer loads: this one, except in a sanitizer build,
 # whose instrumented plugin cannot load into an uninstrumented Python (Makefile test-asan/-tsan)
 set(MIC_PY_NATIVE_DIR ${CMAKE_BINARY_DIR} CACHE PATH "build folder of the native plant libraries Python loads")
-# tests of the node's parts on fig4_mdes_1's compiled MJCF (written here by plant_sim)
+# tests of the node's parts on fig4_mdes_1's compiled MJCF (written here by mic_sffr)
 set(_test_model ${CMAKE_CURRENT_BINARY_DIR}/fig4_mdes_1.xml)
 add_custom_command(OUTPUT ${_test_model}
   COMMAND ${CMAKE_COMMAND} -E env MIC_BUILD_DIR=${CMAKE_BINARY_DIR} MIC_PY_NATIVE_DIR=${MIC_PY_NATIVE_DIR}
-          ${Python3_EXECUTABLE} -m plant_sim mjcf --scenario fig4_mdes_1 -o ${_test_model}
-  DEPENDS mic_forces ${MIC_REPO_ROOT}/plant_sim/model.py ${MIC_REPO_ROOT}/scenarios/base.toml
+          ${Python3_EXECUTABLE} -m mic_sffr.plant mjcf --scenario fig4_mdes_1 -o ${_test_model}
+  DEPENDS mic_forces ${MIC_REPO_ROOT}/mic_sffr/plant/model.py ${MIC_REPO_ROOT}/scenarios/base.toml
           ${MIC_REPO_ROOT}/scenarios/fig4_mdes_1.toml
-  WORKING_DIRECTORY ${MIC_REPO_ROOT} COMMENT "plant_sim mjcf fig4_mdes_1 (node tests)" VERBATIM)
+  WORKING_DIRECTORY ${MIC_REPO_ROOT} COMMENT "mic_sffr.plant mjcf fig4_mdes_1 (node tests)" VERBATIM)
 add_executable(mic_plant_tests tests/test_node.cpp ${_test_model})
 target_include_directories(mic_plant_tests PRIVATE include)
 target_link_libraries(mic_plant_tests PRIVATE mic_bus mic_lcm_types_cpp mic_sampler_static mujoco::mujoco

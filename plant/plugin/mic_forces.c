@@ -1,6 +1,6 @@
 /* mic.forces: the plant's forces that MuJoCo does not model natively, as one MuJoCo engine
  * plugin (passive + sensor capabilities). Its constants come from the MJCF's
- * <plugin><instance><config> (written by plant_sim/model.py from the scenario), so the compiled
+ * <plugin><instance><config> (written by mic_sffr/plant/model.py from the scenario), so the compiled
  * MJCF is the plant's one description and the native node and the Python reference plant run
  * the same code by construction (both load this library with mj_loadPluginLibrary).
  *

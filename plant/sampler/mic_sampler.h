@@ -1,7 +1,7 @@
 /* mic_sampler: the plant's sensor model, shared by the native plant node and the Python reference
  * plant (through ctypes), so both produce the same numbers from the same state and seed.
  *
- * The model's sensors are named after the bus signals they fill (plant_sim/model.py writes them):
+ * The model's sensors are named after the bus signals they fill (mic_sffr/plant/model.py writes them):
  * a sensor's name lists its components' signal names joined by '+', "_" for a component that
  * fills none (e.g. "ObjX_m+ObjY_m+_" for a framepos). mic_sampler_init() finds each requested
  * signal by name, so no index plan exists anywhere else. Per component the sensor's `user` data

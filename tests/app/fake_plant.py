@@ -10,7 +10,7 @@ CMD_ACTUATORS per SYNC carrying that SYNC's Cycle, every frame E2E-valid.
 
 Exits when no SYNC came for --idle-exit-s after the first one (the
 controller finished), or on SIGINT/SIGTERM; prints one JSON line (also to
---out). Uses plant_sim.bus (Codec, open_bus, FrameReceiver): the same DBC and
+--out). Uses mic_sffr.bus (Codec, open_bus, FrameReceiver): the same DBC and
 E2E code as the real plant node, none of its physics.
 """
 from __future__ import annotations
@@ -24,7 +24,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
 
-from plant_sim.bus import Codec, E2EResult, FrameReceiver, open_bus  # noqa: E402
+from mic_sffr.bus import Codec, E2EResult, FrameReceiver, open_bus  # noqa: E402
 
 # The fixed state: the scenario start of scenarios/base.toml (base and object
 # at the desired start of [trajectory], the Appendix's joint angles), at rest.

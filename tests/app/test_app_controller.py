@@ -18,7 +18,7 @@ import subprocess
 import pytest
 from pathlib import Path
 
-from tools import telemetry_types
+from mic_sffr.telemetry import telemetry_types
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -52,7 +52,7 @@ def closed_loop(netns, build, tmp_path, ctl_args: str, plant_args: str = "", tim
 
 
 def test_lockstep_cycle_frames_heartbeats_and_telemetry_counts(netns, build, tmp_path):
-    from tools.lcmlog import read
+    from mic_sffr.telemetry.lcmlog import read
     log = tmp_path / "telemetry.lcmlog"
     rc, out, plant, err = closed_loop(
         netns, build, tmp_path, f"--mode lockstep --duration 2 --lcm-url 'file://{log}?mode=w'")

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from firmware.arm import buslog, report
-from plant_sim.paths import build_dir
+from mic_sffr.plant.paths import build_dir
 from tests.loop.conftest import netns_unavailable
-from tools import stack
+from mic_sffr.stack import stack
 
 REPO = Path(__file__).resolve().parents[2]
 HOST_BUILD = build_dir().resolve()

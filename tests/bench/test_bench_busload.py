@@ -1,4 +1,4 @@
-"""tools/bench/busload.py: worst-case frame lengths (bit stuffing) and the CAN response-time
+"""mic_sffr/bench/busload.py: worst-case frame lengths (bit stuffing) and the CAN response-time
 analysis of Davis, Burns, Bril, Lukkien 2007."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from tools.bench import busload as bl
+from mic_sffr.bench import busload as bl
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -243,7 +243,7 @@ def test_cli_unknown_jitter_frame_fails(capsys):
 def test_the_report_says_which_rates_the_physical_bus_cannot_carry():
     """Section 5 at 2 and 4 kHz: the control frames' load is C/T summed, so doubling the rate
     doubles it; above 100 % no WCRT exists and the report says the bus cannot carry that rate."""
-    from tools.bench import report
+    from mic_sffr.bench import report
     one = bl.analyse_dbc(bl.DEFAULT_DBC, 1e6, 5e6)
     by = {f"{hz:g}": bl.rate_summary(bl.DEFAULT_DBC, 1e6, 5e6, hz) for hz in (2000.0, 4000.0)}
     ctl = sum(f["load_pct"] for f in one["frames"] if f["T_ms"] == 1)
@@ -258,7 +258,7 @@ def test_every_robot_of_the_scenarios_gets_its_bus_analysed_at_its_rate(tmp_path
     of scenarios/, the paper's robot on mic.dbc first; a robot's row is its own DBC's analysis at
     its scenario's rate, so its load is the frames' C / T of that DBC (checked against analyse_dbc
     of the written file), and the scenarios that share a layout share its row."""
-    from tools.bench import report
+    from mic_sffr.bench import report
     rows = bl.robots_summary(tmp_path)
     assert rows[0]["layout"] == "mic" and "fig4_mdes_1" in rows[0]["scenarios"] and rows[0]["joints"] == 5
     ceph = next(r for r in rows if "cepheus_reach" in r["scenarios"])

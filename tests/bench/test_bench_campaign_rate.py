@@ -1,11 +1,11 @@
-"""Bench section 10 (tools/bench/campaign_rate.py): the report's verdicts follow the targets
+"""Bench section 10 (mic_sffr/bench/campaign_rate.py): the report's verdicts follow the targets
 (local / serial >= 1.7x; Dask LocalCluster overhead against local <= 10 %), and a missing
 measurement says so. The measurement itself (real runs) is in `make bench`, not here."""
 from __future__ import annotations
 
 import json
 
-from tools.bench import campaign_rate, report
+from mic_sffr.bench import campaign_rate, report
 
 
 def fake(serial, local, dask, identical=True):

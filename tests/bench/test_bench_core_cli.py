@@ -1,4 +1,4 @@
-"""The JSON contract of mic_bench_core that tools/bench/scaling.py and run.py rely on (skipped when
+"""The JSON contract of mic_bench_core that mic_sffr/bench/scaling.py and run.py rely on (skipped when
 the firmware is not built): one line, the tree's DOF, ordered quantiles, errors with exit 2."""
 import json
 import subprocess
@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim.paths import build_dir
-from tools.bench import scaling
+from mic_sffr.plant.paths import build_dir
+from mic_sffr.bench import scaling
 
 REPO = Path(__file__).resolve().parents[2]
 EXE = build_dir() / "core" / "mic_bench_core"
@@ -43,10 +43,10 @@ def test_bad_arguments_exit_2_with_a_message(args):
 
 @pytest.mark.parametrize("scalar", ["double", "float", "fixed"])
 def test_section_3_runs_measure_the_step_in_run(scalar):
-    """Section 3 with make bench's own call counts (tools/bench/run.py CALLS): the controller stays
+    """Section 3 with make bench's own call counts (mic_sffr/bench/run.py CALLS): the controller stays
     in run for the whole benchmark, so the figure is a full MIC step, and the report cannot say
     "not measured: controller left run" (the supervisor's bounds are lifted, its checks still run)."""
-    from tools.bench import run
+    from mic_sffr.bench import run
     r = scaling.bench_core(EXE, scaling.BASE, cycles=run.core_cycles(scalar), scalar=scalar)
     assert r["measured"], r.get("reason")
     assert r["per_cycle_ns"]["count"] == run.core_cycles(scalar) and r["supervisor"] == "bounds lifted"
@@ -55,8 +55,8 @@ def test_section_3_runs_measure_the_step_in_run(scalar):
 @pytest.mark.parametrize("arms", [1, 2, 4, 8])
 @pytest.mark.parametrize("scalar", ["double", "float"])
 def test_section_6_runs_measure_the_step_in_run(arms, scalar):
-    """Section 6 (tools/bench/scaling.py, --cycles CALLS): every built-in tree is measured."""
-    from tools.bench import run
+    """Section 6 (mic_sffr/bench/scaling.py, --cycles CALLS): every built-in tree is measured."""
+    from mic_sffr.bench import run
     r = scaling.bench_core(EXE, scaling.BASE, cycles=run.CALLS, scalar=scalar, arms=arms)
     assert r["measured"], r.get("reason")
     assert r["per_cycle_ns"]["count"] == run.CALLS

@@ -1,4 +1,4 @@
-"""tools/bench/cyclictest.py: parsing of cyclictest's histogram/summary into jitter.py's
+"""mic_sffr/bench/cyclictest.py: parsing of cyclictest's histogram/summary into jitter.py's
 statistics, and the SCHED_FIFO -> SCHED_OTHER fallback."""
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from tools.bench import cyclictest as ct
-from tools.bench import jitter
+from mic_sffr.bench import cyclictest as ct
+from mic_sffr.bench import jitter
 
 SAMPLE = """# /dev/cpu_dma_latency set to 0us
 # Histogram
@@ -97,7 +97,7 @@ def test_real_refusal_without_cap_sys_nice(tmp_path):
     """Without CAP_SYS_NICE and with RLIMIT_RTPRIO 0 the kernel refuses SCHED_FIFO; the tool
     falls back to SCHED_OTHER and says so (result and stderr). rt-tests 2.40 refuses even
     -p 0 (its main thread asks for SCHED_FIFO 1), so the measurement is python-abs-sleep's."""
-    code = ("import json; from tools.bench import cyclictest as ct; "
+    code = ("import json; from mic_sffr.bench import cyclictest as ct; "
             "print(json.dumps(ct.run(80, 1000, 0.1, 500)))")
     p = subprocess.run(["setpriv", "--bounding-set=-sys_nice", "--inh-caps=-sys_nice",
                         "bash", "-c", 'ulimit -r 0; exec "$1" -c "$2"', "_", sys.executable, code],

@@ -1,4 +1,4 @@
-"""Bench section 9 (tools/bench/instructions.py): instructions per control step under callgrind.
+"""Bench section 9 (mic_sffr/bench/instructions.py): instructions per control step under callgrind.
 
 The figure is (Ir(n2) - Ir(n1)) / (n2 - n1). It is only a per-step cost if start-up cancels, i.e.
 if the total count is affine in the number of steps: the same figure from two different pairs of
@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim.paths import build_dir
-from tools.bench import instructions as ins
-from tools.bench import report
+from mic_sffr.plant.paths import build_dir
+from mic_sffr.bench import instructions as ins
+from mic_sffr.bench import report
 
 REPO = Path(__file__).resolve().parents[2]
 BUILD = build_dir()

@@ -1,11 +1,11 @@
-"""tools/bench/jitter.py on synthetic timestamps: lateness is measured on the absolute grid
+"""mic_sffr/bench/jitter.py on synthetic timestamps: lateness is measured on the absolute grid
 start + k*period (never against the previous wake-up); overruns; missed deadlines."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from tools.bench import jitter as jt
+from mic_sffr.bench import jitter as jt
 
 P = 1_000_000          # 1 ms in ns
 S = 5_000_000_000      # grid origin

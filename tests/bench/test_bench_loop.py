@@ -1,4 +1,4 @@
-"""tools/bench/loop.py on synthetic input: the timing series of MIC_TASK_TIMING, the candump
+"""mic_sffr/bench/loop.py on synthetic input: the timing series of MIC_TASK_TIMING, the candump
 bus.log parser and SYNC-relative latencies, the ping-pong output parser, the lockstep summary,
 and the report rows built from them."""
 import json
@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from tools.bench import loop, report
+from mic_sffr.bench import loop, report
 
 
 def _frame(t_s: float, fid: int, cycle: int, length: int = 12) -> str:
@@ -149,7 +149,7 @@ def test_parse_pingpong_output():
 def test_lockstep_result_from_run_json():
     info = dict(scenario="fig5_mdes_0p15", run_dir="/x", exit_codes={"controller": 0},
                 controller_summary=dict(controller_time_s=20.0, wall_s=16.0, realtime_factor=1.25, cycles=20000),
-                plant_summary=dict(wall_s=16.2), _wall_s=22.0, _command="tools/run_stack.py ...")
+                plant_summary=dict(wall_s=16.2), _wall_s=22.0, _command="mic_sffr/stack/run_stack.py ...")
     r = loop.lockstep_result(info)
     assert (r["simulated_s"], r["wall_s"], r["real_time_factor"], r["cycles"]) == (20.0, 16.0, 1.25, 20000)
     with pytest.raises(loop.LoopError, match="no controller summary"):

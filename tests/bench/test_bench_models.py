@@ -1,4 +1,4 @@
-"""tools/bench/pin_baseline.py (Pinocchio model of the planar tree) and scaling.py (generated
+"""mic_sffr/bench/pin_baseline.py (Pinocchio model of the planar tree) and scaling.py (generated
 scenarios), and report.py's "not measured" handling."""
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import tomllib
 import numpy as np
 import pytest
 
-from tools.bench import pin_baseline as pb
-from tools.bench import report, scaling
+from mic_sffr.bench import pin_baseline as pb
+from mic_sffr.bench import report, scaling
 
 pin = pytest.importorskip("pinocchio")
 
@@ -64,7 +64,7 @@ def test_model_text_round_trip(scn):
 
 
 def test_scaling_scenarios(tmp_path):
-    """N = 2, 4, 8 are valid plant_sim scenarios with 3 + 2N + 1 DOF (antenna kept); N = 2 has
+    """N = 2, 4, 8 are valid mic_sffr scenarios with 3 + 2N + 1 DOF (antenna kept); N = 2 has
     base.toml's appendages; N = 1 is written but rejected (no RCC grasp), with the reason."""
     rows = {r["arms"]: r for r in scaling.generate(tmp_path, (1, 2, 4, 8))}
     for n in (2, 4, 8):

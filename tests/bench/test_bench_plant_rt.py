@@ -1,4 +1,4 @@
-"""Figure h of bench section 8 (tools/bench/plant_rt.py compare_runs): the real-time run agrees
+"""Figure h of bench section 8 (mic_sffr/bench/plant_rt.py compare_runs): the real-time run agrees
 with the lockstep run when the object positions at the SAME SYNC cycle (= plant time) are within
 5 mm at the lockstep run's first contact and at the last common cycle, and the real-time
 controller never reported HOLD, SAFE or FAULT."""
@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from tools.bench import plant_rt as pr
-from tools import telemetry_types as tt
+from mic_sffr.bench import plant_rt as pr
+from mic_sffr.telemetry import telemetry_types as tt
 
 MODES = tt.node_states()
 

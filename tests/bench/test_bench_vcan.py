@@ -1,10 +1,10 @@
-"""tools/bench/vcan.py on synthetic input: the figure-(b) rule that decides whether the real-time
+"""mic_sffr/bench/vcan.py on synthetic input: the figure-(b) rule that decides whether the real-time
 loop holds on vcan0 at a rate, and the summary the report reads."""
 from __future__ import annotations
 
 import pytest
 
-from tools.bench import vcan as vb
+from mic_sffr.bench import vcan as vb
 
 
 def _cyclic(bins: dict[int, int], overflows: int = 0) -> dict:
@@ -65,7 +65,7 @@ def test_section7_gives_each_rates_cpu_per_cycle_against_the_period(tmp_path):
     """The report's vcan table: the stack's CPU per cycle (all processes, run_stack cpu_load) and
     its share of the guest's one vCPU per period, and the per-process split below it."""
     import json
-    from tools.bench import report
+    from mic_sffr.bench import report
     cpu = {"per_cycle_us": {"plant": 717.5, "controller": 274.7}, "total_per_cycle_us": 992.2,
            "capacity_per_cycle_us": 1000.0, "share_of_capacity": 0.9922, "cpus": 1}
     rt = [{"rate_hz": 1000.0, "sensor_deadline_share_met": 0.34, "deadline_budget_us": 600.0,

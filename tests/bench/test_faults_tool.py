@@ -1,10 +1,10 @@
-"""tools/faults.py (make faults): rules name DBC messages and become their IDs (firmware/can/mic.dbc,
+"""mic_sffr/experiments/faults.py (make faults): rules name DBC messages and become their IDs (firmware/can/mic.dbc,
 the one source), an unknown name is an error naming it, and the report's target lines judge
 the rows by the issue's rules (1 % loss: error ratio <= 2 and no safe; 100 ms burst: hold, safe,
 recovery)."""
 import pytest
 
-from tools import faults
+from mic_sffr.experiments import faults
 
 
 def test_rules_take_their_ids_from_the_dbc_and_carry_the_seed():

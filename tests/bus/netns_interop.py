@@ -15,7 +15,7 @@ from pathlib import Path
 
 import can
 
-from plant_sim.bus import UDP_GROUP, UDP_PORT, Codec, E2EResult, FrameReceiver, open_bus
+from mic_sffr.bus import UDP_GROUP, UDP_PORT, Codec, E2EResult, FrameReceiver, open_bus
 
 PY = sys.executable
 
@@ -127,7 +127,7 @@ def py_to_cxx(build: Path) -> dict:
 def log(build: Path, out_dir: Path) -> dict:
     """The python logger records C++ traffic in candump -l format."""
     log_path = out_dir / "bus.log"
-    logger = subprocess.Popen([PY, "-m", "plant_sim.bus.logger", "--bus", "udp", "-o", str(log_path),
+    logger = subprocess.Popen([PY, "-m", "mic_sffr.bus.logger", "--bus", "udp", "-o", str(log_path),
                                "--duration", "20"], stderr=subprocess.PIPE, text=True)
     line = logger.stderr.readline()
     if "logger:" not in line:

@@ -13,7 +13,7 @@ from pathlib import Path
 import can
 from can.interfaces.udp_multicast.utils import pack_message
 
-from plant_sim.bus import Codec
+from mic_sffr.bus import Codec
 
 HERE = Path(__file__).parent
 

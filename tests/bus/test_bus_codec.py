@@ -1,10 +1,10 @@
-"""plant_sim.bus codec and E2E rules without a network: each rejection kind is
+"""mic_sffr.bus codec and E2E rules without a network: each rejection kind is
 counted, rounding is C's round() (ties away from zero), saturation is flagged,
 bad inputs fail with a message naming the frame and signal."""
 import can
 import pytest
 
-from plant_sim.bus import Codec, E2EResult, load_database, round_half_away
+from mic_sffr.bus import Codec, E2EResult, load_database, round_half_away
 
 HB = {"State": 1, "CommandTimeout": 0, "E2eError": 0, "BusError": 0, "SensorSaturated": 0,
       "PhysicsError": 0, "ConfigError": 0, "SyncMissing": 0, "E2eRejects": 0, "LastCycle": 0}

@@ -9,7 +9,7 @@ import can
 import pytest
 from can.interfaces.udp_multicast.utils import pack_message, unpack_message
 
-from plant_sim.bus import Codec, E2EResult, crc16_ccitt_false
+from mic_sffr.bus import Codec, E2EResult, crc16_ccitt_false
 
 GOLDEN = json.loads((Path(__file__).parent / "golden_frames.json").read_text())
 

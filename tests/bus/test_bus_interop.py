@@ -9,7 +9,7 @@ import sys
 
 import can
 
-from plant_sim.bus import DBC_PATH, Codec, E2EResult
+from mic_sffr.bus import DBC_PATH, Codec, E2EResult
 
 PY = sys.executable
 

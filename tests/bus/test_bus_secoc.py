@@ -1,4 +1,4 @@
-"""SecOC on the Python side (plant_sim/bus/secoc.py), the same MAC as firmware/bus/src/secoc.cpp:
+"""SecOC on the Python side (mic_sffr/bus/secoc.py), the same MAC as firmware/bus/src/secoc.cpp:
 AES-128-CMAC is RFC 4493's; every frame is secured, its MAC in its last 8 bytes under the sender's
 direction key (SP 800-108r1 KDF); the MAC covers data ID | CAN ID | every byte before the field,
 so any change of any byte, the ID, the key or the direction fails; verify_and_strip zeroes the field, and the
@@ -10,8 +10,8 @@ import os
 
 import pytest
 
-from plant_sim.bus import Codec, E2EResult
-from plant_sim.bus import secoc as sc
+from mic_sffr.bus import Codec, E2EResult
+from mic_sffr.bus import secoc as sc
 
 KEY = bytes.fromhex("2b7e151628aed2a6abf7158809cf4f3c")
 

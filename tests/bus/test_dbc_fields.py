@@ -60,9 +60,9 @@ def test_a_broken_field_rule_stops_the_build_naming_frame_and_signal(tmp_path, e
 
 
 def test_python_reads_the_same_table_in_index_order():
-    """plant_sim.bus Database.fields: each group's signals in MicField index order (what the
+    """mic_sffr.bus Database.fields: each group's signals in MicField index order (what the
     ARM replay's measurement file and the controller's Measurements are laid out by)."""
-    from plant_sim.bus import load_database
+    from mic_sffr.bus import load_database
     db = load_database()
     arms = db.fields("SENSOR_ARMS")
     assert arms["joint_angle"] == ["Th11_rad", "Th12_rad", "Th21_rad", "Th22_rad", "Th31_rad"]

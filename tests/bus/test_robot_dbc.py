@@ -1,4 +1,4 @@
-"""The bus of a robot (plant_sim/bus/robot_dbc.py): mic.dbc's layout rule applied to the robot's
+"""The bus of a robot (mic_sffr/bus/robot_dbc.py): mic.dbc's layout rule applied to the robot's
 joints and end-effectors. For the paper's robot it must give mic.dbc itself, signal for signal;
 for another robot a DBC that both the firmware generator and the Python database accept, with
 every signal where the rule puts it; a robot whose frame would not fit CAN FD is refused."""
@@ -9,10 +9,10 @@ from types import SimpleNamespace
 
 import pytest
 
-from plant_sim import scenario as sc
-from plant_sim.bus import Database
-from plant_sim.bus.database import DatabaseError
-from plant_sim.bus.robot_dbc import is_template_layout, robot_database, robot_dbc
+from mic_sffr.scenario import scenario as sc
+from mic_sffr.bus import Database
+from mic_sffr.bus.database import DatabaseError
+from mic_sffr.bus.robot_dbc import is_template_layout, robot_database, robot_dbc
 
 ROOT = Path(__file__).resolve().parents[2]
 

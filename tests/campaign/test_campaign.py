@@ -1,4 +1,4 @@
-"""Campaigns (tools/campaign): the file's validation, seeded expansion, the resolved scenario,
+"""Campaigns (mic_sffr/experiments/campaign): the file's validation, seeded expansion, the resolved scenario,
 and small campaigns of real lockstep runs on the local executor and on a Dask LocalCluster.
 
 Properties: a bad campaign file is an error naming the file and the key; the same file expands
@@ -19,10 +19,10 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim import scenario as sc
-from plant_sim.paths import build_dir
-from tools import stack
-from tools.campaign import report, runner, spec
+from mic_sffr.scenario import scenario as sc
+from mic_sffr.plant.paths import build_dir
+from mic_sffr.stack import stack
+from mic_sffr.experiments.campaign import report, runner, spec
 
 REPO = Path(__file__).resolve().parents[2]
 PY = REPO / ".venv" / "bin" / "python"
@@ -92,7 +92,7 @@ def test_bad_campaign_file_is_an_error_naming_file_and_key(tmp_path, text, msg):
 
 def test_cli_exits_2_with_the_message(tmp_path):
     p = write(tmp_path, HEAD + "sample = 4\n")
-    r = subprocess.run([str(PY), "-m", "tools.campaign", str(p), "--check"], cwd=REPO, capture_output=True, text=True)
+    r = subprocess.run([str(PY), "-m", "mic_sffr.experiments.campaign", str(p), "--check"], cwd=REPO, capture_output=True, text=True)
     assert r.returncode == 2 and "campaign.sample: unknown key" in r.stderr, r.stderr
 
 
@@ -232,8 +232,8 @@ def test_every_paper_reading_is_a_campaign_whose_runs_name_their_case(tmp_path):
     """make paper's readings (campaigns/paper/*.toml): each run's record names a paper case, its
     reading, and, in the sweep, the base torque it sets; run names are unique across readings
     (they label the report's rows)."""
-    from tools import paper_report as pr
-    from tools import paper_run
+    from mic_sffr.report import paper_report as pr
+    from mic_sffr.experiments import paper_run
 
     names = []
     for s_ in paper_run.SETS:
@@ -337,7 +337,7 @@ def table(out: Path) -> list[list[str]]:
 
 
 def run_cli(camp: Path, out: Path, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([str(PY), "-m", "tools.campaign", str(camp), "--out", str(out), *args], cwd=REPO,
+    return subprocess.run([str(PY), "-m", "mic_sffr.experiments.campaign", str(camp), "--out", str(out), *args], cwd=REPO,
                           capture_output=True, text=True, timeout=timeout, env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)))
 
 
@@ -383,7 +383,7 @@ def test_interrupted_campaign_resumes_to_the_same_table(small, local_run, sig):
     out = small.parent / f"resume_{sig.name}"
     # The campaign starts as a background job of a non-interactive shell does (`make compare &`,
     # nohup): with SIGINT inherited ignored, which Python keeps unless told (runner.interruptible)
-    p = subprocess.Popen([str(PY), "-m", "tools.campaign", str(small), "--out", str(out), "--executor", "serial"],
+    p = subprocess.Popen([str(PY), "-m", "mic_sffr.experiments.campaign", str(small), "--out", str(out), "--executor", "serial"],
                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          env=dict(os.environ, MIC_BUILD_DIR=str(BUILD)),
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
@@ -407,7 +407,7 @@ def test_interrupted_campaign_resumes_to_the_same_table(small, local_run, sig):
 def test_a_run_replays_exactly_from_its_scenario_file(small, local_run, tmp_path):
     """The replay command's inputs (the run's scenario.toml: parameters and noise seed; lockstep;
     the duration) reproduce the run: its metrics equal the campaign table's row."""
-    from tools.campaign import metrics
+    from mic_sffr.experiments.campaign import metrics
 
     out = local_run[0] / "small" / "runs" / "r0001"
     rd = tmp_path / "replay"
@@ -480,7 +480,7 @@ def _source_copy(dst: Path) -> Path:
 
 
 def test_a_real_dask_cluster_of_separate_processes_in_another_clone_gives_the_same_table(small, local_run, tmp_path):
-    """Issue 22: a Dask scheduler and two worker processes (tools/campaign/cluster.py, `make
+    """Issue 22: a Dask scheduler and two worker processes (mic_sffr/experiments/campaign/cluster.py, `make
     campaign-cluster`), in a private namespace on loopback; the workers run from another clone at
     another path and the campaign client from a third. The table equals the local executor's; each
     run's result names the workers' clone as the one that ran it, is kept in the client's run folder
@@ -490,7 +490,7 @@ def test_a_real_dask_cluster_of_separate_processes_in_another_clone_gives_the_sa
     client, worker = _source_copy(tmp_path / "client"), _source_copy(tmp_path / "worker")
     env = {k: v for k, v in os.environ.items() if k != "MIC_BUILD_DIR"}
     env.update(PYTHONPATH=str(client), MIC_BUILD_DIR=str(client / "build" / "firmware"))
-    r = subprocess.run([str(PY), "-m", "tools.campaign.cluster", str(small), "--workers", "2", "--worker-repo",
+    r = subprocess.run([str(PY), "-m", "mic_sffr.experiments.campaign.cluster", str(small), "--workers", "2", "--worker-repo",
                         str(worker), "--port", "18786"], cwd=client, env=env, capture_output=True, text=True,
                        timeout=600)
     out = client / "runs" / "campaigns"

@@ -1,4 +1,4 @@
-"""The law comparison (tools/compare.py, campaigns/compare/) and the metrics it adds.
+"""The law comparison (mic_sffr/experiments/compare.py, campaigns/compare/) and the metrics it adds.
 
 Properties: a paired campaign gives every grid point the same draws for sample j and numbers the
 runs sample first; every comparison campaign expands and has the law as a grid axis; the squeeze
@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tools import compare
-from tools.campaign import metrics, spec
+from mic_sffr.experiments import compare
+from mic_sffr.experiments.campaign import metrics, spec
 
 
 def test_paired_campaign_draws_the_same_plant_for_every_law_sample_first(tmp_path):

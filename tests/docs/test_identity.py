@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim.paths import build_dir
+from mic_sffr.plant.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 BUILD = build_dir()
@@ -36,6 +36,6 @@ def test_every_binary_prints_the_version(exe):
 
 
 def test_run_stack_prints_the_version():
-    r = subprocess.run([sys.executable, "-m", "tools.run_stack", "--version"], cwd=REPO, capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.stack.run_stack", "--version"], cwd=REPO, capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 0 and r.stdout.strip() == f"run_stack (mic-sffr {VERSION})", (r.stdout, r.stderr)

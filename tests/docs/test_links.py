@@ -4,7 +4,7 @@ READMEs cannot point at files that moved or went:
   the Markdown file), and a `#fragment` into a Markdown file names one of its headings (GitHub's
   anchor rule: lower case, punctuation dropped, spaces as hyphens);
 - a path in backticks that starts with one of the repository's top-level folders
-  (`tools/run_stack.py`, `firmware/can/mic.dbc`): it exists (from the root or from the Markdown
+  (`mic_sffr/stack/run_stack.py`, `firmware/can/mic.dbc`): it exists (from the root or from the Markdown
   file's folder), unless it is a pattern or placeholder (`*`, `<...>`, `NAME`, ...) or under a
   folder that runs create (`runs/`, `build/`);
 - a bare file name in backticks (`telemetry_pub.py`): some tracked file has that name, or it is

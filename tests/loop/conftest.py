@@ -1,6 +1,6 @@
 """System tests of issue 4: the real controller (build/firmware/app/mic_controller) and the real
 plant node (build/firmware/plant/mic_plant) as separate processes on one bus, started by
-tools/run_stack.py (the `make run` orchestrator) inside a private network namespace."""
+mic_sffr/stack/run_stack.py (the `make run` orchestrator) inside a private network namespace."""
 from __future__ import annotations
 
 import os
@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim.paths import build_dir
-from tools import stack as tools_stack
+from mic_sffr.plant.paths import build_dir
+from mic_sffr.stack import stack as tools_stack
 
 REPO = Path(__file__).resolve().parents[2]
 PY = REPO / ".venv" / "bin" / "python"
@@ -32,7 +32,7 @@ def netns_unavailable() -> str | None:
 @pytest.fixture(scope="session")
 def stack():
     """run(scenario, mode, duration, run_dir, extra=(run_stack options)) -> run_dir: one
-    tools/run_stack.py run; asserts that every child exited 0 (with ``expect_ok=False`` it
+    mic_sffr/stack/run_stack.py run; asserts that every child exited 0 (with ``expect_ok=False`` it
     asserts nothing and leaves run_stack's stdout and stderr in run_dir/run_stack.out)."""
     why = netns_unavailable()
     if why:

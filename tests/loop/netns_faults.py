@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[2]
-from tools.run_stack import LCM_URL, lcm_logger_binary
+from mic_sffr.stack.run_stack import LCM_URL, lcm_logger_binary
 
 PY = str(REPO / ".venv" / "bin" / "python")
 SCENARIO = Path(__file__).with_name("faults.toml")  # fig4_mdes_1, supervisor off (see the file)
@@ -41,10 +41,10 @@ def main(out: Path, controller: str) -> int:
         logs[name] = f
         return subprocess.Popen(cmd, cwd=REPO, stdout=f, stderr=subprocess.STDOUT)
 
-    from plant_sim.launch import READY, plant_command
+    from mic_sffr.plant.launch import READY, plant_command
     plant_cmd = plant_command(str(SCENARIO), out, bus="udp", mode="realtime", duration=30, lcm_url=LCM_URL)
     # RATE_HZ (above): at 5 ms per cycle the Python plant keeps up in real time even on a loaded
-    # 2-core machine (at 1 kHz it often cannot: see plant_sim/README.md, performance)
+    # 2-core machine (at 1 kHz it often cannot: see mic_sffr/plant/README.md, performance)
     ctl_cmd = [controller, "--scenario", str(SCENARIO), "--bus", "udp",
                "--mode", "realtime", "--duration", "30", "--rate-hz", str(RATE_HZ), "--lcm-url", LCM_URL]
     ev = {}

@@ -1,5 +1,5 @@
 """A rogue node without the key cannot change a run (issue 24): the paper's scenario in lockstep,
-once clean and once with tools/attack.py on the bus running every attack at once (replays of
+once clean and once with mic_sffr/stack/attack.py on the bus running every attack at once (replays of
 every message at 1 kHz and in 10 kHz bursts, forged sensor frames and heartbeats with the right
 Cycle, counter and Freshness, random frames with valid CRCs on every ID, garbage datagrams).
 Properties: every field of every MIC_CONTROLLER_STATUS and MIC_PLANT_TRUTH record is bit-identical
@@ -19,7 +19,7 @@ def run(stack, run_dir, *extra) -> dict:
 
 
 def test_every_attack_at_once_leaves_a_lockstep_run_bit_identical_and_every_frame_counted(stack, tmp_path):
-    from tools import faults
+    from mic_sffr.experiments import faults
     clean = run(stack, tmp_path / "clean")
     hit = run(stack, tmp_path / "attacked", "--attack", ATTACKS)
     sent = hit["attack"]["sent"]

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from .conftest import REPO
-from tools import lcmlog, telemetry_types
+from mic_sffr.telemetry import lcmlog, telemetry_types
 
 SCENARIO = REPO / "scenarios" / "fig4_mdes_1_unsat.toml"
 

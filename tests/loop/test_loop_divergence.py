@@ -27,8 +27,8 @@ def test_a_diverged_simulation_ends_the_run_with_its_plant_time(stack, tmp_path)
     assert info["plant_summary"]["plant_time_s"] < 0.01, "the plant stepped no further"
     assert f"simulation diverged at plant time {t:.4f} s" in out        # the plant's stderr line
     assert "verdict: the plant's simulation diverged at t = " in out
-    from tools import compare
-    from tools.campaign import metrics
+    from mic_sffr.experiments import compare
+    from mic_sffr.experiments.campaign import metrics
     m = metrics.extract(run_dir, scn)
     assert m["physics_diverged_at_s"] == t
     assert not compare.survived(m)

@@ -12,7 +12,7 @@ import pytest
 
 from .conftest import CONTROLLER, PY, REPO, netns_unavailable
 from .netns_faults import RATE_HZ, SCENARIO
-from tools import telemetry_types
+from mic_sffr.telemetry import telemetry_types
 
 MODE_RUN, MODE_SAFE = (telemetry_types.node_states()[m] for m in ("RUN", "SAFE"))  # DBC NodeState
 LOSS_REASONS = {2, 3, 5}          # REASON_SENSOR_MISSING, _SENSOR_STALE, _PEER_LOST (controller_status_t)
@@ -36,7 +36,7 @@ def fault_run(tmp_path_factory):
                         str(out), str(CONTROLLER)], cwd=REPO, capture_output=True, text=True, timeout=180)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     info = json.loads(r.stdout.strip().splitlines()[-1])
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     log = lcmlog.read(out / "telemetry.lcmlog", strict=True)
     return info["events"], log, out
 
@@ -127,7 +127,7 @@ def test_plant_zeroes_actuators_after_controller_loss(fault_run):
     (CommandTimeout in its heartbeat). Judged on the plant's own clock (ground truth utime), so a
     plant lagging the wall clock under load does not blur it."""
     ev, log, _ = fault_run
-    from plant_sim.scenario import load
+    from mic_sffr.scenario.scenario import load
     timeout = load(str(SCENARIO)).plant.command_timeout_s
     truth = log["MIC_PLANT_TRUTH"]
     tw = truth.log_utime * 1e-6

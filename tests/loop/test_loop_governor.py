@@ -1,7 +1,7 @@
 """The authority governor (issue 10, firmware/core/include/mic/governor.hpp) in the hardest Fig. 4
 case, M_des = 0.2 with the paper's limits (make paper's run fig4_mdes_0p2_gov of
 campaigns/paper/governor.toml: fig4_mdes_0p2 with controller.authority_governor on), over the bus in
-lockstep, judged by tools/paper_report.py's own governor targets. Without the governor this case
+lockstep, judged by mic_sffr/report/paper_report.py's own governor targets. Without the governor this case
 loses contact (the verbatim reading), and with the governor's bound alone it bounced off the wall
 with the thrust saturated in 88 % and the base torque in 93 % of the cycles after contact.
 
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from tools import paper_report as pr
-from tools.campaign import spec
+from mic_sffr.report import paper_report as pr
+from mic_sffr.experiments.campaign import spec
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -50,7 +50,7 @@ def test_governor_state_is_in_the_telemetry(gov_case):
     the wall's moment summed in another order, made a 9-cycle lag of 1.23 % at 18.46 s.)
     The inertia factor stays in [1, inertia_max = 5] and left 1 while the thrust saturated."""
     import numpy as np
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     kp = gov_case.kp
     st = lcmlog.read(gov_case.path / "telemetry.lcmlog")["MIC_CONTROLLER_STATUS"]
     t = st["utime"] * 1e-6

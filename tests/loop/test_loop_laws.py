@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from .conftest import REPO
-from tools import lcmlog, telemetry_types
+from mic_sffr.telemetry import lcmlog, telemetry_types
 
 RUN = telemetry_types.node_states()["RUN"]
 SCENARIO = REPO / "scenarios" / "fig4_mdes_1_unsat.toml"
@@ -40,7 +40,7 @@ def runs(stack, tmp_path_factory):
 
 
 def _gains():
-    from plant_sim import scenario as sc
+    from mic_sffr.scenario import scenario as sc
     c = sc.load(SCENARIO).controller
     return c.stiffness_N_per_m, c.damping_Ns_per_m
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from .conftest import PY, REPO
-from tools import telemetry_types
+from mic_sffr.telemetry import telemetry_types
 
 RUN = telemetry_types.node_states()["RUN"]  # DBC NodeState
 
@@ -43,7 +43,7 @@ def _frames(bus_log):
 
 
 def _status(run_dir):
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     return lcmlog.read(run_dir / "telemetry.lcmlog", strict=True)
 
 
@@ -129,8 +129,8 @@ def test_lockstep_runs_are_deterministic(runs):
     for every CAN ID. Each run has its own SecOC key, so SYNC and CMD_ACTUATORS differ in their
     MAC field: every MAC must be the right one under its run's key (RUN_DIR/secoc.key), and the
     payloads are compared with it zeroed (secoc.verify_and_strip)."""
-    from plant_sim.bus import load_database
-    from plant_sim.bus.secoc import SecOc, load_key_file
+    from mic_sffr.bus import load_database
+    from mic_sffr.bus.secoc import SecOc, load_key_file
     db = load_database()
     per_id = []
     for r in runs:
@@ -152,17 +152,17 @@ def test_lockstep_runs_are_deterministic(runs):
 
 
 # ---- paper claims (issue 5) that a 10 s run of fig4_mdes_1 can check -----------------------------
-# The thresholds are those of tools/paper_report.py (TOL), so the test and the report agree.
+# The thresholds are those of mic_sffr/report/paper_report.py (TOL), so the test and the report agree.
 
 def _analysis(run_dir):
-    from tools import run_analysis as ra
+    from mic_sffr.analysis import run_analysis as ra
     return ra, ra.extract(_status(run_dir))
 
 
 def test_paper_contact_near_7p5_s_in_x_only(runs):
     """Sec. 4: 'the contact occurs at t ~ 7.5 s along x-direction, so that no contact force does
     affect the object motion in the y-direction' (plant ground truth of the wall force)."""
-    from tools.paper_report import TOL
+    from mic_sffr.report.paper_report import TOL
     ra, rd = _analysis(runs[0])
     ct = ra.contact_onset(rd.truth["t"], rd.truth["contact_force_N"])
     print(f"contact at {ct['time_s']:.3f} s, axis {ct['axis']}, other axis max {ct['other_axis_max_N']} N")
@@ -174,9 +174,9 @@ def test_paper_contact_near_7p5_s_in_x_only(runs):
 def test_paper_base_shows_designed_impedance(runs):
     """Eq. 27: the base error follows M_des e'' + Kd e' + Kp e = 0, i.e. omega_n = sqrt(Kp/M_des)
     and zeta = Kd / (2 sqrt(Kp M_des)), within 5 % (fit over the free-response window after the
-    saturated start; tools/run_analysis.py fit_second_order)."""
-    from tools.paper_report import TOL
-    from plant_sim.scenario import load
+    saturated start; mic_sffr/analysis/run_analysis.py fit_second_order)."""
+    from mic_sffr.report.paper_report import TOL
+    from mic_sffr.scenario.scenario import load
     ra, rd = _analysis(runs[0])
     c = load(SCENARIO).controller
     des = ra.designed_impedance(c.desired_mass_kg, c.stiffness_N_per_m, c.damping_Ns_per_m)
@@ -195,7 +195,7 @@ def test_paper_contact_force_estimate_tracks_true_force(runs):
     controller's estimate equals the plant's true wall force delayed by that group delay, within
     5 % of its magnitude (the force still ramps at 10 s, so the undelayed comparison would measure
     the filter's lag, not the estimator)."""
-    from plant_sim.scenario import load
+    from mic_sffr.scenario.scenario import load
     ra, rd = _analysis(runs[0])
     c = load(SCENARIO).controller
     delay = c.contact_filter_order / (2 * np.pi * c.contact_filter_cutoff_Hz)
@@ -231,9 +231,9 @@ def test_each_childs_cpu_is_kept_and_bounded_by_what_it_measured_itself(runs):
 
 def test_compare_runs_finds_two_lockstep_runs_identical(runs, tmp_path):
     """make compare-runs on the two lockstep runs of one scenario: every controller status field
-    of every cycle and every truth position equal (tools/compare_runs.py), report and overlay
+    of every cycle and every truth position equal (mic_sffr/analysis/compare_runs.py), report and overlay
     written."""
-    from tools import compare_runs
+    from mic_sffr.analysis import compare_runs
     r = compare_runs.compare(runs[0], runs[1], tmp_path / "cmp")
     assert r["status"]["identical"] and r["truth"]["identical"], r
     assert r["truth"]["paired"] >= DURATION_S / PERIOD_S and r["truth"]["object_max_m"] == 0.0
@@ -243,11 +243,11 @@ def test_compare_runs_finds_two_lockstep_runs_identical(runs, tmp_path):
 
 def test_the_paper_robot_from_its_urdf_runs_the_same_maneuver(runs, stack, tmp_path):
     """The robot as an input (issue 21): urdf_fig4_mdes_1 takes the robot from robots/paper.urdf
-    (plant_sim/urdf.py), the controller gets the scenario resolved (RUN_DIR/scenario.toml) and the
+    (mic_sffr/scenario/urdf.py), the controller gets the scenario resolved (RUN_DIR/scenario.toml) and the
     plant its MJCF from the same tables. The numbers equal base.toml's, so over the bus in lockstep
     every controller status field of every cycle and every truth position must equal
-    fig4_mdes_1's run (tools/compare_runs.py)."""
-    from tools import compare_runs
+    fig4_mdes_1's run (mic_sffr/analysis/compare_runs.py)."""
+    from mic_sffr.analysis import compare_runs
     u = stack("urdf_fig4_mdes_1", "lockstep", DURATION_S, tmp_path / "urdf")
     assert "key 'robot'" not in (u / "controller.log").read_text()
     assert (u / "scenario.toml").read_text().startswith("# urdf_fig4_mdes_1: resolved by")
@@ -270,7 +270,7 @@ def test_the_mcap_carries_the_robot_posed_as_the_plant_logged_it(runs, tmp_path)
     from google.protobuf import descriptor_pb2, message_factory
     from mcap.reader import make_reader
 
-    from tools import foxglove_scene, lcmlog, telemetry_mcap
+    from mic_sffr.telemetry import foxglove_scene, lcmlog, telemetry_mcap
     run = runs[0]
     out = tmp_path / "t.mcap"
     r = telemetry_mcap.convert(run / "telemetry.lcmlog", out, foxglove_scene.Scene.for_run(run))

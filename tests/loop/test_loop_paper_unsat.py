@@ -1,6 +1,6 @@
 """The unsaturated reading of the paper's Fig. 4, M_des = 1 (scenarios/fig4_mdes_1_unsat.toml: every
 actuator limit lifted), over the bus in lockstep: the Sec. 4 claims that this reading reproduces,
-measured by tools/paper_report.py's own code on the run's telemetry.
+measured by mic_sffr/report/paper_report.py's own code on the run's telemetry.
 
 One 20 s lockstep run (about 20-60 s of wall time on an idle 2-core host; more when loaded).
 The claims that depart in this reading for a traced physical cause (the literal reading of the
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import pytest
 
-from tools import paper_report as pr
+from mic_sffr.report import paper_report as pr
 
-#: claim IDs (tools/claims.py)
+#: claim IDs (mic_sffr/analysis/claims.py)
 EXPECT_PASS = ("contact", "y_before", "final_x_edge", "eq27", "imp_base", "imp_ee1", "imp_ee2", "imp_object")
 
 

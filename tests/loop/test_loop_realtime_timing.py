@@ -21,7 +21,7 @@ def test_timing_telemetry_for_every_cycle(rt_run):
     """One MIC_TASK_TIMING record per executed cycle: cycle counter 0..n-1 without gaps, the same
     cycles as MIC_CONTROLLER_STATUS, and about 5 s worth of them (releases skipped after an
     overrun are counted, not executed)."""
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     log = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)
     tt, st = log["MIC_TASK_TIMING"], log["MIC_CONTROLLER_STATUS"]
     assert tt["cycle"][0] == 0 and np.all(np.diff(tt["cycle"]) == 1)
@@ -34,7 +34,7 @@ def test_lateness_is_against_the_absolute_release_grid(rt_run):
     """Each cycle's scheduled wake-up (utime) lies on the grid start + k * period, so lateness
     (woke - scheduled) cannot accumulate: a late cycle does not shift later releases, and after
     an overrun the task skips whole periods and stays on the grid."""
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     tt = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)["MIC_TASK_TIMING"]
     u = tt["utime"] - tt["utime"][0]
     assert np.all(u % PERIOD_US == 0), "scheduled wake-ups off the period grid"
@@ -48,9 +48,9 @@ def test_lateness_is_against_the_absolute_release_grid(rt_run):
 
 def test_lateness_histogram_is_produced(rt_run, tmp_path):
     """The lateness series of the log alone gives its statistics and a histogram PNG
-    (tools/bench/jitter.py, the code `make bench` uses)."""
-    from tools import lcmlog
-    from tools.bench import jitter
+    (mic_sffr/bench/jitter.py, the code `make bench` uses)."""
+    from mic_sffr.telemetry import lcmlog
+    from mic_sffr.bench import jitter
     tt = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)["MIC_TASK_TIMING"]
     late_ns = tt["wake_lateness_ns"].astype(float)
     png = jitter.histogram_png({"controller": late_ns}, tmp_path / "lateness.png", "wake-up lateness")
@@ -63,7 +63,7 @@ def test_realtime_ground_truth_on_every_sync(rt_run):
     (docs/cycle-contract.md): every cycle the controller got its sensors for has its truth, in
     plant time that never goes back (two SYNCs within one physics step, after a stall of the
     controller, are answered from the same state: equal times)."""
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     log = lcmlog.read(rt_run / "telemetry.lcmlog", strict=True)
     truth = log["MIC_PLANT_TRUTH"]
     # the first message of each sync_cycle is the SYNC's; later ones with the same cycle are the

@@ -1,4 +1,4 @@
-"""A controller restart does not yank the robot (issue 24): `tools/run_stack.py
+"""A controller restart does not yank the robot (issue 24): `mic_sffr/stack/run_stack.py
 --restart-controller-at 3` ends the controller after 3 s of its time and starts a new one, which
 joins the plant under way (its first sensor set has plant time > 0) and re-anchors the desired
 trajectory where the plant is (firmware/core/include/mic/controller.hpp, anchor()). Before, the
@@ -22,7 +22,7 @@ def restarted_run(stack, mode: str, run_dir) -> tuple[dict, np.ndarray]:
     """run.json and the object error of the second controller, |e| per cycle."""
     stack(SCENARIO, mode, DURATION_S, run_dir, extra=("--restart-controller-at", str(RESTART_S)))
     info = json.loads((run_dir / "run.json").read_text())
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     st = lcmlog.read(run_dir / "telemetry.lcmlog")["MIC_CONTROLLER_STATUS"]
     back = np.where(np.diff(st["utime"]) < 0)[0]
     assert len(back) == 1, "one restart: the second controller's time starts again from 0"

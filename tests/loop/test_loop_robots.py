@@ -1,5 +1,5 @@
 """Robots beyond the paper's on their own bus (docs/robots.md): the scenario's robot gets its DBC
-(python -m plant_sim dbc), the controller and plant built against it (tools/robot_build.py), and
+(python -m mic_sffr.plant dbc), the controller and plant built against it (mic_sffr/stack/robot_build.py), and
 the two run as separate processes over the bus.
 
 two_arm_fig4 is the paper's free-flyer without its antenna (4 joints): with every limit lifted
@@ -15,7 +15,7 @@ import can
 import cantools
 import numpy as np
 
-from plant_sim import scenario as sc
+from mic_sffr.scenario import scenario as sc
 
 from .conftest import CONTROLLER
 
@@ -63,13 +63,13 @@ def test_a_four_joint_robot_runs_on_its_own_bus_with_the_designed_impedance(stac
         assert abs(f["omega_n_rad_per_s"] / wn - 1) < 0.05 and abs(f["zeta"] / zeta - 1) < 0.05, (n, f, wn, zeta)
 
     # the plant's truth holds the robot's 7 coordinates, NaN in the LCM array's eighth slot
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
     q = np.asarray(lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH"])["MIC_PLANT_TRUTH"]["q"])
     assert np.isfinite(q[:, :7]).all() and np.isnan(q[:, 7]).all()
 
-    # make robots (tools/robots_report.py) reads this run as its record says: the bus from its
+    # make robots (mic_sffr/experiments/robots_report.py) reads this run as its record says: the bus from its
     # bus.dbc, each fit's deviation the summary's fit against the designed impedance
-    from tools import robots_report as rr
+    from mic_sffr.experiments import robots_report as rr
     row = rr.robot_row(SCENARIO, run)
     assert (row["joints"], row["end_effectors"], row["own_bus"], row["rate_hz"]) == (4, 2, True, 1000.0)
     assert (row["sensor_arms_bytes"], row["cmd_bytes"]) == (64, 48)
@@ -117,8 +117,8 @@ def test_the_cepheus_testbed_with_its_thrusters_saturates_in_contact(stack, tmp_
 def test_the_cepheus_urdf_runs_the_same_maneuver(stack, tmp_path):
     """urdf_cepheus_reach takes the robot from robots/cepheus.urdf: the same numbers as
     cepheus_reach's TOML, so over the bus in lockstep every controller status field of every
-    cycle and every truth position must be the same (tools/compare_runs.py)."""
-    from tools import compare_runs
+    cycle and every truth position must be the same (mic_sffr/analysis/compare_runs.py)."""
+    from mic_sffr.analysis import compare_runs
     a = stack("cepheus_reach", "lockstep", 2.0, tmp_path / "toml")
     b = stack("urdf_cepheus_reach", "lockstep", 2.0, tmp_path / "urdf")
     r = compare_runs.compare(a, b, tmp_path / "cmp")

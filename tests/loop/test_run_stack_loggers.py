@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from tools import stack
+from mic_sffr.stack import stack
 
 from .conftest import PY, netns_unavailable
 

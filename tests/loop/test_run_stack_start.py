@@ -10,7 +10,7 @@ import subprocess
 
 import pytest
 
-from tools import run_stack
+from mic_sffr.stack import run_stack
 from .conftest import PY, REPO, netns_unavailable
 
 
@@ -23,7 +23,7 @@ def test_run_folders_started_in_the_same_second_are_distinct(tmp_path):
 
 def test_missing_real_interface_is_an_error_not_a_virtual_one(tmp_path):
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--bus", "mic_nosuch0",
+    r = subprocess.run([str(PY), "-m", "mic_sffr.stack.run_stack", "--scenario", "fig4_mdes_1", "--bus", "mic_nosuch0",
                         "--run-dir", str(run_dir), "--duration", "0.1"],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)
@@ -36,7 +36,7 @@ def test_failed_start_leaves_no_folder_and_no_stale_pid(tmp_path):
     if why:
         pytest.skip(why)
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--bus", "udp",
+    r = subprocess.run([str(PY), "-m", "mic_sffr.stack.run_stack", "--scenario", "fig4_mdes_1", "--bus", "udp",
                         "--run-dir", str(run_dir), "--duration", "0.1", "--controller", str(tmp_path / "none")],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)
@@ -56,7 +56,7 @@ def test_a_stack_whose_run_folder_is_outside_runs_is_found_by_join_stack(tmp_pat
     if why:
         pytest.skip(why)
     run_dir = tmp_path / "elsewhere"
-    p = subprocess.Popen([str(PY), "-m", "tools.run_stack", "--scenario", "fig4_mdes_1", "--mode", "lockstep",
+    p = subprocess.Popen([str(PY), "-m", "mic_sffr.stack.run_stack", "--scenario", "fig4_mdes_1", "--mode", "lockstep",
                           "--bus", "udp", "--run-dir", str(run_dir), "--duration", "20", "--no-plots"],
                          cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
@@ -85,7 +85,7 @@ def test_a_campaign_run_by_name_is_refused_by_name_when_it_has_no_such_run(tmp_p
     """SCENARIO=CAMPAIGN.toml:RUN (one run of a campaign, the scenario its runner writes): an unknown
     run is a start-up error naming the campaign file and the run, and leaves no run folder."""
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario", "campaigns/paper/trace.toml:no_such_run",
+    r = subprocess.run([str(PY), "-m", "mic_sffr.stack.run_stack", "--scenario", "campaigns/paper/trace.toml:no_such_run",
                         "--bus", "udp", "--run-dir", str(run_dir), "--duration", "0.1"],
                        cwd=REPO, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2, (r.stdout, r.stderr)
@@ -99,13 +99,13 @@ def test_a_campaign_run_by_name_runs_the_scenario_its_campaign_runs(tmp_path):
     run sets), and the stack runs it."""
     import tomllib
 
-    from tools.campaign import spec
+    from mic_sffr.experiments.campaign import spec
 
     why = netns_unavailable()
     if why:
         pytest.skip(why)
     run_dir = tmp_path / "run"
-    r = subprocess.run([str(PY), "-m", "tools.run_stack", "--scenario",
+    r = subprocess.run([str(PY), "-m", "mic_sffr.stack.run_stack", "--scenario",
                         "campaigns/paper/governor.toml:fig4_mdes_1_unsat_gov", "--mode", "lockstep", "--bus", "udp",
                         "--run-dir", str(run_dir), "--duration", "0.5", "--no-plots"],
                        cwd=REPO, capture_output=True, text=True, timeout=300)

@@ -1,4 +1,4 @@
-"""make run's end-of-run verdict (tools/run_stack.py realtime_verdict): a real-time run whose
+"""make run's end-of-run verdict (mic_sffr/stack/run_stack.py realtime_verdict): a real-time run whose
 sensor frames missed the deadline in more than 10 % of the cycles says so, with the measured
 figures and what to do; a run that kept the deadline, or a lockstep run, says nothing. Every run
 ends with one verdict line (run_verdict): final mode and its reason, deadline share, final object
@@ -6,7 +6,7 @@ error, clipped sensor frames; then the control lines (control_lines): contact, E
 clipping after contact, the object's attitude, and each entry into safe with the bound it crossed."""
 import pytest
 
-from tools.run_stack import DEADLINE_SHARE_OK, control_lines, cpu_load, realtime_verdict, run_verdict
+from mic_sffr.stack.run_stack import DEADLINE_SHARE_OK, control_lines, cpu_load, realtime_verdict, run_verdict
 
 CTL = {"deadline_share_met": 0.185, "final_mode": "safe", "overruns": 7119, "sensor_timeouts": 9993,
        "period_s": 0.001, "lateness_us": {"p50": 115, "p99": 1247},

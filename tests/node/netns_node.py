@@ -19,8 +19,8 @@ from pathlib import Path
 
 import can
 
-from plant_sim.bus import UDP_GROUP, UDP_PORT
-from tools.standin_controller import CMD_SIGNALS, StandIn, pattern_command
+from mic_sffr.bus import UDP_GROUP, UDP_PORT
+from mic_sffr.stack.standin_controller import CMD_SIGNALS, StandIn, pattern_command
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -33,7 +33,7 @@ def start_node(*args: str, bus: str = "udp") -> subprocess.Popen:
     """The native plant node on SCENARIO's compiled MJCF (in a temporary run folder)."""
     import tempfile
 
-    from plant_sim.launch import READY, plant_command
+    from mic_sffr.plant.launch import READY, plant_command
     out = Path(tempfile.mkdtemp(prefix="mic-node-"))
     p = subprocess.Popen(plant_command(SCENARIO, out, bus=bus, extra=args),
                          cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -55,7 +55,7 @@ class LcmCollector:
 
     def __init__(self):
         import lcm
-        from tools import telemetry_types as tt
+        from mic_sffr.telemetry import telemetry_types as tt
         self.lc = lcm.LCM(tt.DEFAULT_URL)
         ch = tt.channels()
         self.truth, self.health = [], []
@@ -92,7 +92,7 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
     bus = "udp"
     key = None
     if secoc:
-        from plant_sim.bus.secoc import load_key_file, write_key_file
+        from mic_sffr.bus.secoc import load_key_file, write_key_file
         kf = write_key_file(Path(tempfile.mkdtemp(prefix="mic-secoc-")) / "secoc.key")
         key = load_key_file(kf)
         bus = f"udp+secoc={kf}"
@@ -102,7 +102,7 @@ def loop(cycles: int = 300, cmd_until: int = 200, inject_at: int = 50, pause_at:
     time.sleep(0.2)
     rec: list = []
     s = StandIn(bus, 1 / T, True, "pattern", lockstep_timeout_s=2.0, record=rec)
-    from plant_sim.bus import Codec
+    from mic_sffr.bus import Codec
     forger = Codec(secoc_key=key if forger_has_key else None)
     forged = 0
     sent_by_cycle: dict[int, list] = {}       # every frame the stand-in sent, by cycle (replays)
@@ -214,10 +214,10 @@ def kill() -> dict:
     """kill -9 of a stand-in process mid-run, then a new one."""
     node = start_node("--mode", "lockstep", "--duration", "600", "--no-telemetry")
     obs = can.Bus(interface="udp_multicast", channel=UDP_GROUP, port=UDP_PORT, hop_limit=0, fd=True)
-    from plant_sim.bus import Codec, FrameReceiver
+    from mic_sffr.bus import Codec, FrameReceiver
     codec = Codec()
     rx = FrameReceiver(obs, codec, node="CONTROLLER")      # observer: sees the plant's frames
-    sa = [PY, "-m", "tools.standin_controller", "--scenario", SCENARIO, "--bus", "udp", "--mode", "lockstep",
+    sa = [PY, "-m", "mic_sffr.stack.standin_controller", "--scenario", SCENARIO, "--bus", "udp", "--mode", "lockstep",
           "--status-period-s", "100"]
     c1 = subprocess.Popen(sa + ["--cycles", "1000000"], cwd=REPO, stdout=subprocess.PIPE, text=True)
     nav = 0

@@ -3,7 +3,7 @@ plugin library that does not load or does not register mic.forces, a MuJoCo libr
 version differs from the headers, a bus that does not exist and bad flags each end the node
 with exit 2 and ONE stderr line that names the file (or flag, or bus) and what is wrong; never a
 crash, a MuJoCo abort (exit 1) or a hang. A scenario that the MJCF writer rejects does the same
-in `python -m plant_sim mjcf`.
+in `python -m mic_sffr.plant mjcf`.
 
 Every node runs inside `unshare -n` with no interface up, so even a node that wrongly started
 could not send a packet anywhere."""
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim.launch import write_run_model
-from plant_sim.paths import build_dir
+from mic_sffr.plant.launch import write_run_model
+from mic_sffr.plant.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 BUILD = build_dir()
@@ -126,7 +126,7 @@ def test_mjcf_writer_rejects_a_bad_scenario_with_one_line(tmp_path):
     scn = tmp_path / "bad.toml"
     scn.write_text(f'extends = "{REPO / "scenarios" / "base.toml"}"\n[base]\nmass_kg = -1.0\n')
     out = tmp_path / "plant.xml"
-    r = subprocess.run([sys.executable, "-m", "plant_sim", "mjcf", "--scenario", str(scn), "-o", str(out)],
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.plant", "mjcf", "--scenario", str(scn), "-o", str(out)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2, (r.returncode, r.stdout, r.stderr)
     lines = r.stderr.strip().splitlines()

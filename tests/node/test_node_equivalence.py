@@ -1,5 +1,5 @@
-"""Equivalence of the native plant node and the Python reference plant (plant_sim/plant.py): the
-five paper cases run in lockstep over the bus (native node + the C++ controller, tools/run_stack.py);
+"""Equivalence of the native plant node and the Python reference plant (mic_sffr/plant/plant.py): the
+five paper cases run in lockstep over the bus (native node + the C++ controller, mic_sffr/stack/run_stack.py);
 then the reference Plant replays the run from the bus log, applying each cycle's CMD_ACTUATORS as
 the node did, and encodes its own sensor frames with the cantools codec. Property: every
 SENSOR_NAV and SENSOR_ARMS payload of the run, E2E counter and CRC included, is byte-identical
@@ -15,7 +15,7 @@ from pathlib import Path
 import can
 import pytest
 
-from tools import stack
+from mic_sffr.stack import stack
 
 REPO = Path(__file__).resolve().parents[2]
 CASES = ("fig4_mdes_1", "fig4_mdes_0p5", "fig4_mdes_0p2", "fig5_mdes_0p15", "fig5_mdes_1p0")
@@ -28,14 +28,14 @@ def _read_bus_log(path: Path) -> list[can.Message]:
 
 @pytest.mark.parametrize("case", CASES)
 def test_native_node_payloads_equal_the_reference_plant(case, tmp_path, node_netns):
-    from plant_sim.bus import Codec
-    from plant_sim.plant import FRAME_SIGNALS, Plant, sensor_frames
-    from plant_sim.scenario import load
+    from mic_sffr.bus import Codec
+    from mic_sffr.plant.plant import FRAME_SIGNALS, Plant, sensor_frames
+    from mic_sffr.scenario.scenario import load
 
     run_dir = tmp_path / case
     r = stack.run(case, mode="lockstep", bus="udp", duration=SECONDS, run_dir=run_dir, timeout=600)
     assert r.returncode == 0, r.output[-3000:]
-    from plant_sim.bus.secoc import load_key_file
+    from mic_sffr.bus.secoc import load_key_file
     codec = Codec()
     db = codec.database
     secoc = Codec(secoc_key=load_key_file(run_dir / "secoc.key")).secoc   # the run's key: every frame signed

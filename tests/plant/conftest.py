@@ -1,12 +1,12 @@
-"""Shared helpers of the plant tests (``plant_sim`` is installed: make setup)."""
+"""Shared helpers of the plant tests (``mic_sffr`` is installed: make setup)."""
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
-from plant_sim import scenario
-from plant_sim.plant import Plant
+from mic_sffr.scenario import scenario
+from mic_sffr.plant.plant import Plant
 
 
 @pytest.fixture

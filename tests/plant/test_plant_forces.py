@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from plant_sim import scenario
+from mic_sffr.scenario import scenario
 
 
 @pytest.mark.parametrize("pen", [1e-4, 1e-3, 5e-3])

@@ -11,8 +11,8 @@ REL_TOL = 1e-8
 
 @pytest.fixture(scope="module")
 def free_run():
-    from plant_sim import scenario
-    from plant_sim.plant import Plant
+    from mic_sffr.scenario import scenario
+    from mic_sffr.plant.plant import Plant
     scn = scenario.load("base", {"obstacle": {"x_m": 1.0e3}})      # wall far away
     p = Plant(scn)
     rng = np.random.default_rng(20240611)

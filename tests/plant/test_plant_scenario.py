@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim import scenario
-from plant_sim.scenario import ScenarioError
+from mic_sffr.scenario import scenario
+from mic_sffr.scenario.scenario import ScenarioError
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -144,7 +144,7 @@ def test_extends_cycle_and_missing_parent(tmp_path):
 ])
 def test_cli_exits_2_with_one_line_naming_the_key(write_scenario, body, fragment):
     p = write_scenario(body)
-    r = subprocess.run([sys.executable, "-m", "plant_sim", "describe", "--scenario", str(p)],
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.plant", "describe", "--scenario", str(p)],
                        cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2
     assert r.stdout == ""
@@ -155,14 +155,14 @@ def test_cli_exits_2_with_one_line_naming_the_key(write_scenario, body, fragment
 def test_cli_missing_key_exits_2(write_scenario):
     text = (ROOT / "scenarios" / "base.toml").read_text().replace("seed = 1 ", "")
     p = write_scenario(text, extends=False)
-    r = subprocess.run([sys.executable, "-m", "plant_sim", "describe", "--scenario", str(p)],
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.plant", "describe", "--scenario", str(p)],
                        cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "plant.seed: missing key" in r.stderr
 
 
 def test_cli_describe_json_initial_state():
     import json
-    r = subprocess.run([sys.executable, "-m", "plant_sim", "describe", "--scenario", "fig5_mdes_0p15"],
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.plant", "describe", "--scenario", "fig5_mdes_0p15"],
                        cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     j = json.loads(r.stdout)
@@ -177,14 +177,14 @@ def test_cli_describe_json_initial_state():
 
 @pytest.mark.parametrize("cmd", [["--help"], ["describe", "--help"], ["simulate", "--help"]])
 def test_cli_help(cmd):
-    r = subprocess.run([sys.executable, "-m", "plant_sim", *cmd], cwd=ROOT, capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.plant", *cmd], cwd=ROOT, capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 0 and "usage:" in r.stdout
 
 
 def test_cli_simulate_writes_csv(tmp_path):
     out = tmp_path / "o.csv"
-    r = subprocess.run([sys.executable, "-m", "plant_sim", "simulate", "--scenario", "base",
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.plant", "simulate", "--scenario", "base",
                         "--duration", "0.05", "--out", str(out), "--command", "500", "0", "0",
                         "0", "0", "0", "0", "0"], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

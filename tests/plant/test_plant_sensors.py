@@ -81,7 +81,7 @@ def test_sample_is_quantise_true_plus_bias_plus_noise_in_dbc_order(make_plant):
     seeded generator's standard normals in that order: recomputed here from ground_truth() and a
     second sampler with the same seed (its normal() stream), for the scenario's bias, std and
     quantum per signal."""
-    from plant_sim.native import Sampler
+    from mic_sffr.plant.native import Sampler
     std, bias, q = [0.01, 0.02, 0.005], [0.003, -0.004, 0.001], [1e-3, 0.0, 2e-3]
     p = make_plant(_noisy(std, bias, q))
     twin = Sampler(p.model, p.data, p.signals, p.scn.plant.seed)
@@ -108,7 +108,7 @@ def test_sample_is_quantise_true_plus_bias_plus_noise_in_dbc_order(make_plant):
 def test_sampler_normals_are_standard(make_plant):
     """The portable generator's normals (PCG32 + Box-Muller): mean 0 and variance 1 within 5
     standard errors over 20000 draws, and uncorrelated pairs (the two halves of Box-Muller)."""
-    from plant_sim.native import Sampler
+    from mic_sffr.plant.native import Sampler
     p = make_plant()
     s = Sampler(p.model, p.data, p.signals, 7)
     z = np.array([s.normal() for _ in range(20000)])

@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def _ensure_types(tmp_root: Path) -> None:
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
     try:
         tt.module()
         return
@@ -43,7 +43,7 @@ def synth_runs(tmp_path_factory, lcm_types):
     import json
 
     from . import report_synth as rs
-    from plant_sim import scenario
+    from mic_sffr.scenario import scenario
 
     root = tmp_path_factory.mktemp("paper")
     answers = {}

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import cont2discrete, lfilter
 
-from tools import telemetry_types as tt
+from mic_sffr.telemetry import telemetry_types as tt
 
 N_TASK = 8
 

@@ -1,4 +1,4 @@
-"""tools/compare_runs.py on synthetic records: records are paired by cycle (not by index), the
+"""mic_sffr/analysis/compare_runs.py on synthetic records: records are paired by cycle (not by index), the
 first differing cycle and field are named, and the truth distance is the largest CM distance of
 a pair, with its time."""
 from __future__ import annotations
@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tools import compare_runs as cr
-from tools.lcmlog import Channel
+from mic_sffr.analysis import compare_runs as cr
+from mic_sffr.telemetry.lcmlog import Channel
 
 
 def _run(n=20, start=0, shift_at=None, field_delta=None):

@@ -1,4 +1,4 @@
-"""tools/obstacle_reach.py: which bodies pass the wall that acts on the object's contact point
+"""mic_sffr/analysis/obstacle_reach.py: which bodies pass the wall that acts on the object's contact point
 only. The geometry's largest x against an independent one (the corners of a box, points on a
 capsule's surface), the pose of a truth record (the object's CM site at the logged position),
 and a body placed past the wall by a known depth found with that depth."""
@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from plant_sim import model as pm
-from plant_sim import scenario
-from tools import obstacle_reach as orr
+from mic_sffr.plant import model as pm
+from mic_sffr.scenario import scenario
+from mic_sffr.analysis import obstacle_reach as orr
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tools import lcmlog
+from mic_sffr.telemetry import lcmlog
 from . import report_synth as rs
-from tools import run_analysis as ra
+from mic_sffr.analysis import run_analysis as ra
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 
 The record of ``report_synth.fit_trap_record`` (a slow sine in e with an independent-noise
 rate) drove the former unbounded output-error fit's zeta to overflow (OverflowError: complex
-exponentiation in second_order_response), and tools/plot_run.py then wrote no figures and no
+exponentiation in second_order_response), and mic_sffr/report/plot_run.py then wrote no figures and no
 summary.json. Seeds 1 (a 1 s window) and 3 (through a 3 s log, window 0.02-1.52 s) are ones that did.
 """
 from __future__ import annotations
@@ -12,9 +12,9 @@ import json
 import numpy as np
 import pytest
 
-from tools import plot_run
+from mic_sffr.report import plot_run
 from . import report_synth as rs
-from tools import run_analysis as ra
+from mic_sffr.analysis import run_analysis as ra
 
 
 def test_second_order_response_finite_for_extreme_zeta():

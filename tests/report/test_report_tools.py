@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tools import claims
-from tools import paper_report as pr
-from tools import run_analysis as ra
+from mic_sffr.analysis import claims
+from mic_sffr.report import paper_report as pr
+from mic_sffr.analysis import run_analysis as ra
 
 from . import report_synth as rs
 
@@ -35,7 +35,7 @@ def test_plot_run_reads_only_the_log(tmp_path):
     cfg = rs.SynthCfg(m_des=1.0, duration_s=10.0, sat_s=0.02)
     ans = rs.write_run(run / "telemetry.lcmlog", cfg)
     assert [p.name for p in run.iterdir()] == ["telemetry.lcmlog"]
-    r = subprocess.run([PY, str(REPO / "tools" / "plot_run.py"), str(run)], capture_output=True, text=True,
+    r = subprocess.run([PY, str(REPO / "mic_sffr" / "report" / "plot_run.py"), str(run)], capture_output=True, text=True,
                        env=_env(), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     for f in PNGS + ("summary.json",):
@@ -65,7 +65,7 @@ def test_plot_run_reads_only_the_log(tmp_path):
 
 def test_plot_run_missing_log_fails_with_the_path(tmp_path):
     """No telemetry.lcmlog: exit status 1 and a message naming the file."""
-    r = subprocess.run([PY, str(REPO / "tools" / "plot_run.py"), str(tmp_path)], capture_output=True, text=True,
+    r = subprocess.run([PY, str(REPO / "mic_sffr" / "report" / "plot_run.py"), str(tmp_path)], capture_output=True, text=True,
                        env=_env())
     assert r.returncode == 1
     assert "telemetry.lcmlog" in r.stderr
@@ -112,7 +112,7 @@ def test_paper_report_one_row_per_claim_per_case(synth_runs):
     same verdicts in a short table, the headline with PASS and DEPART counts, a departures
     section, the figures and the maneuver picture and GIF."""
     root, answers = synth_runs
-    r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], capture_output=True, text=True,
+    r = subprocess.run([PY, str(REPO / "mic_sffr" / "report" / "paper_report.py"), str(root), "--animation-step", "3"], capture_output=True, text=True,
                        env=_env())
     assert r.returncode == 0, r.stderr
     md = (root / "report.md").read_text()
@@ -141,7 +141,7 @@ def test_paper_report_verdicts_on_the_ideal_loop(synth_runs):
     (0.2 m grasp edge)."""
     root, _ = synth_runs
     if not (root / "report.md").exists():
-        subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(root), "--animation-step", "3"], check=True, env=_env())
+        subprocess.run([PY, str(REPO / "mic_sffr" / "report" / "paper_report.py"), str(root), "--animation-step", "3"], check=True, env=_env())
     rows = _table_rows((root / "claims.md").read_text(), CLAIMS)
     for row in rows:
         if row[1].startswith("imp_") or row[1] in ("final_x_edge", "contact"):
@@ -158,7 +158,7 @@ def test_paper_report_missing_case_exit_1(tmp_path, synth_runs):
     src = root / "run_fig4_mdes_1"
     (only / "fig4_mdes_1").mkdir()
     (only / "fig4_mdes_1" / "telemetry.lcmlog").symlink_to(src / "telemetry.lcmlog")
-    r = subprocess.run([PY, str(REPO / "tools" / "paper_report.py"), str(only), "--animation-step", "3"], capture_output=True, text=True,
+    r = subprocess.run([PY, str(REPO / "mic_sffr" / "report" / "paper_report.py"), str(only), "--animation-step", "3"], capture_output=True, text=True,
                        env=_env())
     assert r.returncode == 1
     assert "fig5_mdes_0p15" in r.stderr
@@ -282,7 +282,7 @@ def test_sweep_shares_count_only_run_cycles_after_the_disturbance_onset():
 def test_spans_are_the_maximal_runs_of_a_mask():
     """The shaded spans of the plots (hold, safe, a clipped actuator group): each maximal run of
     samples where the mask holds, from its first sample to the first sample after it."""
-    from tools.plot_run import spans
+    from mic_sffr.report.plot_run import spans
     t = np.arange(6) * 0.5
     assert spans(t, [False, True, True, False, True, True]) == [(0.5, 1.5), (2.0, 2.5)]
     assert spans(t, [True] * 6) == [(0.0, 2.5)]

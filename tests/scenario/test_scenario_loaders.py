@@ -1,5 +1,5 @@
 """Both scenario loaders reject the same bad files: the plant's validator
-(plant_sim/scenario.py) and the controller's loader (firmware/core/src/scenario.cpp,
+(mic_sffr/scenario/scenario.py) and the controller's loader (firmware/core/src/scenario.cpp,
 through ``mic_controller --scenario``), each naming the file and the key.
 
 One parametrised set, tests/scenario/bad/*.toml, of the defects that are not a value rule
@@ -11,8 +11,8 @@ helpers, not cases). The controller must exit 2 at start-up (before any bus is
 opened) with one line naming the file and the key; Python must raise ScenarioError
 with both in its message. Also: every scenario of scenarios/ is accepted by both
 (the positive control: a loader rejecting everything would pass the bad set); one that names
-a URDF robot reaches the controller resolved (python -m plant_sim resolve), and one whose robot
-has its own bus a controller built for it (tools/robot_build.py), as in make run.
+a URDF robot reaches the controller resolved (python -m mic_sffr.plant resolve), and one whose robot
+has its own bus a controller built for it (mic_sffr/stack/robot_build.py), as in make run.
 """
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from plant_sim import scenario as sc
+from mic_sffr.scenario import scenario as sc
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
@@ -70,7 +70,7 @@ def test_both_accept_the_shipped_scenarios(controller_exe, path, tmp_path):
         path = tmp_path / path.name
         path.write_text(sc.resolved_toml(scn))
     # a robot with another bus than mic.dbc's is read by a controller built for its bus (as in make run)
-    from tools.robot_build import for_scenario
+    from mic_sffr.stack.robot_build import for_scenario
     exe = for_scenario(scn, controller_exe.parents[1]) / "app" / "mic_controller"
     r = run_controller(exe, path)
     # accepted by the loader: the failure, if any, is the (deliberately missing) bus
@@ -87,8 +87,8 @@ def test_a_shipped_scenarios_name_is_its_file_stem(path):
 
 def _paper_runs() -> list[tuple[str, dict]]:
     """Every run of make paper's campaigns (campaigns/paper/), as its resolved scenario."""
-    from tools import paper_run
-    from tools.campaign import spec
+    from mic_sffr.experiments import paper_run
+    from mic_sffr.experiments.campaign import spec
 
     out = []
     for s in paper_run.SETS:

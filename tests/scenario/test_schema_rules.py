@@ -1,7 +1,7 @@
 """Every value rule of the scenario schema holds in both loaders, on both sides of its bound.
 
 The cases are generated from the schema, scenarios/schema/keys.toml (the one home of the rules:
-plant_sim/scenario.py builds SCHEMA from it, and the controller's loader, firmware/core/src/
+mic_sffr/scenario/scenario.py builds SCHEMA from it, and the controller's loader, firmware/core/src/
 scenario.cpp, checks against the table generated from it), not picked by hand: for every number key with a rule (> 0, >= 0, >= 1) or a max, one
 file with the value just outside the bound and one with it on or just inside it (and for
 every float key one with inf, outside "finite"), each
@@ -18,7 +18,7 @@ import tomllib
 import pytest
 import tomli_w
 
-from plant_sim import scenario as sc
+from mic_sffr.scenario import scenario as sc
 
 from .test_scenario_loaders import run_controller
 

@@ -1,9 +1,9 @@
-"""The URDF import (plant_sim/urdf.py) and a scenario's ``robot = "x.urdf"`` key.
+"""The URDF import (mic_sffr/scenario/urdf.py) and a scenario's ``robot = "x.urdf"`` key.
 
 Properties checked:
 - robots/paper.urdf gives scenarios/base.toml's robot number for number, so the URDF-described
   scenario resolves to fig4_mdes_1's keys exactly; robots/cepheus.urdf the same for cepheus_reach;
-- the dynamics of the imported tree (the MJCF plant_sim generates from it) equal MuJoCo's own
+- the dynamics of the imported tree (the MJCF mic_sffr generates from it) equal MuJoCo's own
   compile of the same URDF: mass matrix H(q) and bias forces C(q, qdot) qdot within 1e-12 at
   random states (joints matched by name, not by position);
 - the reading is exact on random trees (1-4 chains of 1-4 joints, random mounts and masses):
@@ -24,9 +24,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from plant_sim import model as mdl
-from plant_sim import scenario as sc
-from plant_sim import urdf
+from mic_sffr.plant import model as mdl
+from mic_sffr.scenario import scenario as sc
+from mic_sffr.scenario import urdf
 
 REPO = Path(__file__).resolve().parents[2]
 PAPER = REPO / "robots" / "paper.urdf"
@@ -309,9 +309,9 @@ def test_controller_refuses_the_unresolved_scenario_and_accepts_the_resolved_one
     src = REPO / "scenarios" / "urdf_fig4_mdes_1.toml"
     r = run(src)
     assert r.returncode == 2, (r.returncode, r.stderr)
-    assert "urdf_fig4_mdes_1.toml: key 'robot'" in r.stderr and "plant_sim resolve" in r.stderr, r.stderr
+    assert "urdf_fig4_mdes_1.toml: key 'robot'" in r.stderr and "python -m mic_sffr.plant resolve" in r.stderr, r.stderr
     out = tmp_path / "resolved.toml"
-    subprocess.run([str(REPO / ".venv" / "bin" / "python"), "-m", "plant_sim", "resolve", "--scenario", str(src),
+    subprocess.run([str(REPO / ".venv" / "bin" / "python"), "-m", "mic_sffr.plant", "resolve", "--scenario", str(src),
                     "-o", str(out)], check=True, cwd=REPO)
     r = run(out)
     assert "scenario" not in r.stderr and "resolved.toml" not in r.stderr, r.stderr   # accepted: the bus fails

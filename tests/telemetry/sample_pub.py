@@ -25,7 +25,7 @@ import argparse
 import sys
 import time
 
-from tools import telemetry_types as tt
+from mic_sffr.telemetry import telemetry_types as tt
 
 TRUTH_CHANNEL = "MIC_PLANT_TRUTH"
 HEALTH_CHANNEL = "MIC_HEALTH_PLANT"
@@ -44,7 +44,7 @@ class TelemetryPublisher:
             self._lcm = lcm.LCM(url)
         except RuntimeError as e:
             raise RuntimeError(f"telemetry: cannot open LCM at {url!r}: {e} (udpm needs a "
-                               "multicast route; see tools/README.md)") from None
+                               "multicast route; see mic_sffr/README.md)") from None
         self.published = 0
         self.errors = 0
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from tools.telemetry_types import DEFAULT_URL
+from mic_sffr.telemetry.telemetry_types import DEFAULT_URL
 
 REPO = Path(__file__).resolve().parents[2]
 PY = sys.executable

@@ -1,5 +1,5 @@
-"""The live Foxglove bridge (tools/foxglove_bridge.py, `make foxglove`) as a user runs it: a
-lockstep stack in its own private namespace (tools/run_stack.py), the bridge started through
+"""The live Foxglove bridge (mic_sffr/live/foxglove_bridge.py, `make foxglove`) as a user runs it: a
+lockstep stack in its own private namespace (mic_sffr/stack/run_stack.py), the bridge started through
 tools/join-stack into that namespace, and a Foxglove WebSocket client (foxglove_client.py) in the
 namespace join-stack was called from, where the bridge's server listens on 127.0.0.1. Everything
 runs inside one outer private namespace, so no packet reaches the host's network.
@@ -24,15 +24,15 @@ from .telemetry_helpers import PY
 
 
 def test_a_foxglove_client_decodes_every_channel_of_a_running_lockstep_stack(build, netns, tmp_path):
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
     run, res = tmp_path / "run", tmp_path / "client.json"
     port = 18765
     script = f"""
-      '{PY}' tools/run_stack.py --scenario fig4_mdes_1 --mode lockstep --duration 20 --no-plots \\
+      '{PY}' mic_sffr/stack/run_stack.py --scenario fig4_mdes_1 --mode lockstep --duration 20 --no-plots \\
           --run-dir '{run}' > '{tmp_path}/stack.out' 2>&1 &
       sp=$!
       for i in $(seq 200); do [ -s '{run}/netns.pid' ] && break; sleep 0.05; done
-      MIC_NETNS_PID=$(cat '{run}/netns.pid') tools/join-stack '{PY}' -m tools.foxglove_bridge \\
+      MIC_NETNS_PID=$(cat '{run}/netns.pid') tools/join-stack '{PY}' -m mic_sffr.live.foxglove_bridge \\
           --port {port} --run-dir '{run}' --rate-hz 40 --duration 60 > '{tmp_path}/bridge.out' 2>&1 &
       bp=$!
       '{PY}' -m tests.telemetry.foxglove_client --port {port} --out '{res}' --min 2 --timeout 60

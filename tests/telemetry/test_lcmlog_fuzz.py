@@ -1,10 +1,10 @@
-"""The LCM log reader (tools/lcmlog.py) on hostile bytes: the fuzz_lcmlog corpus and
+"""The LCM log reader (mic_sffr/telemetry/lcmlog.py) on hostile bytes: the fuzz_lcmlog corpus and
 its crash reproducers replayed, and a short atheris run (the `make test` smoke of
 `make fuzz`'s Python target).
 
-Property (tools/fuzz/fuzz_lcmlog.py): ``lcmlog.read`` returns a Log or raises
+Property (mic_sffr/fuzz/fuzz_lcmlog.py): ``lcmlog.read`` returns a Log or raises
 ValueError, in strict mode and not; it never raises anything else, so that
-``python -m tools.lcmlog`` always ends with a message naming the file."""
+``python -m mic_sffr.telemetry.lcmlog`` always ends with a message naming the file."""
 from __future__ import annotations
 
 import subprocess
@@ -21,7 +21,7 @@ INPUTS = sorted((FUZZ / "corpus" / "fuzz_lcmlog").glob("*")) + sorted((FUZZ / "r
 
 @pytest.mark.parametrize("path", INPUTS, ids=[f"{p.parent.parent.name}/{p.name}" for p in INPUTS])
 def test_reader_returns_a_log_or_a_value_error(build, path):
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
 
     for strict in (False, True):
         try:
@@ -36,7 +36,7 @@ def test_payload_cut_short_is_undecodable_not_a_crash(build):
     """Regression (fuzz_lcmlog finding, 2026-12-17): an event whose fingerprint is one of ours
     but whose payload is shorter than its type raised struct.error out of the reader. It is
     counted as undecodable (and is an error naming file and event in strict mode)."""
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
 
     p = FUZZ / "regressions" / "fuzz_lcmlog" / "known_type_payload_cut_short"
     log = lcmlog.read(p)
@@ -52,7 +52,7 @@ def test_atheris_smoke(build, tmp_path):
     """A few thousand atheris executions from the committed corpus: no finding (rc 0)."""
     pytest.importorskip("atheris", reason="atheris is pinned in requirements.txt: run make setup")
     runs = 3000
-    r = subprocess.run([sys.executable, "-m", "tools.fuzz.fuzz_lcmlog", str(tmp_path),
+    r = subprocess.run([sys.executable, "-m", "mic_sffr.fuzz.fuzz_lcmlog", str(tmp_path),
                         str(FUZZ / "corpus" / "fuzz_lcmlog"), str(FUZZ / "regressions" / "fuzz_lcmlog"),
                         f"-runs={runs}", "-max_len=2048", f"-artifact_prefix={tmp_path}/", "-timeout=10"],
                        cwd=REPO, capture_output=True, text=True, timeout=300)

@@ -2,7 +2,7 @@
 one `make run` uses; lcm-logger's file format; stopped by SIGINT to its PID) while the C++ Publisher (mic_telemetry_bench) and the Python
 sample publisher (tests/telemetry/sample_pub.py) send every message type,
 decodes completely with the generated Java classes (found by fingerprint as
-lcm-spy finds them) and with the generated Python classes (tools/lcmlog.py)."""
+lcm-spy finds them) and with the generated Python classes (mic_sffr/telemetry/lcmlog.py)."""
 from __future__ import annotations
 
 import subprocess
@@ -47,8 +47,8 @@ def test_logger_records_every_message_of_a_burst(build, netns, tmp_path):
     in the log completely and in order, and the logger's exit summary counts it. (The wheel's
     lcm-logger keeps liblcm's default queue of 30 messages per subscription: in the same burst
     at 50 kHz it recorded 1271 of 5000 status messages on this machine.)"""
-    from tools import lcmlog
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import lcmlog
+    from mic_sffr.telemetry import telemetry_types as tt
 
     log = tmp_path / "burst.lcmlog"
     url = tt.DEFAULT_URL      # make run's URL: its 4 MB socket receive buffer is part of the design
@@ -84,7 +84,7 @@ def test_logger_refuses_to_overwrite_and_names_the_file(build, tmp_path):
 
 
 def _expected_counts():
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
 
     counts = {ch: 1 for ch in tt.channels()}  # the Python sample: one per channel
     counts["MIC_CONTROLLER_STATUS"] += BENCH_CYCLES
@@ -96,7 +96,7 @@ def _expected_counts():
 def test_java_decodes_every_event(real_log, build, wheel, tmp_path):
     """No event is undecodable for lcm-spy's fingerprint lookup; each is of its
     channel's type and re-encodes to the logged bytes."""
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
 
     lcm_jar = wheel / "share" / "java" / "lcm.jar"
     types_jar = build / "lcm_types" / "mic_lcm_types.jar"
@@ -117,11 +117,11 @@ def test_java_decodes_every_event(real_log, build, wheel, tmp_path):
 
 
 def test_python_decodes_every_event(real_log, build):
-    """tools/lcmlog.py (strict) decodes every event; the Python-published
+    """mic_sffr/telemetry/lcmlog.py (strict) decodes every event; the Python-published
     messages carry exactly the values sent, the C++ ones a gap-free cycle
     sequence with increasing utime."""
-    from tools import lcmlog
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import lcmlog
+    from mic_sffr.telemetry import telemetry_types as tt
 
     log = lcmlog.read(real_log, strict=True)
     assert {ch: c.n for ch, c in log.channels.items()} == _expected_counts()
@@ -144,7 +144,7 @@ def test_python_decodes_every_event(real_log, build):
 
 
 def test_lcmlog_cli_summary(real_log, build):
-    r = subprocess.run([PY, "-m", "tools.lcmlog", str(real_log), "--strict"],
+    r = subprocess.run([PY, "-m", "mic_sffr.telemetry.lcmlog", str(real_log), "--strict"],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert "MIC_CONTROLLER_STATUS" in r.stdout and "UNDECODABLE" not in r.stdout
@@ -154,7 +154,7 @@ def test_lcmlog_reports_undecodable(tmp_path, build):
     """An event whose payload is no mic_lcm type is counted (and is an error
     in strict mode), never silently skipped."""
     import lcm
-    from tools import lcmlog
+    from mic_sffr.telemetry import lcmlog
 
     p = tmp_path / "bad.lcmlog"
     w = lcm.EventLog(str(p), "w", overwrite=True)

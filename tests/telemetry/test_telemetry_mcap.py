@@ -1,9 +1,9 @@
-"""The telemetry as MCAP (tools/telemetry_mcap.py): an LCM log with messages of every channel of
+"""The telemetry as MCAP (mic_sffr/telemetry/telemetry_mcap.py): an LCM log with messages of every channel of
 lcm_types/channels.txt, a NaN in a float field, and an event that does not decode, converted and
 read back with the mcap library's reader:
 - every channel's schema is a JSON Schema generated from its LCM type, and every message
   validates against it (jsonschema);
-- the message count per channel equals tools/lcmlog.py's count of the same log, the undecodable
+- the message count per channel equals mic_sffr/telemetry/lcmlog.py's count of the same log, the undecodable
   event is counted and named, not converted;
 - values survive: every field of every message equals the LCM message's, NaN as null;
 - log time is the logger's receive time, publish time the message's utime.
@@ -16,7 +16,7 @@ import math
 import jsonschema
 import pytest
 
-from tools import lcmlog, telemetry_mcap, telemetry_types as tt
+from mic_sffr.telemetry import lcmlog, telemetry_mcap, telemetry_types as tt
 
 
 @pytest.fixture

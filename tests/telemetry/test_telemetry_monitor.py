@@ -1,4 +1,4 @@
-"""tools/monitor.py, live, without a display: inside a private namespace it
+"""mic_sffr/live/monitor.py, live, without a display: inside a private namespace it
 receives the C++ Publisher's stream at the rate it is sent and shows mode,
 errors, forces, timing and bus health."""
 from __future__ import annotations
@@ -10,7 +10,7 @@ from .telemetry_helpers import PY, URL
 
 def test_monitor_shows_live_stream(build, netns):
     script = f"""
-      '{PY}' -m tools.monitor --url '{URL}' --period 0.5 --duration 2.6 > "$OUT" &
+      '{PY}' -m mic_sffr.live.monitor --url '{URL}' --period 0.5 --duration 2.6 > "$OUT" &
       mp=$!
       sleep 0.8
       '{PY}' -m tests.telemetry.sample_pub --url '{URL}' --sample >/dev/null
@@ -40,8 +40,8 @@ def test_monitor_names_only_the_task_coordinates_the_robot_has(build):
     run_analysis's names (the one list), and leaves the NaN slot out."""
     import math
 
-    from tools import monitor
-    from tools.run_analysis import TASK_NAMES
+    from mic_sffr.live import monitor
+    from mic_sffr.analysis.run_analysis import TASK_NAMES
 
     m = monitor.Monitor()
     cls = m.chan["MIC_CONTROLLER_STATUS"]

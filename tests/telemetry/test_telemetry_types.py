@@ -44,7 +44,7 @@ def test_lcm_conventions(path):
 
 
 def test_channels_cover_every_type(build):
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
 
     chans = tt.channels()
     assert set(cls.__name__ for cls in chans.values()) == set(tt.types()), \
@@ -55,7 +55,7 @@ def test_channels_cover_every_type(build):
 def test_python_round_trip_every_field(build):
     """decode(encode(m)) == m field by field, with every field set to a
     distinct value; fingerprints are distinct (lcm-spy's lookup key)."""
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
 
     fps = set()
     for name, cls in tt.types().items():
@@ -70,7 +70,7 @@ def test_python_round_trip_every_field(build):
 def test_lcm_modes_are_the_dbc_node_states():
     """controller_status_t MODE_* carry the numbers of the DBC's NodeState table (SYNC Mode,
     heartbeat State, node_health_t.state): one numbering, read from the DBC with cantools."""
-    from tools import telemetry_types as tt
+    from mic_sffr.telemetry import telemetry_types as tt
 
     cls = tt.types()["controller_status_t"]
     lcm_modes = {n[len("MODE_"):]: getattr(cls, n) for n in dir(cls) if n.startswith("MODE_")}
@@ -86,7 +86,7 @@ def test_generated_types_import_once_across_threads(build):
 
     code = """
 import threading
-from tools import telemetry_types as tt
+from mic_sffr.telemetry import telemetry_types as tt
 n = 8
 bar = threading.Barrier(n)
 got = []

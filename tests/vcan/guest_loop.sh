@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs inside the vcan guest after guest_smoke.sh, in the same boot (tests/vcan/test_vcan_guest.py):
-# a short lockstep closed loop over real SocketCAN vcan0 - tools/run_stack.py with the real
+# a short lockstep closed loop over real SocketCAN vcan0 - mic_sffr/stack/run_stack.py with the real
 # controller (build/firmware/app/mic_controller) and plant node (build/firmware/plant/mic_plant) - with
 # the traffic captured independently by `candump -L vcan0`. Records only; the host checks.
 #
@@ -29,8 +29,8 @@ tmp=$(mktemp -d)
 step loop_route $?
 
 # run_stack decides in its own namespace whether vcan0 exists (sysfs would show the parent's)
-{ echo "root $("$py" -c 'from tools import run_stack; print(run_stack._has_interface("vcan0"))')"
-  echo "netns $(unshare -n "$py" -c 'from tools import run_stack; print(run_stack._has_interface("vcan0"))')"
+{ echo "root $("$py" -c 'from mic_sffr.stack import run_stack; print(run_stack._has_interface("vcan0"))')"
+  echo "netns $(unshare -n "$py" -c 'from mic_sffr.stack import run_stack; print(run_stack._has_interface("vcan0"))')"
 } > "$VCAN_OUT/netns.txt" 2>&1
 step netns $?
 
@@ -46,7 +46,7 @@ done
 echo "duration_s $dur" > "$VCAN_OUT/loop_times.txt"
 echo "t_launch $EPOCHREALTIME" >> "$VCAN_OUT/loop_times.txt"
 MIC_NETNS=1 MIC_PLANT_READY_TIMEOUT_S=300 timeout -k 20 -s INT "${LOOP_TIMEOUT_S:-420}" \
-  "$py" -m tools.run_stack --scenario fig4_mdes_1 --mode lockstep --bus vcan0 --duration "$dur" \
+  "$py" -m mic_sffr.stack.run_stack --scenario fig4_mdes_1 --mode lockstep --bus vcan0 --duration "$dur" \
   --run-dir "$VCAN_OUT/loop" --no-plots --lockstep-timeout-s 60 2>&1 |
   while IFS= read -r line; do echo "$EPOCHREALTIME $line"; done > "$VCAN_OUT/loop_stack.txt"
 rc=${PIPESTATUS[0]}

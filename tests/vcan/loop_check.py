@@ -48,7 +48,7 @@ class LoopCheck:
 
 
 def check_capture(frames: list[tuple], db, secoc=None) -> LoopCheck:
-    """secoc: the run's plant_sim.bus.secoc.SecOc (its key): SYNC and CMD_ACTUATORS must carry
+    """secoc: the run's mic_sffr.bus.secoc.SecOc (its key): SYNC and CMD_ACTUATORS must carry
     the right MAC, and their E2E CRC is checked with the MAC field zeroed (as it was protected)."""
     r = LoopCheck(frames=len(frames))
     v = r.violations

@@ -14,8 +14,8 @@ TOP = Path(__file__).resolve().parents[2]
 
 _PROBE = r"""
 import json, mujoco, numpy as np
-from plant_sim.plant import Plant
-from plant_sim.scenario import load
+from mic_sffr.plant.plant import Plant
+from mic_sffr.scenario.scenario import load
 p = Plant(load("fig4_mdes_1"))
 for _ in range(200):
     mujoco.mj_step(p.model, p.data)

@@ -385,7 +385,7 @@ def test_loop_both_processes_exit_0_and_controller_runs(loop, request):
     assert pl["rejected"] == 0 and pl["tx_errors"] == 0 and pl["command_cycle_mismatch"] == 0, pl
     assert pl["commands_applied"] == n, pl
     try:
-        from tools import lcmlog
+        from mic_sffr.telemetry import lcmlog
         st = lcmlog.read(loop["run"] / "telemetry.lcmlog", strict=True)["MIC_CONTROLLER_STATUS"]
     except ImportError as e:   # generated LCM types missing (no make build): the summary suffices
         st = None
@@ -424,8 +424,8 @@ def test_loop_capture_obeys_e2e_cycle_and_canfd_rules(loop, request):
     """The captured traffic obeys the DBC's rules (tests/vcan/loop_check.py): CAN FD + BRS, DBC
     lengths, E2E CRC, per-ID alive counter +1, SYNC cycles +1 from 0, every sensor/command frame
     answers the latest SYNC, one complete set per cycle, lockstep sample times, monotonic stamps."""
-    from plant_sim.bus import load_database
-    from plant_sim.bus.secoc import SecOc, load_key_file
+    from mic_sffr.bus import load_database
+    from mic_sffr.bus.secoc import SecOc, load_key_file
     key = loop["run"] / "secoc.key"          # run_stack's per-run SecOC key
     assert key.exists(), "the run was not authenticated (run_stack gives every run a SecOC key)"
     r = lc.check_capture(loop["frames"], _db(), SecOc(load_database(), load_key_file(key)))
@@ -469,7 +469,7 @@ def test_loop_bus_logger_agrees_with_candump(loop):
 
 
 def test_run_stack_sees_only_its_own_namespaces_interfaces(guest):
-    """tools/run_stack.py's interface test is per network namespace: vcan0 exists in the guest's
+    """mic_sffr/stack/run_stack.py's interface test is per network namespace: vcan0 exists in the guest's
     root namespace and not in a fresh one (sysfs would still list it there), so `--bus vcan0`
     in its private namespace creates its own."""
     if "netns" not in guest["steps"]:

@@ -3,7 +3,7 @@
 # (vcan0 exists here, or a private network namespace can create one) CMD runs here as it is;
 # otherwise inside user-mode Linux (tools/vcan/run-in-uml.sh: the host's files, a vcan0 of its
 # own, no network device). `make run BUS=vcan0` and `make bench`'s vcan section go through it.
-# A tools/run_stack.py CMD runs in UML with --no-plots; its plots are then made here, on the host.
+# A mic_sffr/stack/run_stack.py CMD runs in UML with --no-plots; its plots are then made here, on the host.
 #
 # Environment: VCAN_WHERE=auto|host|uml (default auto: the test above), VCAN_TIMEOUT (default
 # here 86400 s: CMD's own duration bounds it), and the other VCAN_* of run-in-uml.sh.
@@ -35,8 +35,8 @@ export VCAN_TIMEOUT=${VCAN_TIMEOUT:-86400}
 if [ -w /dev/cpu_dma_latency ] && exec 9>/dev/cpu_dma_latency 2>/dev/null; then
   printf '\0\0\0\0' >&9 || echo "with-vcan: note: cpu_dma_latency request failed" >&2
 fi
-# tools/run_stack.py's plots (matplotlib) take minutes inside UML and seconds on the host: run the
-# stack with --no-plots in UML, then tools/plot_run.py here on the run folder it reports
+# mic_sffr/stack/run_stack.py's plots (matplotlib) take minutes inside UML and seconds on the host: run the
+# stack with --no-plots in UML, then mic_sffr/report/plot_run.py here on the run folder it reports
 plots=0 py=
 for ((k = 1; k <= $#; k++)); do
   [[ ${!k} == */run_stack.py || ${!k} == run_stack.py ]] && { plots=1; ((k > 1)) && { j=$((k - 1)); py=${!j}; }; }
@@ -62,10 +62,10 @@ if ((plots)) && [ -n "$log" ]; then
   dir=$(sed -n 's/^run_stack: outputs in \(.*\):$/\1/p' "$log" | tail -n 1)
   if [ -n "$dir" ] && [ -f "$dir/telemetry.lcmlog" ] && ! grep -q '"interrupted": true' "$dir/run.json" 2>/dev/null; then
     top=$(cd "$here/../.." && pwd)
-    if "${py:-python3}" -m tools.plot_run "$dir" > "$dir/plot.log" 2>&1; then
+    if "${py:-python3}" -m mic_sffr.report.plot_run "$dir" > "$dir/plot.log" 2>&1; then
       echo "with-vcan: plots made on the host: $(sed -n 's/^wrote //p' "$dir/plot.log" | xargs -n1 basename | tr '\n' ' ')"
     else
-      echo "with-vcan: tools/plot_run.py failed, see $dir/plot.log" >&2
+      echo "with-vcan: mic_sffr/report/plot_run.py failed, see $dir/plot.log" >&2
     fi
   fi
 fi

@@ -83,7 +83,7 @@ std::string parse_options(int argc, const char* const* argv, Options& o) {
 std::string resolve_scenario_path(const std::string& arg, const std::string& scenario_dir) {
   std::error_code ec;
   if (std::filesystem::is_regular_file(arg, ec)) return arg;
-  // the rule of plant_sim/scenario.py resolve_path: NAME or NAME.toml -> scenarios/NAME.toml
+  // the rule of mic_sffr/scenario/scenario.py resolve_path: NAME or NAME.toml -> scenarios/NAME.toml
   const bool has_suffix = arg.size() > 5 && arg.compare(arg.size() - 5, 5, ".toml") == 0;
   const std::filesystem::path p = std::filesystem::path(scenario_dir) / (has_suffix ? arg : arg + ".toml");
   if (arg.find('/') == std::string::npos && std::filesystem::is_regular_file(p, ec)) return p.string();

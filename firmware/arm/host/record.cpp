@@ -4,7 +4,7 @@
 // the object as a free planar body, ideal force transmission, RK4 with 10
 // substeps, zero-order hold) and the scenario's wall ([obstacle] x_m,
 // stiffness_N_per_m: a unilateral spring on grasp point 2, the object's right
-// edge, or on its CM, by contact_point, as in plant_sim). The replay harness feeds these records to the controller on
+// edge, or on its CM, by contact_point, as in mic_sffr). The replay harness feeds these records to the controller on
 // the host and on the target (format: harness/replay_format.hpp).
 #include <cstdio>
 #include <cstdlib>

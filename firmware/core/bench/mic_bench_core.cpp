@@ -6,7 +6,7 @@
 //   mic_bench_core [--scenario PATH] [--cycles N] [--scalar double|float]
 //                  [--arms N] [--no-timing] --json     one run, one JSON line
 // --scalar fixed: Controller<mic::Fixed> (Q31.32). --no-timing: no clock read around the steps
-// (for instruction counts under callgrind: tools/bench/instructions.py takes the difference of
+// (for instruction counts under callgrind: mic_sffr/bench/instructions.py takes the difference of
 // two cycle counts, so start-up cancels); per_cycle_ns is then absent.
 // --arms N: the built-in tree of N two-joint pivot arms (copies of the
 // scenario's first appendage, mounted at 2 pi i / N, no antenna); without it

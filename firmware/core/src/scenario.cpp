@@ -64,9 +64,9 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
     return false;
   }
   toml::table tbl = std::move(res).table();
-  if (tbl.get("robot") != nullptr) {  // plant_sim/urdf.py reads URDFs; this loader reads none
+  if (tbl.get("robot") != nullptr) {  // mic_sffr/scenario/urdf.py reads URDFs; this loader reads none
     err = path.string() + ": key 'robot': the robot is a URDF, which this loader does not read: give it the "
-          "scenario resolved by plant_sim (python -m plant_sim resolve --scenario FILE -o OUT.toml; make run "
+          "scenario resolved by mic_sffr (python -m mic_sffr.plant resolve --scenario FILE -o OUT.toml; make run "
           "does this itself)";
     return false;
   }
@@ -76,7 +76,7 @@ bool load_merged(const fs::path& path, int depth, toml::table& out, std::vector<
       err = path.string() + ": key 'extends': expected a string (file name of the base scenario)";
       return false;
     }
-    std::string base_name = *s;  // as plant_sim/scenario.py: ".toml" may be omitted
+    std::string base_name = *s;  // as mic_sffr/scenario/scenario.py: ".toml" may be omitted
     if (base_name.size() < 5 || base_name.compare(base_name.size() - 5, 5, ".toml") != 0) base_name += ".toml";
     const fs::path base_path = fs::path(base_name).is_absolute() ? fs::path(base_name) : path.parent_path() / base_name;
     std::error_code fs_ec;  // the non-throwing overload: a name too long for the OS is an error, not a throw
@@ -313,7 +313,7 @@ std::string check_schema(const toml::table& root, const std::string& top) {
   }
   SchemaChecker ck(top, n_joints);
   if (!ck.table(root, "", "", -1)) return ck.error();
-  // The cross-key rules of plant_sim/scenario.py _cross_checks (the schema holds for the file now).
+  // The cross-key rules of mic_sffr/scenario/scenario.py _cross_checks (the schema holds for the file now).
   const toml::array& apps = *root.get_as<toml::array>("appendage");
   const auto name_of = [&](std::size_t i) { return apps[i].as_table()->get_as<std::string>("name")->get(); };
   const auto at = [&](const toml::node* n, const std::string& key, const std::string& what) {

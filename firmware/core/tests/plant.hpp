@@ -5,7 +5,7 @@
 // at grasp point i and feels -fe_i at its end-effector point. This is the
 // assumption of the paper's error analysis (Eq. 24-27: Qtilde_f is cancelled
 // by Qtilde_react); the physical coupling (pivot, RCC) is the plant's job
-// (plant_sim) and is not modelled here.
+// (mic_sffr) and is not modelled here.
 #pragma once
 
 #include "common.hpp"

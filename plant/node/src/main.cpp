@@ -1,5 +1,5 @@
 // mic_plant: the native plant node. Loads the plant's compiled MJCF (written by
-// `python -m plant_sim mjcf`) and its mic.forces plugin, then runs mic::plant::PlantNode on the
+// `python -m mic_sffr.plant mjcf`) and its mic.forces plugin, then runs mic::plant::PlantNode on the
 // bus until the end of the run. Contract: docs/cycle-contract.md.
 //
 //   mic_plant --model RUN/plant.xml [--plugin LIB] [--bus auto|udp|vcan0|IF]
@@ -49,7 +49,7 @@ extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); 
 constexpr const char* kUsage =
     "usage: mic_plant --model PLANT.xml [--plugin LIB] [--bus auto|udp|vcan0|IF] [--mode realtime|lockstep]\n"
     "                 [--duration S] [--lcm-url URL] [--no-telemetry] [--rt-priority P] [--cpu N] [--version]\n"
-    "  --model        the plant's MJCF, compiled from a scenario by `python -m plant_sim mjcf`\n"
+    "  --model        the plant's MJCF, compiled from a scenario by `python -m mic_sffr.plant mjcf`\n"
     "  --plugin       the mic.forces plugin library (default: libmic_forces.so beside this binary)\n"
     "  --mode         realtime (default: plant time follows the wall clock) or lockstep\n"
     "  --duration     plant seconds (default: the model's mic_duration_s)\n"
@@ -113,7 +113,7 @@ std::string parse(int argc, char** argv, Options& o) {
       return "unknown argument '" + a + "' (--help lists them)";
     }
   }
-  if (o.model.empty()) return "--model PLANT.xml is required (python -m plant_sim mjcf writes it)";
+  if (o.model.empty()) return "--model PLANT.xml is required (python -m mic_sffr.plant mjcf writes it)";
   return {};
 }
 

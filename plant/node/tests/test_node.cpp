@@ -1,6 +1,6 @@
 // PlantNode behind the bus seam, in process: a recording driver collects what the node sends and
 // the test feeds it frames built with the generated codec, on the compiled MJCF of fig4_mdes_1
-// (written at build time by `python -m plant_sim mjcf`). Properties of docs/cycle-contract.md.
+// (written at build time by `python -m mic_sffr.plant mjcf`). Properties of docs/cycle-contract.md.
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 

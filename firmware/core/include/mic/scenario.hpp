@@ -1,7 +1,7 @@
 // Start-up scenario loader of the controller: reads the keys the controller
 // needs from a scenario TOML file (with `extends` deep merge) into a
 // ControllerConfig. Allocates; call at start-up only, never in the cycle.
-// The plant's loader (plant_sim/scenario.py) is the full validator of the
+// The plant's loader (mic_sffr/scenario/scenario.py) is the full validator of the
 // file; this one checks every key it reads: presence, type, length and
 // physical range, and names file and key in its message.
 #pragma once

@@ -1,6 +1,6 @@
 // mic::plant::PlantNode: the plant's side of the cycle contract (docs/cycle-contract.md) over the
-// bus seam, on the plant's compiled MJCF (plant_sim/model.py) with its mic.forces plugin and the
-// sensor sampler (plant/sampler). The Python reference plant (plant_sim/plant.py) runs the same
+// bus seam, on the plant's compiled MJCF (mic_sffr/plant/model.py) with its mic.forces plugin and the
+// sensor sampler (plant/sampler). The Python reference plant (mic_sffr/plant/plant.py) runs the same
 // MJCF, plugin and sampler with the same stepping rules; tests/node checks the bus payloads agree.
 //
 //   SYNC (accepted)    lockstep: step to (SYNCs so far - 1) * Period_s; real time: the state is
@@ -434,7 +434,7 @@ class PlantNode {
     if (target > k_) advance(target - k_);
   }
 
-  /// n physics steps; the plant-time watchdog at step boundaries (as plant_sim/plant.py).
+  /// n physics steps; the plant-time watchdog at step boundaries (as mic_sffr/plant/plant.py).
   void advance(std::int64_t n) noexcept {
     if (n > 0) forwarded_ = false;
     const std::int64_t timeout_k = timeout_step();

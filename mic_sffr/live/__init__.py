@@ -1,0 +1,1 @@
+"""A running stack inspected: the terminal monitor, the 3D view, the Foxglove bridge."""

@@ -1,0 +1,1 @@
+"""Reports and figures: the paper report, a run's plots, the gallery."""

@@ -1,1 +1,0 @@
-"""Campaigns: sweeps and Monte Carlo over scenarios (`make campaign`); see tools/campaign/__main__.py."""
