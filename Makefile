@@ -160,10 +160,10 @@ compare-runs: setup  ## two runs side by side: figures, truth distance by cycle,
 
 mcap: setup  ## a run's telemetry as MCAP for Foxglove / PlotJuggler: RUN_DIR=runs/... -> RUN_DIR/telemetry.mcap (make run leaves one)
 	@test -n "$(RUN_DIR)" || { echo "make mcap: RUN_DIR=runs/<run> is required" >&2; exit 2; }
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.telemetry.telemetry_mcap $(RUN_DIR)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.report.telemetry_mcap $(RUN_DIR)
 
 gallery: build-quiet  ## the README's figures, regenerated -> docs/gallery/ (a lockstep fig4_mdes_1_unsat run; make compare's laws figure when runs/compare has it)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.report.gallery
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.experiments.gallery
 
 campaign: build-quiet  ## sweep / Monte Carlo (CAMPAIGN=campaigns/NAME.toml, DASK_SCHEDULER=, CAMPAIGN_EXECUTOR=, CAMPAIGN_ONLY=0,3)
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.experiments.campaign $(CAMPAIGN) \
@@ -173,11 +173,11 @@ campaign-cluster: build-quiet  ## the same campaign on a real Dask cluster: a sc
 	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.experiments.campaign.cluster $(CAMPAIGN) \
 	  $(if $(CLUSTER_WORKERS),--workers $(CLUSTER_WORKERS)) $(if $(WORKER_REPO),--worker-repo $(WORKER_REPO))
 
-# Soak (mic_sffr/experiments/soak.py): SOAK_SECONDS of real time at 1 kHz with telemetry; pass = 0 messages lost
+# Soak (mic_sffr/bench/soak.py): SOAK_SECONDS of real time at 1 kHz with telemetry; pass = 0 messages lost
 # (logger against both publishers), no RSS growth, no fd leak (each process, /proc every 10 s)
 SOAK_SECONDS ?= 600
 soak: build-quiet  ## 10 min real time: messages lost, RSS and fd growth per process -> runs/soak/soak.md (SOAK_SECONDS=)
-	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.experiments.soak --seconds $(SOAK_SECONDS) --scenario $(SCENARIO)
+	MIC_BUILD_DIR=$(abspath $(BUILD_DIR)) $(PY) -m mic_sffr.bench.soak --seconds $(SOAK_SECONDS) --scenario $(SCENARIO)
 
 # Sanitizer builds (clang-14) in their own build dirs: ctest, then a 5 s lockstep closed loop.
 # -O1 with line tables only: the usual sanitizer build, and about half the compile time of -O2 -g

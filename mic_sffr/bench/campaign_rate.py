@@ -18,7 +18,7 @@ import shutil
 import time
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 

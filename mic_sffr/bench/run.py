@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 from mic_sffr.bench import jitter
 
 REPO = Path(__file__).resolve().parents[2]

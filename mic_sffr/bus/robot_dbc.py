@@ -31,7 +31,7 @@ from pathlib import Path
 import cantools
 from cantools.database.can import Message
 
-from mic_sffr.plant.model import joint_tags
+from mic_sffr.scenario.scenario import joint_tags
 from .database import DBC_PATH, Database, DatabaseError, load_database
 
 #: CAN FD data lengths (bytes).

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 #: the Fig. 5 cases (disturbances on), by their labels.case

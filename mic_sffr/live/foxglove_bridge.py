@@ -5,8 +5,8 @@ this host's loopback (ws://127.0.0.1:8765; foxglove-sdk).
 
 Every LCM channel of lcm_types/channels.txt becomes one WebSocket channel of the same name,
 message encoding ``json``, under the JSON Schema generated from its LCM type (the schemas of
-telemetry.mcap: mic_sffr/telemetry/telemetry_mcap.py), NaN as null. From MIC_PLANT_TRUTH the bridge also
-sends the robot for the 3D panel (mic_sffr/telemetry/foxglove_scene.py): ``/tf`` (foxglove.FrameTransforms,
+telemetry.mcap: mic_sffr/report/telemetry_mcap.py), NaN as null. From MIC_PLANT_TRUTH the bridge also
+sends the robot for the 3D panel (mic_sffr/report/foxglove_scene.py): ``/tf`` (foxglove.FrameTransforms,
 world -> every body of the run's plant.xml) with each forwarded truth message, and ``/scene``
 (foxglove.SceneUpdate: bodies and wall) once a second. Open Foxglove, "Open connection",
 Foxglove WebSocket, ws://localhost:8765.
@@ -36,7 +36,7 @@ import time
 from pathlib import Path
 
 from mic_sffr.telemetry import telemetry_types as tt
-from mic_sffr.telemetry.telemetry_mcap import json_schema, message_dict, truth_channel
+from mic_sffr.report.telemetry_mcap import json_schema, message_dict, truth_channel
 
 CLONE_NEWNET = 0x40000000
 SCENE_PERIOD_S = 1.0
@@ -72,7 +72,7 @@ class Bridge:
             sch = foxglove.Schema(name=f"mic_lcm.{cls.__name__}", encoding="jsonschema",
                                   data=json.dumps(json_schema(cls)).encode())
             self.channels[ch] = foxglove.Channel(ch, schema=sch, message_encoding="json")
-        from mic_sffr.telemetry.foxglove_scene import SCENE_TOPIC, TF_TOPIC
+        from mic_sffr.report.foxglove_scene import SCENE_TOPIC, TF_TOPIC
         self.tf = FrameTransformsChannel(TF_TOPIC)
         self.scene_ch = SceneUpdateChannel(SCENE_TOPIC)
 
@@ -82,7 +82,7 @@ class Bridge:
         if self.run_dir is None:
             self.scene_note = "no run folder known (--run-dir): /tf and /scene not sent"
         else:
-            from mic_sffr.telemetry.foxglove_scene import Scene
+            from mic_sffr.report.foxglove_scene import Scene
             try:
                 self.scene = Scene.for_run(self.run_dir)
             except (OSError, ValueError) as e:

@@ -41,7 +41,7 @@ import math
 
 import mujoco
 
-from mic_sffr.scenario.scenario import Scenario
+from mic_sffr.scenario.scenario import Scenario, joint_tags  # noqa: F401 (joint_tags: part of this module's API)
 
 def _f(x: float) -> str:
     return repr(float(x))
@@ -224,13 +224,6 @@ CUSTOM_TEXT = ("scenario",)
 DIAG_COMPONENTS = ("rcc_dx_m", "rcc_dy_m", "rcc_vx_m_per_s", "rcc_vy_m_per_s",
                    "wall_penetration_m", "wall_fx_N", "dist_base_on", "dist_arm_on")
 UNUSED = "_"                     # a sensor component that fills no signal
-
-
-def joint_tags(scn) -> list[tuple[str, str, int]]:
-    """(tag "<a><k>", appendage name, k) per joint in q order: a = the appendage's place (1-based,
-    scenario order), k = the joint's within it (1-based). The bus's and the model's joint names
-    are made from the tag (Th<tag>_rad, DTh<tag>_rad_per_s, TauTh<tag>_Nm, q name th<tag>)."""
-    return [(f"{ia + 1}{k + 1}", ap.name, k + 1) for ia, ap in enumerate(scn.appendages) for k in range(ap.n_links)]
 
 
 def q_names(scn) -> tuple[str, ...]:

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from .model import PLUGIN
-from .paths import build_dir  # the one build-folder rule (mic_sffr/plant/paths.py); re-exported
+from mic_sffr.paths import build_dir  # the one build-folder rule (mic_sffr/paths.py); re-exported
 
 
 class NativeLibraryError(RuntimeError):

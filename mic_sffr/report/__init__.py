@@ -1,1 +1,1 @@
-"""Reports and figures: the paper report, a run's plots, the gallery."""
+"""Reports, figures and exports: the paper report, a run's plots, MCAP with Foxglove's scene."""

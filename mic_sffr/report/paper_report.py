@@ -555,8 +555,8 @@ def paper_figure(readings: dict[str, dict[str, Case]], names, titles, out: Path,
 
 
 def _configs(c: Case, times):
-    """System configurations (mic_sffr.plant.kinematics) at the truth samples nearest to ``times``."""
-    from mic_sffr.plant import kinematics
+    """System configurations (mic_sffr.scenario.kinematics) at the truth samples nearest to ``times``."""
+    from mic_sffr.scenario import kinematics
 
     tr = c.rd.truth
     out = []

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from mic_sffr.plant import kinematics
+from mic_sffr.scenario import kinematics
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -730,3 +730,10 @@ def initial_geometry(scn: Scenario) -> kinematics.Configuration:
 
 def as_array(v: Any) -> np.ndarray:
     return np.asarray(v, dtype=float)
+
+
+def joint_tags(scn) -> list[tuple[str, str, int]]:
+    """(tag "<a><k>", appendage name, k) per joint in q order: a = the appendage's place (1-based,
+    scenario order), k = the joint's within it (1-based). The bus's and the model's joint names
+    are made from the tag (Th<tag>_rad, DTh<tag>_rad_per_s, TauTh<tag>_Nm, q name th<tag>)."""
+    return [(f"{ia + 1}{k + 1}", ap.name, k + 1) for ia, ap in enumerate(scn.appendages) for k in range(ap.n_links)]

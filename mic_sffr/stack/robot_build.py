@@ -19,7 +19,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 TARGETS = ("mic_controller", "mic_plant", "mic_bus_logger", "mic_lcm_logger", "mic_forces", "mic_sampler",

@@ -22,7 +22,7 @@ the first time, about half a minute); the run folder keeps the DBC its bus.log i
 A live one-line status from the controller's `status ...` lines. The run ends when the
 controller and the plant have exited; a child that dies early is reported (exit code, tail of
 its log) and the others are stopped. Ctrl-C (SIGINT/SIGTERM): SIGINT to each child by PID, wait,
-SIGKILL after a timeout. Then run.json, `mic_sffr/report/plot_run.py RUN_DIR` and `mic_sffr/telemetry/telemetry_mcap.py
+SIGKILL after a timeout. Then run.json, `mic_sffr/report/plot_run.py RUN_DIR` and `mic_sffr/report/telemetry_mcap.py
 RUN_DIR` (telemetry.mcap) when the telemetry log exists (not with --no-plots), and where the
 outputs are. Exit 0 (all children 0), 1 (a child failed), 2 (start-up), 130 (Ctrl-C).
 
@@ -52,7 +52,7 @@ import threading
 import time
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 from mic_sffr.telemetry.telemetry_types import DEFAULT_URL as LCM_URL  # ttl=0, 4 MB receive buffer
 
 REPO = Path(__file__).resolve().parents[2]
@@ -642,10 +642,10 @@ def inside(a) -> int:
             print(f"run_stack: mic_sffr/report/plot_run.py failed (exit {plot_rc}), see {run_dir / 'plot.log'}",
                   file=sys.stderr)
         with open(run_dir / "mcap.log", "w") as f:   # the telemetry for Foxglove / PlotJuggler
-            mcap_rc = subprocess.run([str(PY), "-m", "mic_sffr.telemetry.telemetry_mcap", str(run_dir)], cwd=REPO, stdout=f,
+            mcap_rc = subprocess.run([str(PY), "-m", "mic_sffr.report.telemetry_mcap", str(run_dir)], cwd=REPO, stdout=f,
                                      stderr=subprocess.STDOUT).returncode
         if mcap_rc != 0:
-            print(f"run_stack: mic_sffr/telemetry/telemetry_mcap.py failed (exit {mcap_rc}), see {run_dir / 'mcap.log'}",
+            print(f"run_stack: mic_sffr/report/telemetry_mcap.py failed (exit {mcap_rc}), see {run_dir / 'mcap.log'}",
                   file=sys.stderr)
     if interrupted and not a.no_plots:
         print(f"run_stack: interrupted: plots and summary.json skipped; make them from the log with\n"

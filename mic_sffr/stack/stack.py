@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir as _build_dir
+from mic_sffr.paths import build_dir as _build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 #: the outputs a new run in an old folder must not be mistaken for

@@ -1,1 +1,1 @@
-"""Telemetry: the LCM types (lcm_types/, generated), LCM logs, MCAP export, Foxglove scenes."""
+"""Telemetry: the LCM types (lcm_types/, generated) and LCM logs."""

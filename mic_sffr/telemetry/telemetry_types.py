@@ -23,7 +23,7 @@ import sys
 import threading
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 CHANNELS_TXT = REPO / "lcm_types" / "channels.txt"

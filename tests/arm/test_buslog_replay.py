@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from firmware.arm import buslog, report
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 from tests.loop.conftest import netns_unavailable
 from mic_sffr.stack import stack
 

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from firmware.arm import report
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 HOST_BUILD = build_dir().resolve()

@@ -1,4 +1,4 @@
-"""mic_sffr/experiments/soak.py's verdicts on synthetic run records: a message is lost when the LCM logger's
+"""mic_sffr/bench/soak.py's verdicts on synthetic run records: a message is lost when the LCM logger's
 count is below what the controller and the plant published (or any of them reports a drop);
 memory grows when a process's RSS at the end exceeds its post-warm-up value by more than the
 tolerance; an fd leaks when the open-descriptor count changes. Samples before the warm-up do
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 
-from mic_sffr.experiments import soak
+from mic_sffr.bench import soak
 
 LOG = "mic_lcm_logger: {n} events on 5 channels -> x\n  MIC_CONTROLLER_STATUS 1\n"
 

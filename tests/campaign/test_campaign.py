@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from mic_sffr.scenario import scenario as sc
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 from mic_sffr.stack import stack
 from mic_sffr.experiments.campaign import report, runner, spec
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -270,7 +270,9 @@ def test_the_mcap_carries_the_robot_posed_as_the_plant_logged_it(runs, tmp_path)
     from google.protobuf import descriptor_pb2, message_factory
     from mcap.reader import make_reader
 
-    from mic_sffr.telemetry import foxglove_scene, lcmlog, telemetry_mcap
+    from mic_sffr.report import foxglove_scene, telemetry_mcap
+
+    from mic_sffr.telemetry import lcmlog
     run = runs[0]
     out = tmp_path / "t.mcap"
     r = telemetry_mcap.convert(run / "telemetry.lcmlog", out, foxglove_scene.Scene.for_run(run))

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 
 from mic_sffr.plant.launch import write_run_model
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
 BUILD = build_dir()

@@ -5,7 +5,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from mic_sffr.plant import kinematics, model as mdl, native
+from mic_sffr.scenario import kinematics
+
+from mic_sffr.plant import model as mdl, native
 
 from mic_sffr.scenario import scenario
 
@@ -91,7 +93,7 @@ def test_q_layout_contract(scn):
 
 def test_mujoco_points_match_independent_kinematics(scn):
     """Random configurations: MuJoCo's site and body positions equal the planar forward
-    kinematics of mic_sffr.plant.kinematics (relative joint angles, r/l link convention)."""
+    kinematics of mic_sffr.scenario.kinematics (relative joint angles, r/l link convention)."""
     m = mdl.build_model(scn)
     d = mujoco.MjData(m)
     qi, oi = mdl.q_indices(m, scn), mdl.object_index(m)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 from .telemetry_helpers import NETNS_SETUP, REPO
 

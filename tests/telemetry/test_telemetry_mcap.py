@@ -1,4 +1,4 @@
-"""The telemetry as MCAP (mic_sffr/telemetry/telemetry_mcap.py): an LCM log with messages of every channel of
+"""The telemetry as MCAP (mic_sffr/report/telemetry_mcap.py): an LCM log with messages of every channel of
 lcm_types/channels.txt, a NaN in a float field, and an event that does not decode, converted and
 read back with the mcap library's reader:
 - every channel's schema is a JSON Schema generated from its LCM type, and every message
@@ -16,7 +16,9 @@ import math
 import jsonschema
 import pytest
 
-from mic_sffr.telemetry import lcmlog, telemetry_mcap, telemetry_types as tt
+from mic_sffr.telemetry import lcmlog, telemetry_types as tt
+
+from mic_sffr.report import telemetry_mcap
 
 
 @pytest.fixture

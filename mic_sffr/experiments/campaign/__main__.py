@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from mic_sffr.plant.paths import build_dir
+from mic_sffr.paths import build_dir
 
 from . import report, runner, spec
 

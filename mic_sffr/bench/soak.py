@@ -15,7 +15,7 @@ then three verdicts from the run's own records:
 Samples come from ``mic_sffr/stack/run_stack.py --proc-sample-s`` (/proc every 10 s, ``proc.json``).
 Writes ``RUN_DIR/soak.json`` and ``RUN_DIR/soak.md``; exit 0 when all three hold, 1 otherwise.
 
-    python -m mic_sffr.experiments.soak [--seconds 600] [--scenario fig4_mdes_1] [--run-dir runs/soak]
+    python -m mic_sffr.bench.soak [--seconds 600] [--scenario fig4_mdes_1] [--run-dir runs/soak]
 """
 from __future__ import annotations
 

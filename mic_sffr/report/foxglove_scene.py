@@ -1,6 +1,6 @@
 """The robot as Foxglove's own 3D messages: every body's pose as ``foxglove.FrameTransforms`` and
 its geometry as ``foxglove.SceneUpdate``, from the run's own plant.xml, so Foxglove's 3D panel
-draws base, arms, object and wall for any robot the plant ran (mic_sffr/telemetry/telemetry_mcap.py writes
+draws base, arms, object and wall for any robot the plant ran (mic_sffr/report/telemetry_mcap.py writes
 them into telemetry.mcap; mic_sffr/live/foxglove_bridge.py sends them live).
 
     scene = Scene.for_run(RUN_DIR)          # RUN_DIR/plant.xml and scenario.json

@@ -1,6 +1,6 @@
 """A run's telemetry as MCAP, for Foxglove, PlotJuggler and any MCAP reader.
 
-    python -m mic_sffr.telemetry.telemetry_mcap RUN_DIR|LOG [--out FILE.mcap]      (make mcap RUN_DIR=...)
+    python -m mic_sffr.report.telemetry_mcap RUN_DIR|LOG [--out FILE.mcap]      (make mcap RUN_DIR=...)
 
 Converts the LCM log (RUN_DIR/telemetry.lcmlog) into RUN_DIR/telemetry.mcap: one MCAP channel
 per LCM channel, message encoding ``json``, each with a JSON Schema (schema encoding
@@ -14,7 +14,7 @@ them, and none is dropped silently. `make run` leaves the MCAP beside the LCM lo
 ``--no-plots``: campaigns and tests). Exit 0, or 1 with a message naming the file.
 
 When the run folder holds the plant model (plant.xml), the file also carries the robot for
-Foxglove's 3D panel (mic_sffr/telemetry/foxglove_scene.py, Foxglove's own protobuf schemas): ``/tf``, one
+Foxglove's 3D panel (mic_sffr/report/foxglove_scene.py, Foxglove's own protobuf schemas): ``/tf``, one
 ``foxglove.FrameTransforms`` (world -> every body) per MIC_PLANT_TRUTH message at its log time,
 and ``/scene``, a ``foxglove.SceneUpdate`` of the bodies' geometry and the wall at the first
 truth message and then once per second of log time. ``--no-scene`` leaves both out.
@@ -89,7 +89,7 @@ def truth_channel() -> str:
 
 def convert(log_path: Path, out: Path, scene=None) -> dict:
     """LCM log -> MCAP. Returns {"messages": {channel: n}, "undecodable": {channel: n}}; with a
-    mic_sffr.telemetry.foxglove_scene.Scene, the robot's /tf and /scene topics too (counted in "messages")."""
+    mic_sffr.report.foxglove_scene.Scene, the robot's /tf and /scene topics too (counted in "messages")."""
     import lcm
     from mcap.writer import Writer
 
@@ -103,7 +103,7 @@ def convert(log_path: Path, out: Path, scene=None) -> dict:
     tmp = out.with_name(out.name + ".part")
     with open(tmp, "wb") as f:
         w = Writer(f)
-        w.start(profile="", library="mic-sffr mic_sffr/telemetry/telemetry_mcap.py")
+        w.start(profile="", library="mic-sffr mic_sffr/report/telemetry_mcap.py")
         for ev in lcm.EventLog(str(log_path), "r"):
             cls = listed.get(ev.channel) or tt.class_for_fingerprint(ev.data)
             try:
@@ -129,7 +129,7 @@ def convert(log_path: Path, out: Path, scene=None) -> dict:
             counts[ev.channel] = n + 1
             if ev.channel == truth:
                 if not schemas.get("/tf"):
-                    from mic_sffr.telemetry import foxglove_scene as fs
+                    from mic_sffr.report import foxglove_scene as fs
                     for topic, sch in fs.schemas().items():
                         schemas[topic] = w.register_schema(name=sch.name, encoding=sch.encoding, data=sch.data)
                         chans[topic] = w.register_channel(topic=topic, message_encoding="protobuf",
@@ -152,7 +152,7 @@ def _add(w, chans: dict, counts: dict, topic: str, data: bytes, t_ns: int) -> No
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m mic_sffr.telemetry.telemetry_mcap", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m mic_sffr.report.telemetry_mcap", description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="run folder (its telemetry.lcmlog) or an LCM log file")
     ap.add_argument("--out", type=Path, default=None, help="default: telemetry.mcap beside the log")
     ap.add_argument("--no-scene", action="store_true", help="leave out /tf and /scene (the robot in 3D)")
@@ -165,7 +165,7 @@ def main(argv=None) -> int:
     try:
         scene = None
         if not a.no_scene and (log.parent / "plant.xml").is_file():
-            from mic_sffr.telemetry.foxglove_scene import Scene
+            from mic_sffr.report.foxglove_scene import Scene
             scene = Scene.for_run(log.parent)
         r = convert(log, out, scene)
     except (OSError, ValueError, tt.TelemetryTypesError) as e:
