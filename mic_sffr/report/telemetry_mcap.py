@@ -9,7 +9,7 @@ field names, element types and their ranges, fixed array dimensions), so a viewe
 channel by its schema. A NaN or infinite float, which JSON cannot carry, is ``null`` (the schema
 allows it for float fields). A message's log time is the logger's receive time; its publish
 time the message's own ``utime`` when it has one. Every event of the LCM log becomes one message
-in the same order; events that do not decode are counted and named, as mic_sffr/telemetry/lcmlog.py counts
+in the same order; events that do not decode (lcmlog.decode_event, the one rule) are counted and named, as mic_sffr/telemetry/lcmlog.py counts
 them, and none is dropped silently. `make run` leaves the MCAP beside the LCM log (not with
 ``--no-plots``: campaigns and tests). Exit 0, or 1 with a message naming the file.
 
@@ -24,10 +24,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import struct
 import sys
 from pathlib import Path
 
+from mic_sffr.telemetry import lcmlog
 from mic_sffr.telemetry import telemetry_types as tt
 
 _INT_RANGE = {"int8_t": (-2 ** 7, 2 ** 7 - 1), "int16_t": (-2 ** 15, 2 ** 15 - 1),
@@ -105,12 +105,9 @@ def convert(log_path: Path, out: Path, scene=None) -> dict:
         w = Writer(f)
         w.start(profile="", library="mic-sffr mic_sffr/report/telemetry_mcap.py")
         for ev in lcm.EventLog(str(log_path), "r"):
-            cls = listed.get(ev.channel) or tt.class_for_fingerprint(ev.data)
             try:
-                if cls is None:
-                    raise ValueError("no mic_lcm type has this fingerprint")
-                msg = cls.decode(ev.data)
-            except (ValueError, struct.error):
+                cls, msg = lcmlog.decode_event(ev, listed)   # the decode rule of lcmlog.read
+            except ValueError:
                 bad[ev.channel] = bad.get(ev.channel, 0) + 1
                 continue
             name = cls.__name__

@@ -67,6 +67,20 @@ class Log:
         return channel in self.channels
 
 
+def decode_event(ev, listed: dict) -> tuple[type, object]:
+    """One event of an LCM log decoded by the one rule: the type its channel has in
+    lcm_types/channels.txt (``listed``, telemetry_types.channels()), else the type whose
+    fingerprint its payload starts with. ValueError (naming why) when no type decodes it: an
+    unknown fingerprint, a payload that does not parse, or one cut short of its type's size."""
+    cls = listed.get(ev.channel) or tt.class_for_fingerprint(ev.data)
+    if cls is None:
+        raise ValueError("no mic_lcm type has this fingerprint")
+    try:
+        return cls, cls.decode(ev.data)
+    except struct.error as e:   # a payload cut short of its type's size
+        raise ValueError(f"cut short: {e}") from None
+
+
 def read(path, channels: list[str] | None = None, strict: bool = False) -> Log:
     """Decode the log at ``path`` (optionally only ``channels``)."""
     import lcm
@@ -83,19 +97,16 @@ def read(path, channels: list[str] | None = None, strict: bool = False) -> Log:
         ch = ev.channel
         if channels is not None and ch not in channels:
             continue
-        cls = listed.get(ch)
-        if cls is None:
-            cls = tt.class_for_fingerprint(ev.data)
-            if cls is not None:
+        if ch not in listed:
+            unlisted = tt.class_for_fingerprint(ev.data)
+            if unlisted is not None:
                 log.unlisted.add(ch)
                 if strict:
                     raise ValueError(f"{path}: event {ev.eventnum}: channel {ch!r} is not in "
-                                     f"{tt.CHANNELS_TXT} (type {cls.__name__})")
+                                     f"{tt.CHANNELS_TXT} (type {unlisted.__name__})")
         try:
-            if cls is None:
-                raise ValueError("no mic_lcm type has this fingerprint")
-            msg = cls.decode(ev.data)
-        except (ValueError, struct.error) as e:   # struct.error: a payload cut short of its type's size
+            cls, msg = decode_event(ev, listed)
+        except ValueError as e:
             if strict:
                 raise ValueError(f"{path}: event {ev.eventnum} on channel {ch!r} does not decode: {e}") from None
             log.undecodable[ch] = log.undecodable.get(ch, 0) + 1
