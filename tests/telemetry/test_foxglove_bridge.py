@@ -10,8 +10,10 @@ Properties checked:
   protobuf schemas;
 - the client receives messages of every channel while the run goes, and each one decodes by its
   advertised schema (JSON Schema validation; protobuf parse) with no failure;
-- /tf is posed from the truth the bridge forwarded: every base frame's (x, y) is the (x0, y0) of
-  a MIC_PLANT_TRUTH message the client received;
+- /tf is posed from the plant's truth: every base frame's (x, y) is exactly the (x0, y0) of a
+  MIC_PLANT_TRUTH message of the run (its telemetry log holds every one; the client may not have
+  received that truth message itself: the WebSocket server drops messages for a client that
+  falls behind, and this client validates every JSON message against its schema);
 - the bridge's own counts balance: received = forwarded + skipped + undecodable per channel, with
   messages received on every channel.
 """
@@ -53,8 +55,12 @@ def test_a_foxglove_client_decodes_every_channel_of_a_running_lockstep_stack(bui
         assert v["schema_encoding"] == ("protobuf" if t.startswith("/") else "jsonschema"), (t, v)
         assert v["failures"] == [], (t, v["failures"][:3])
         assert v["count"] >= 2, (t, v["count"], bridge_out)
-    truth = {tuple(xy) for xy in got["truth_xy"]}
-    assert got["tf_base_xy"] and all(tuple(xy) in truth for xy in got["tf_base_xy"])
+    from mic_sffr.telemetry import lcmlog
+    q = lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH"])["MIC_PLANT_TRUTH"]["q"]
+    truth = {(float(x), float(y)) for x, y in q[:, :2]}
+    assert got["tf_base_xy"] and all(tuple(xy) in truth for xy in got["tf_base_xy"]), \
+        [xy for xy in got["tf_base_xy"] if tuple(xy) not in truth][:3]
+    assert got["truth_xy"] and all(tuple(xy) in truth for xy in got["truth_xy"])   # the JSON carries q exactly
     rows = re.findall(r"^\s+(\S+)\s+received\s+(\d+)\s+forwarded\s+(\d+)\s+skipped\s+(\d+)\s+undecodable (\d+)$",
                       bridge_out, re.M)
     assert {row[0] for row in rows} == set(tt.channels()), bridge_out
