@@ -199,13 +199,11 @@ def campaign_run_scenario(a, run_dir: Path, created: bool) -> str:
     path, _, name = a.scenario.rpartition(":")
     try:
         c = spec.load(path)
-        run = {r.run_id: r for r in spec.expand(c)}.get(name)
-        if run is None:
-            raise spec.CampaignError(f"{path}: no run {name!r} (runs: {', '.join(r.run_id for r in spec.expand(c))})")
+        run = spec.run_by_name(c, name)
         if run.options.get("faults") and not a.faults:
             raise spec.CampaignError(f"{path}: run {name!r} sets options.faults (rules by DBC message name): "
                                      f"make faults FAULT_CASES={name} runs it")
-        out = spec.write_run_scenario(c, name, run_dir / "scenario.toml")
+        out = spec.write_run_scenario(c, run, run_dir / "scenario.toml")
     except spec.CampaignError as e:
         if created:
             cleanup_failed_start(run_dir, created)

@@ -513,16 +513,23 @@ def resolved_scenario(run: RunSpec, campaign: Campaign) -> dict:
     return data
 
 
-def write_run_scenario(campaign, name: str, path: Path) -> Path:
-    """The standalone scenario file of one run of a campaign (a file, a name, or a Campaign),
-    by the run's name: what the campaign runner writes for it, for a run of its own (a test, a
-    replay). CampaignError naming the campaign when it has no run of that name."""
-    import tomli_w
-
-    c = campaign if isinstance(campaign, Campaign) else load(campaign)
+def run_by_name(c: Campaign, name: str) -> RunSpec:
+    """The run of campaign ``c`` named ``name``; CampaignError naming the campaign and its runs
+    when it has none of that name."""
     runs = {r.run_id: r for r in expand(c)}
     if name not in runs:
         raise CampaignError(f"{_display(c.path)}: no run {name!r} (runs: {', '.join(runs)})")
+    return runs[name]
+
+
+def write_run_scenario(campaign, run, path: Path) -> Path:
+    """The standalone scenario file of one run of a campaign (a file, a name, or a Campaign; the
+    run by its name or as a RunSpec of it): what the campaign runner writes for it, for a run of
+    its own (a test, a replay). CampaignError naming the campaign when it has no run of that name."""
+    import tomli_w
+
+    c = campaign if isinstance(campaign, Campaign) else load(campaign)
+    r = run if isinstance(run, RunSpec) else run_by_name(c, run)
     path = Path(path)
-    path.write_text(tomli_w.dumps(resolved_scenario(runs[name], c)))
+    path.write_text(tomli_w.dumps(resolved_scenario(r, c)))
     return path
