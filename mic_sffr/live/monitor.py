@@ -21,6 +21,7 @@ import signal
 import sys
 import time
 
+from mic_sffr.analysis.run_analysis import TASK_NAMES as TASK  # X~ of MIC_CONTROLLER_STATUS (NaN beyond a robot's)
 from mic_sffr.telemetry import telemetry_types as tt
 
 MODE = {num: name for name, num in tt.node_states().items()}  # the DBC NodeState table
@@ -37,8 +38,6 @@ def reason_names() -> dict[int, str]:
     return out
 
 
-#: the task coordinates X~ of MIC_CONTROLLER_STATUS (a robot with fewer sends NaN in the others)
-from mic_sffr.analysis.run_analysis import TASK_NAMES as TASK  # noqa: E402
 
 
 def _v(xs, fmt="{:+.3e}"):
