@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from mic_sffr.experiments.campaign.spec import variant  # a run's reading: its [[run]] entry, else its scenario
 from mic_sffr.paths import build_dir
 
 REPO = Path(__file__).resolve().parents[2]
@@ -91,13 +92,6 @@ def load_results(out: Path, name: str) -> list[dict]:
         return []
     data = json.loads(p.read_text())
     return data["runs"] if isinstance(data, dict) and "runs" in data else data
-
-
-def variant(r: dict) -> str:
-    """A run's reading: its [[run]] entry (fig4_mdes_1_gov: the case with the governor on), else its
-    base scenario."""
-    from mic_sffr.experiments.campaign.spec import variant as v
-    return v(r)
 
 
 def point_of(r: dict) -> tuple:
@@ -498,7 +492,7 @@ def main(argv=None) -> int:
     ap.add_argument("--executor", default=os.environ.get("DASK_SCHEDULER") or "local")
     ap.add_argument("--build-dir", type=Path, default=build_dir())
     a = ap.parse_args(argv)
-    from mic_sffr.experiments.campaign import report, runner, spec
+    from mic_sffr.experiments.campaign import runner, spec
     names = [n.strip() for n in a.only.split(",") if n.strip()]
     bad = [n for n in names if n not in EXPERIMENTS]
     if bad:
@@ -511,9 +505,8 @@ def main(argv=None) -> int:
         for n in names:
             c = spec.load(CAMPAIGNS / f"{n}.toml")
             only = list(range(min(a.mc_runs, c.n_runs))) if n == "model_error" and a.mc_runs else None
-            res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, None, only, again=a.again)
-            report.write_report(res["out"], c, res["results"], dict(ran=res["ran"], executor=a.executor,
-                                                                    interrupted=res["interrupted"]))
+            res, _ = runner.run_and_report(c, a.out, a.build_dir.resolve(), executor=a.executor, only=only,
+                                           again=a.again)
             if res["interrupted"]:
                 print("compare: interrupted; the same command resumes", file=sys.stderr)
                 return 130

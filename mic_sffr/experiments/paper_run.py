@@ -31,11 +31,10 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 from mic_sffr.stack import stack
-from mic_sffr.experiments.campaign import report, runner, spec
+from mic_sffr.experiments.campaign import runner, spec
 
 REPO = Path(__file__).resolve().parents[2]
 CAMPAIGNS = REPO / "campaigns" / "paper"
@@ -68,11 +67,7 @@ def main(argv=None) -> int:
         for c in camps:
             if a.duration:
                 c.duration_s = a.duration
-            t0 = time.monotonic()
-            res = runner.run_campaign(c, root, stack.build_dir(), workers=a.workers, bus=a.bus, reuse=a.reuse)
-            report.write_report(res["out"], c, res["results"],
-                                dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor="local",
-                                     interrupted=res["interrupted"]))
+            res, _ = runner.run_and_report(c, root, stack.build_dir(), workers=a.workers, bus=a.bus, reuse=a.reuse)
             failed += [f"{c.name}/{r['run_id']}: {r.get('error')}" for r in res["results"] if r["status"] != "ok"]
             if res["interrupted"]:
                 raise KeyboardInterrupt

@@ -16,12 +16,11 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import time
 from pathlib import Path
 
 from mic_sffr.paths import build_dir
 
-from . import report, runner, spec
+from . import runner, spec
 
 REPO = spec.REPO
 
@@ -59,14 +58,12 @@ def main(argv=None) -> int:
             print(f"campaign: --only {a.only!r}: comma-separated run numbers or ranges (0,3,10-19)", file=sys.stderr)
             return 2
     runner.interruptible()
-    t0 = time.monotonic()
     try:
-        res = runner.run_campaign(c, a.out, a.build_dir.resolve(), a.executor, a.workers, only, again=a.again)
+        res, p = runner.run_and_report(c, a.out, a.build_dir.resolve(), executor=a.executor, workers=a.workers,
+                                       only=only, again=a.again)
     except spec.CampaignError as e:
         print(f"campaign: {e}", file=sys.stderr)
         return 2
-    info = dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor=a.executor, interrupted=res["interrupted"])
-    p = report.write_report(res["out"], c, res["results"], info)
     st = [r["status"] for r in res["results"]]
     print(f"campaign {c.name}: ok {st.count('ok')}, failed {st.count('failed')}, "
           f"not finished {len(st) - st.count('ok') - st.count('failed')}; table {res['out'] / 'results.csv'}, report {p}")

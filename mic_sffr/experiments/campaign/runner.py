@@ -278,6 +278,19 @@ def _previous(result_json: Path) -> dict:
         return {}
 
 
+def run_and_report(c: cs.Campaign, out_root: Path, build_dir: Path, **kw) -> tuple[dict, Path]:
+    """run_campaign, then the campaign's own table and report (report.write_report) with what
+    this invocation did (runs made, wall time, executor, interrupted): (run_campaign's result,
+    the report's path). ``kw``: run_campaign's options."""
+    from . import report
+
+    t0 = time.monotonic()
+    res = run_campaign(c, out_root, build_dir, **kw)
+    info = dict(ran=res["ran"], wall_s=time.monotonic() - t0, executor=kw.get("executor", "local"),
+                interrupted=res["interrupted"])
+    return res, report.write_report(res["out"], c, res["results"], info)
+
+
 def replay(r: cs.RunSpec, c: cs.Campaign, rd: Path) -> str:
     """The command that makes run ``r`` again from its folder's scenario file, relative to the
     repository: make run, or run_stack itself for a run with run options."""
