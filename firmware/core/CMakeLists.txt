@@ -39,7 +39,8 @@ add_executable(mic_core_tests
   tests/test_modes.cpp
   tests/test_supervisor.cpp
   tests/test_governor.cpp
-  tests/test_laws.cpp)
+  tests/test_laws.cpp
+  tests/test_wheel.cpp)
 target_link_libraries(mic_core_tests PRIVATE mic_scenario mic_core GTest::gtest_main mic_warnings)
 target_compile_definitions(mic_core_tests PRIVATE MIC_SCENARIO_DIR="${MIC_SCENARIO_DIR}")
 gtest_discover_tests(mic_core_tests DISCOVERY_TIMEOUT 60)

@@ -76,6 +76,33 @@ class RunData:
     #: q names of the robot's joints (th<a><k>, mic_sffr.plant.model.joint_tags); the paper's until
     #: the run's scenario says otherwise (joint_names)
     joint_names: tuple[str, ...] = ("th11", "th12", "th21", "th22", "th31")
+    #: names of the X~ rows (task_names_of); the paper's until the run's scenario says otherwise
+    task_names: tuple[str, ...] = TASK_NAMES
+
+
+def task_names_of(appendages) -> tuple[str, ...]:
+    """Names of the X~ rows of a robot (the controller's order, model.hpp): x0, y0, psi0, then per
+    appendage in order a manipulator's xE<e>, yE<e> (e = its place among the manipulators), an
+    antenna's phi<a> and a reaction wheel's rw<a> (a = its place on the base, from 1). The
+    paper's robot gives TASK_NAMES. ``appendages``: anything with ``role`` (dataclasses or dicts)."""
+    out, e = ["x0", "y0", "psi0"], 0
+    for a, ap in enumerate(appendages, start=1):
+        role = ap["role"] if isinstance(ap, dict) else ap.role
+        if role == "manipulator":
+            e += 1
+            out += [f"xE{e}", f"yE{e}"]
+        else:
+            out.append(f"{'rw' if role == 'wheel' else 'phi'}{a}")
+    return tuple(out)
+
+
+def task_names(run_dir) -> tuple[str, ...] | None:
+    """task_names_of the run's robot (RUN_DIR/scenario.json); None without the file."""
+    import json
+    p = Path(run_dir) / "scenario.json"
+    if not p.exists():
+        return None
+    return task_names_of(json.loads(p.read_text())["appendages"])
 
 
 def joint_names(run_dir) -> tuple[str, ...] | None:
@@ -581,7 +608,7 @@ def fit_signal(t, e, e_rate, ok, min_len_s: float = 0.2, max_len_s: float = 1.5,
 def task_coordinates(rd: RunData) -> list[tuple[int, str]]:
     """(column, name) of the task coordinates this robot has: controller_status_t holds 8, and
     a robot with fewer sends NaN in the others (firmware/app/include/mic/app/cycle.hpp)."""
-    return [(i, n) for i, n in enumerate(TASK_NAMES) if np.isfinite(rd.task_err[:, i]).any()]
+    return [(i, n) for i, n in enumerate(rd.task_names) if np.isfinite(rd.task_err[:, i]).any()]
 
 
 def impedance_fits(rd: RunData, threshold_N: float = CONTACT_THRESHOLD_N, **kw) -> dict:
@@ -593,7 +620,8 @@ def impedance_fits(rd: RunData, threshold_N: float = CONTACT_THRESHOLD_N, **kw) 
     sig = {"object_x": (rd.obj_err[:, 0], rd.obj_err_rate[:, 0]),
            "object_y": (rd.obj_err[:, 1], rd.obj_err_rate[:, 1])}
     for i, n in task_coordinates(rd):
-        sig[n] = (rd.task_err[:, i], rd.task_err_rate[:, i])
+        if not n.startswith("rw"):      # a reaction wheel has no impedance (law.hpp task_errors)
+            sig[n] = (rd.task_err[:, i], rd.task_err_rate[:, i])
     for n, (e, v) in sig.items():
         try:
             out[n] = fit_signal(rd.t, e, v, ok, **kw)

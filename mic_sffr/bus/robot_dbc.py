@@ -12,7 +12,8 @@ CMD_ACTUATORS are laid out again for the robot of a scenario by the rule mic.dbc
   TauTh<a><k>_Nm (a = the appendage's place, k = the joint's, both from 1: the names
   mic_sffr/plant/model.py gives the plant's sensors and motors);
 - each signal's scale, range and unit are its template's in mic.dbc (Th11_rad, DTh11_rad_per_s,
-  Ee1Fx_N, Ee1Fy_N, Ee1Nz_Nm, TauTh11_Nm), and its MicField attribute says what it is;
+  Ee1Fx_N, Ee1Fy_N, Ee1Nz_Nm, TauTh11_Nm), and its MicField attribute says what it is; a
+  reaction wheel's angle and rate take a coarser scale (WHEEL_ANGLE_SCALE, WHEEL_RATE_SCALE);
 - SecOcMac in the last 8 bytes of the smallest CAN FD length that holds the signals.
 
 For the paper's robot the result is mic.dbc itself, signal for signal
@@ -76,6 +77,23 @@ def _message(template: Message, data: list, where: str) -> Message:
                    dbc_specifics=copy.deepcopy(template.dbc), is_fd=True, strict=True)
 
 
+#: A reaction wheel's angle and rate signals: its template's 24 bits at a coarser scale, since a
+#: wheel turns many times and spins fast (10 mrad over +-83 886 rad, 1 mrad/s over +-8388 rad/s,
+#: 80 000 rpm). The law uses neither: a wheel on its axis is decoupled from the tree (law.hpp).
+WHEEL_ANGLE_SCALE, WHEEL_RATE_SCALE = 1e-2, 1e-3
+
+
+def _wheel_templates(angle, rate):
+    out = []
+    for tmpl, scale in ((angle, WHEEL_ANGLE_SCALE), (rate, WHEEL_RATE_SCALE)):
+        s = copy.deepcopy(tmpl)
+        k = scale / tmpl.scale
+        s.scale = scale
+        s.minimum, s.maximum = tmpl.minimum * k, tmpl.maximum * k
+        out.append(s)
+    return out
+
+
 def robot_database(scn, template: Path | str = DBC_PATH) -> cantools.database.Database:
     """The bus database of scenario `scn`'s robot (a cantools Database)."""
     db = cantools.database.load_file(str(template), strict=True)
@@ -84,9 +102,13 @@ def robot_database(scn, template: Path | str = DBC_PATH) -> cantools.database.Da
     t = {n: arms.get_signal_by_name(n) for n in ("Th11_rad", "DTh11_rad_per_s", "Ee1Fx_N", "Ee1Fy_N", "Ee1Nz_Nm")}
     joints = joint_tags(scn)
     ees = grasping(scn)
-    data = [(t["Th11_rad"], f"Th{tag}_rad", f"joint_angle {j}", None) for j, (tag, _, _) in enumerate(joints)]
-    data += [(t["DTh11_rad_per_s"], f"DTh{tag}_rad_per_s", f"joint_rate {j}", None)
-             for j, (tag, _, _) in enumerate(joints)]
+    wheels = {ap.name for ap in scn.appendages if ap.role == "wheel"}
+    t["wheel angle"], t["wheel rate"] = _wheel_templates(t["Th11_rad"], t["DTh11_rad_per_s"])
+    ang = lambda name: t["wheel angle" if name in wheels else "Th11_rad"]            # noqa: E731
+    rate = lambda name: t["wheel rate" if name in wheels else "DTh11_rad_per_s"]     # noqa: E731
+    data = [(ang(name), f"Th{tag}_rad", f"joint_angle {j}", None) for j, (tag, name, _) in enumerate(joints)]
+    data += [(rate(name), f"DTh{tag}_rad_per_s", f"joint_rate {j}", None)
+             for j, (tag, name, _) in enumerate(joints)]
     for e in range(len(ees)):
         for c, (tn, sfx) in enumerate((("Ee1Fx_N", "Fx_N"), ("Ee1Fy_N", "Fy_N"), ("Ee1Nz_Nm", "Nz_Nm"))):
             data.append((t[tn], f"Ee{e + 1}{sfx}", f"ee_force {3 * e + c}", None))

@@ -41,6 +41,7 @@ import math
 
 import mujoco
 
+from mic_sffr.scenario import kinematics
 from mic_sffr.scenario.scenario import Scenario, joint_tags  # noqa: F401 (joint_tags: part of this module's API)
 
 def _f(x: float) -> str:
@@ -71,6 +72,11 @@ def object_inertial(scn: Scenario) -> tuple[float, tuple[float, float], float]:
     izz = (io + mo * ((c1[0] - cm[0]) ** 2 + (c1[1] - cm[1]) ** 2)
            + ms.mass_kg * ((c2[0] - cm[0]) ** 2 + (c2[1] - cm[1]) ** 2))
     return m, cm, izz
+
+
+def _wheel_radius(ap) -> float:
+    """The drawn radius of a reaction wheel: that of a uniform disc of its mass and inertia."""
+    return math.sqrt(2.0 * ap.link_inertia_kgm2[0] / ap.link_mass_kg[0])
 
 
 def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> str:
@@ -120,7 +126,12 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
             w(f'{ind}  <inertial pos="{_v(r, 0, 0)}" mass="{_f(ap.link_mass_kg[i] * tr.link_mass_scale[j])}" '
               f'diaginertia="{_inertia(ap.link_inertia_kgm2[i] * tr.link_inertia_scale[j])}"/>')
             j += 1
-            w(f'{ind}  <geom type="capsule" fromto="0 0 0 {_v(r + l, 0, 0)}" size="0.03"/>')
+            if ap.role == "wheel":      # a rotor on its axis: drawn as a disc with a mark
+                w(f'{ind}  <geom type="cylinder" size="{_f(_wheel_radius(ap))} 0.02" rgba="0.3 0.3 0.35 1"/>')
+                w(f'{ind}  <geom type="box" pos="{_v(_wheel_radius(ap) / 2, 0, 0.021)}" '
+                  f'size="{_v(_wheel_radius(ap) / 2, 0.005, 0.001)}" rgba="0.9 0.9 0.2 1"/>')
+            else:
+                w(f'{ind}  <geom type="capsule" fromto="0 0 0 {_v(r + l, 0, 0)}" size="0.03"/>')
             w(f'{ind}  <site name="{ap.name}_joint{i + 1}" pos="0 0 0"/>')
             closers.append(f"{ind}</body>")
             ind += "  "
@@ -133,11 +144,11 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
         if ap.end_effector == "pivot" and with_object:
             o = scn.object
             m, cm, izz = object_inertial(scn)
-            g0, g1 = o.grasp_offset_m
+            g0, g1 = o.grasp_offset_m[0], kinematics.far_edge_m(o)
             w(f'{ind}<body name="object" pos="{_v(tip, 0, 0)}">')
             w(f'{ind}  <joint name="object_pivot" type="hinge" axis="0 0 1" pos="0 0 0"/>')
             w(f'{ind}  <inertial pos="{_v(cm[0], cm[1], 0)}" mass="{_f(m)}" diaginertia="{_inertia(izz)}"/>')
-            w(f'{ind}  <geom type="box" pos="{_v(g0, 0, 0)}" size="{_v((g0 + g1) / 2, 0.05, 0.05)}" '
+            w(f'{ind}  <geom type="box" pos="{_v(g0, 0, 0)}" size="{_v(max((g0 + g1) / 2, 0.05), 0.05, 0.05)}" '
               f'rgba="0.2 0.7 0.3 1"/>')
             w(f'{ind}  <site name="object_grasp1" pos="0 0 0"/>')
             w(f'{ind}  <site name="object_cm" pos="{_v(g0, 0, 0)}"/>')
@@ -248,9 +259,9 @@ def _user(specs) -> str:
 def _write_extension(scn: Scenario, w) -> None:
     rcc_arm, da = scn.rcc_arm, scn.disturbance.arm
     db, ob = scn.disturbance.base, scn.obstacle
-    cfg = {
-        "rcc_site": "rcc_centre", "grasp_site": "object_grasp2", "object_body": "object",
-        "rcc_body": f"{rcc_arm.name}_link{rcc_arm.n_links}", "base_body": "base",
+    cfg = {   # no RCC (one manipulator holds the object by its pivot): empty rcc_site and rcc_body
+        "rcc_site": "rcc_centre" if rcc_arm else "", "grasp_site": "object_grasp2", "object_body": "object",
+        "rcc_body": f"{rcc_arm.name}_link{rcc_arm.n_links}" if rcc_arm else "", "base_body": "base",
         "trigger_joint": "base_x", "base_dist_site": "base_disturbance",
         "arm_dist_site": f"{da.appendage}_joint{da.joint}",
         "arm_dist_body": f"{da.appendage}_link{da.joint}",     # joint k is this body's origin
@@ -305,9 +316,13 @@ def _write_plant_parts(scn: Scenario, w) -> None:
       f'user="{_user([g("ee_force", 0), g("ee_force", 1), None])}"/>')
     w(f'    <torque name="{UNUSED}+{UNUSED}+Ee1Nz_Nm" site="object_grasp1" '
       f'user="{_user([None, None, g("ee_force", 2)])}"/>')
-    # EE2: the RCC force on the object, and the plugin's diagnostics (ground truth only)
-    w(f'    <plugin name="Ee2Fx_N+Ee2Fy_N+Ee2Nz_Nm" instance="{PLUGIN_INSTANCE}" '
-      f'user="{_user([g("ee_force", 0), g("ee_force", 1), g("ee_force", 2)])}"/>')
+    # EE2: the RCC force on the object (with no RCC the plugin's first sensor reads 0 and fills no
+    # signal), and the plugin's diagnostics (ground truth only)
+    if scn.rcc_arm:
+        w(f'    <plugin name="Ee2Fx_N+Ee2Fy_N+Ee2Nz_Nm" instance="{PLUGIN_INSTANCE}" '
+          f'user="{_user([g("ee_force", 0), g("ee_force", 1), g("ee_force", 2)])}"/>')
+    else:
+        w(f'    <plugin name="{UNUSED}+{UNUSED}+{UNUSED}" instance="{PLUGIN_INSTANCE}"/>')
     w(f'    <plugin name="{"+".join(DIAG_COMPONENTS)}" instance="{PLUGIN_INSTANCE}"/>')
     w('  </sensor>')
     w('  <keyframe>')

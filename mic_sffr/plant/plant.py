@@ -85,7 +85,7 @@ class SensorSample:
     joint_rate: tuple[float, ...]                # [rad/s]
     object_pose: tuple[float, float, float]      # xG, yG [m], theta [rad] (absolute)
     object_rate: tuple[float, float, float]
-    ee_force: tuple[tuple[float, float, float], tuple[float, float, float]]
+    ee_force: tuple[tuple[float, float, float], ...]   # per end-effector
 
 
 def _groups(scn: Scenario) -> dict[str, tuple[str, ...]]:
@@ -98,8 +98,9 @@ def _groups(scn: Scenario) -> dict[str, tuple[str, ...]]:
         "joint_rate": tuple(r for _, _, r in joints),
         "object_pose": ("ObjX_m", "ObjY_m", "ObjTheta_rad"),
         "object_rate": ("ObjVx_m_per_s", "ObjVy_m_per_s", "ObjOmega_rad_per_s"),
-        "ee1": ("Ee1Fx_N", "Ee1Fy_N", "Ee1Nz_Nm"),
-        "ee2": ("Ee2Fx_N", "Ee2Fy_N", "Ee2Nz_Nm"),
+        # one group per end-effector (the grasping appendages: ee1 the pivot, ee2 the RCC)
+        **{f"ee{e}": (f"Ee{e}Fx_N", f"Ee{e}Fy_N", f"Ee{e}Nz_Nm")
+           for e in range(1, 1 + sum(a.end_effector != "none" for a in scn.appendages))},
     }
 
 
@@ -120,7 +121,7 @@ class Plant:
         self.s_cm = site("object_cm")
         self.s_g1 = site("object_grasp1")
         self.s_g2 = site("object_grasp2")
-        self.s_rcc = site("rcc_centre")
+        self.s_rcc = site("rcc_centre") if scn.rcc_arm else None
         self.s_bdist = site("base_disturbance")
         self.s_tips = [site(f"{a.name}_tip") for a in scn.appendages]
         self.b_base = body("base")
@@ -136,8 +137,9 @@ class Plant:
         self._index = {n: i for i, n in enumerate(self.signals)}
         diag = next(i for i in range(m.nsensor) if m.sensor(i).name == "+".join(mdl.DIAG_COMPONENTS))
         self._diag = int(m.sensor_adr[diag])
+        # the RCC force: the plugin's first sensor (it reads 0 on a robot with no RCC)
         self._ee2 = int(m.sensor_adr[next(i for i in range(m.nsensor)
-                                          if m.sensor(i).name.split("+")[0] == "Ee2Fx_N")])
+                                          if m.sensor_type[i] == mujoco.mjtSensor.mjSENS_PLUGIN)])
         self._state = int(m.plugin_stateadr[0])
         self._groups = _groups(scn)
         self.reset()
@@ -259,7 +261,7 @@ class Plant:
         return SensorSample(t_s=self.t_s, base_pose=g["base_pose"], base_rate=g["base_rate"],
                             joint_angle=g["joint_angle"], joint_rate=g["joint_rate"],
                             object_pose=g["object_pose"], object_rate=g["object_rate"],
-                            ee_force=(g["ee1"], g["ee2"]))
+                            ee_force=tuple(g[k] for k in g if k.startswith("ee")))
 
     def _true_groups(self) -> dict:
         mujoco.mj_forward(self.model, self.data)
@@ -299,7 +301,8 @@ class Plant:
         mujoco.mj_forward(self.model, d)
         xy = lambda s: d.site_xpos[s][0:2].copy()   # noqa: E731
         out = {"object_grasp1": xy(self.s_g1), "object_cm": xy(self.s_cm),
-               "object_grasp2": xy(self.s_g2), "rcc_centre": xy(self.s_rcc),
+               "object_grasp2": xy(self.s_g2),
+               **({"rcc_centre": xy(self.s_rcc)} if self.s_rcc is not None else {}),
                "base_disturbance_point": xy(self.s_bdist),
                "arm_disturbance_point": xy(self.s_adist)}
         for a, s in zip(self.scn.appendages, self.s_tips):
@@ -340,6 +343,6 @@ class Plant:
             },
             "rcc": {"deflection_m": np.array(r[0:2]), "deflection_rate_m_per_s": np.array(r[2:4]),
                     "force_on_object_N": np.array(r[4:6])},
-            "ee_force_on_object": [np.array(tv["ee1"]), np.array(tv["ee2"])],
+            "ee_force_on_object": [np.array(tv[k]) for k in tv if k.startswith("ee")],
             **mom,
         }

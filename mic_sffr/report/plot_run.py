@@ -386,6 +386,7 @@ def run(run_dir, log_name: str = LOG_NAME, threshold_N: float = ra.CONTACT_THRES
         raise ValueError(f"{run_dir / log_name}: no MIC_CONTROLLER_STATUS messages; nothing to plot")
     rd = ra.extract(log)
     rd.joint_names = ra.joint_names(run_dir) or rd.joint_names
+    rd.task_names = ra.task_names(run_dir) or rd.task_names
     s = summarize(rd, log, threshold_N)
     s["past_obstacle"] = obstacle_reach.for_run(run_dir, log["MIC_PLANT_TRUTH"] if "MIC_PLANT_TRUTH" in log else None)
     files = plot_all(rd, s, run_dir)

@@ -43,6 +43,14 @@ class Configuration:
     system_cm: tuple[float, float] = (0.0, 0.0)
 
 
+def far_edge_m(obj) -> float:
+    """Distance from the object's CM to its point 2 along its x axis: grasp 2 of a two-manipulator
+    robot; with one manipulator the mirror of grasp 1 (the object's far edge, where the wall
+    touches it with obstacle.contact_point = "grasp2")."""
+    g = obj.grasp_offset_m
+    return g[1] if len(g) > 1 else g[0]
+
+
 def configuration(appendages: Sequence, base, obj, base_position: Sequence[float],
                   base_angle: float, joint_angles: Sequence[float],
                   object_angle: float) -> Configuration:
@@ -76,7 +84,7 @@ def configuration(appendages: Sequence, base, obj, base_position: Sequence[float
     g1 = tips[i_piv]
     ux = _u(object_angle)
     ocm = _add(g1, ux, obj.grasp_offset_m[0])
-    g2 = _add(ocm, ux, obj.grasp_offset_m[1])
+    g2 = _add(ocm, ux, far_edge_m(obj))
     ms = obj.momentum_source
     c, s = math.cos(object_angle), math.sin(object_angle)
     src = (ocm[0] + c * ms.offset_m[0] - s * ms.offset_m[1],

@@ -319,7 +319,8 @@ class _Checker:
             self.fail(p, f"must be an array of {n} {spec.kind}, got {type(v).__name__} {v!r}")
         if n is not None and len(v) != n:
             what = {"links": "the number of links (length of link_r_m)",
-                    "joints": "the number of joints of all appendages"}.get(str(spec.length), "")
+                    "joints": "the number of joints of all appendages",
+                    "manipulators": "the number of manipulators"}.get(str(spec.length), "")
             self.fail(p, f"must have {n} elements{' = ' + what if what else ''}, got {len(v)}")
         if spec.length == "links" and len(v) == 0:
             self.fail(p, "must have at least one element")
@@ -578,8 +579,10 @@ class Scenario:
         return next(a for a in self.appendages if a.end_effector == "pivot")
 
     @property
-    def rcc_arm(self) -> Appendage:
-        return next(a for a in self.appendages if a.end_effector == "rcc")
+    def rcc_arm(self) -> Appendage | None:
+        """The manipulator whose grasp is the RCC; None for a robot that holds the object with
+        its pivot alone."""
+        return next((a for a in self.appendages if a.end_effector == "rcc"), None)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -607,15 +610,22 @@ def _cross_checks(data: dict, ck: _Checker) -> None:
         if names.index(n) != i:
             ck.fail(("appendage", i, "name"), f"duplicate appendage name {n!r}")
     # A manipulator without a grasp is a valid plant (the bench's N-arm trees, mic_sffr/bench/
-    # scaling.py); the controller refuses it (its grasp layout is two manipulators).
+    # scaling.py); the controller refuses it (its grasp layout is one or two manipulators).
     for i, a in enumerate(apps):
-        if a["role"] == "antenna" and a["end_effector"] != "none":
-            ck.fail(("appendage", i, "end_effector"), 'an antenna has end_effector "none"')
+        if a["role"] in ("antenna", "wheel") and a["end_effector"] != "none":
+            ck.fail(("appendage", i, "end_effector"), f'an {a["role"]} has end_effector "none"'
+                    if a["role"] == "antenna" else 'a wheel has end_effector "none"')
+        if a["role"] == "wheel" and list(a["link_r_m"]) != [0.0]:
+            ck.fail(("appendage", i, "link_r_m"), "a wheel has one joint and its CM on its axis: "
+                                                  "must be [0.0]")
     for ee in ("pivot", "rcc"):
+        # the pivot fixes the object; the plant models one RCC
         idx = [i for i, a in enumerate(apps) if a["end_effector"] == ee]
-        if len(idx) != 1:
-            ck.fail(("appendage",), f"exactly one appendage must have end_effector = {ee!r}, "
-                                    f"found {len(idx)}")
+        if (len(idx) != 1) if ee == "pivot" else (len(idx) > 1):
+            ck.fail(("appendage",), f"{'exactly' if ee == 'pivot' else 'at most'} one appendage must have "
+                                    f"end_effector = {ee!r}, found {len(idx)}")
+        if not idx:
+            continue
         if apps[idx[0]]["role"] != "manipulator":
             ck.fail(("appendage", idx[0], "role"), f"the {ee} end-effector needs role 'manipulator'")
     dist = data["disturbance"]["arm"]
@@ -644,11 +654,13 @@ def _derive(scn_kw: dict) -> Derived:
     geo0 = kinematics.configuration(apps, base, obj, (0.0, 0.0), psi, theta, obj.initial_angle_rad)
     b = (-geo0.system_cm[0], -geo0.system_cm[1])
     geo = kinematics.configuration(apps, base, obj, b, psi, theta, obj.initial_angle_rad)
-    i_rcc = next(i for i, a in enumerate(apps) if a.end_effector == "rcc")
-    tip, ang = geo.tips[i_rcc], geo.tip_angles[i_rcc]
-    dx, dy = geo.grasp2[0] - tip[0], geo.grasp2[1] - tip[1]
-    c, s = math.cos(ang), math.sin(ang)
-    off = (c * dx + s * dy, -s * dx + c * dy)
+    i_rcc = next((i for i, a in enumerate(apps) if a.end_effector == "rcc"), None)
+    off = (0.0, 0.0)                # no RCC: one manipulator holds the object by its pivot
+    if i_rcc is not None:
+        tip, ang = geo.tips[i_rcc], geo.tip_angles[i_rcc]
+        dx, dy = geo.grasp2[0] - tip[0], geo.grasp2[1] - tip[1]
+        c, s = math.cos(ang), math.sin(ang)
+        off = (c * dx + s * dy, -s * dx + c * dy)
     return Derived(
         base_position_m=b,
         q0=(b[0], b[1], psi, *theta),
@@ -674,13 +686,14 @@ def load(name_or_path: str | os.PathLike, overrides: dict | None = None) -> Scen
                 origin[p] = f"{top} (+overrides)"
     ck = _Checker(origin, top)
     # the joint count of all appendages sets the length of the per-joint sensor arrays
-    n_joints = None
+    n_joints = n_manip = None
     if isinstance(data.get("appendage"), list):
         try:
             n_joints = sum(len(a["link_r_m"]) for a in data["appendage"])
+            n_manip = sum(a["role"] == "manipulator" for a in data["appendage"])
         except (TypeError, KeyError):
-            n_joints = None
-    ck.table(data, SCHEMA, (), {"joints": n_joints})
+            n_joints = n_manip = None
+    ck.table(data, SCHEMA, (), {"joints": n_joints, "manipulators": n_manip})
     _cross_checks(data, ck)
 
     S = SCHEMA

@@ -710,8 +710,9 @@ def control_lines(summary: dict | None, scn: dict | None) -> list[str]:
         for i, e in enumerate(b.get("object_error_m") or []):
             if sup.get("object_error_max_m") and abs(e) > sup["object_error_max_m"]:
                 beyond.append(f"object e_{'xy'[i]} {e:+.3f} m beyond {sup['object_error_max_m']:g}")
-        from mic_sffr.analysis.run_analysis import TASK_NAMES
-        for name, e in zip(TASK_NAMES, b.get("task_error") or []):
+        from mic_sffr.analysis.run_analysis import TASK_NAMES, task_names_of
+        names = task_names_of(scn["appendages"]) if (scn or {}).get("appendages") else TASK_NAMES
+        for name, e in zip(names, b.get("task_error") or []):
             angle = name.startswith(("psi", "phi"))
             lim = sup.get("task_angle_error_max_rad" if angle else "task_position_error_max_m")
             if lim and abs(e) > lim:

@@ -7,7 +7,9 @@
  * Forces (evaluated at every integrator stage, inside mj_passive):
  *  - RCC on end-effector 2: a linear spring-damper between the RCC centre (a site fixed to arm 2's
  *    last link) and the object's grasp point 2, stiffness and damping along the last link's axes;
- *    equal and opposite on the object and on the arm's last link, through grasp point 2;
+ *    equal and opposite on the object and on the arm's last link, through grasp point 2. A robot
+ *    that holds the object by one pivot alone has none: rcc_site and rcc_body are empty, and the
+ *    RCC sensor reads 0;
  *  - the obstacle: a unilateral spring on x at one object site, `wall_site` (frictionless point
  *    contact): grasp point 2, the object's right edge, in the paper's case; its CM in a trace
  *    experiment (scenario key obstacle.contact_point);
@@ -46,6 +48,7 @@ enum { kStateBaseOn = 0, kStateArmOn, kStateBaseSince, kStateArmSince, kStateCou
 enum { kSensorRcc = 3, kSensorDiag = 8 };
 
 typedef struct {
+  int has_rcc;
   int s_rcc, s_g2, s_wall, b_obj, b_arm, b_base, b_root, j_trig, s_bdist, s_adist, b_adist;
   double kx, ky, bx, by, xw, kw;
   int db_on, da_on;
@@ -88,19 +91,31 @@ static int numbers(const mjModel* m, int instance, const char* key, double* out,
   return 0;
 }
 
+/* The config `key` is present and empty: an element the model does not have. */
+static int empty(const mjModel* m, int instance, const char* key) {
+  const char* v = mj_getPluginConfig(m, instance, key);
+  return v != NULL && v[0] == '\0';
+}
+
 static int parse(const mjModel* m, int instance, Forces* f) {
   int bad = 0;
-  f->s_rcc = id_of(m, instance, mjOBJ_SITE, "rcc_site");
+  const int no_rcc = empty(m, instance, "rcc_site");
+  if (no_rcc != empty(m, instance, "rcc_body")) {
+    warn("rcc_site and rcc_body must both be set or both be empty", "rcc_body", mj_getPluginConfig(m, instance, "rcc_body"));
+    return -1;
+  }
+  f->has_rcc = !no_rcc;
+  f->s_rcc = f->has_rcc ? id_of(m, instance, mjOBJ_SITE, "rcc_site") : -1;
   f->s_g2 = id_of(m, instance, mjOBJ_SITE, "grasp_site");
   f->s_wall = id_of(m, instance, mjOBJ_SITE, "wall_site");
   f->b_obj = id_of(m, instance, mjOBJ_BODY, "object_body");
-  f->b_arm = id_of(m, instance, mjOBJ_BODY, "rcc_body");
+  f->b_arm = f->has_rcc ? id_of(m, instance, mjOBJ_BODY, "rcc_body") : -1;
   f->b_base = id_of(m, instance, mjOBJ_BODY, "base_body");
   f->j_trig = id_of(m, instance, mjOBJ_JOINT, "trigger_joint");
   f->s_bdist = id_of(m, instance, mjOBJ_SITE, "base_dist_site");
   f->s_adist = id_of(m, instance, mjOBJ_SITE, "arm_dist_site");
   f->b_adist = id_of(m, instance, mjOBJ_BODY, "arm_dist_body");
-  bad |= f->s_rcc < 0 || f->s_g2 < 0 || f->s_wall < 0 || f->b_obj < 0 || f->b_arm < 0 || f->b_base < 0 ||
+  bad |= (f->has_rcc && (f->s_rcc < 0 || f->b_arm < 0)) || f->s_g2 < 0 || f->s_wall < 0 || f->b_obj < 0 || f->b_base < 0 ||
          f->j_trig < 0 || f->s_bdist < 0 || f->s_adist < 0 || f->b_adist < 0;
   if (!bad) f->b_root = m->body_rootid[f->b_base];
   double k[2], b[2], x[1], fb[2], tb[1], tr[1], fa[2], ta[1], eb[1], ea[1];
@@ -135,6 +150,13 @@ static int parse(const mjModel* m, int instance, Forces* f) {
  * subtree_com, cvel: position and velocity stages). out: dx dy vx vy fx fy pen fw. */
 static void rcc_wall(const Forces* f, const mjData* d, double* out) {
   const mjtNum* sx = d->site_xpos;
+  if (!f->has_rcc) {
+    const double pen = sx[3 * f->s_wall] - f->xw;
+    for (int k = 0; k < 6; ++k) out[k] = 0.0;
+    out[6] = pen > 0.0 ? pen : 0.0;
+    out[7] = pen > 0.0 ? -f->kw * pen : 0.0;
+    return;
+  }
   const mjtNum* cv = d->cvel;
   const double pcx = sx[3 * f->s_rcc], pcy = sx[3 * f->s_rcc + 1];
   const double pgx = sx[3 * f->s_g2], pgy = sx[3 * f->s_g2 + 1];
@@ -169,7 +191,7 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   mjtNum* xf = d->xfrc_applied;
   const double pgx = sx[3 * f->s_g2], pgy = sx[3 * f->s_g2 + 1];
   const double ox = xi[3 * f->b_obj], oy = xi[3 * f->b_obj + 1];
-  const double ax = xi[3 * f->b_arm], ay = xi[3 * f->b_arm + 1];
+  const double ax = f->has_rcc ? xi[3 * f->b_arm] : 0.0, ay = f->has_rcc ? xi[3 * f->b_arm + 1] : 0.0;
   /* wrenches about each body's CM (world axes): rows of xfrc_applied [f; torque]; the RCC acts
    * at grasp point 2, the wall (x only) at the wall site. With the wall at grasp point 2 the two
    * x forces share one lever, summed first (the same rounding as before wall_site existed). */
@@ -180,6 +202,7 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   xo[1] = fy;
   xo[5] = wall_at_g2 ? (pgx - ox) * fy - (pgy - oy) * fox
                      : (pgx - ox) * fy - (pgy - oy) * fx - (sx[3 * f->s_wall + 1] - oy) * fw;
+  const int adist_is_arm = f->has_rcc && f->b_adist == f->b_arm;
   double arm0 = -fx, arm1 = -fy, arm2 = -((pgx - ax) * fy - (pgy - ay) * fx);
   mjtNum* xb = xf + 6 * f->b_base;
   if (state[kStateBaseOn] != 0.0) {
@@ -191,7 +214,6 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   } else {
     xb[0] = xb[1] = xb[5] = 0.0;
   }
-  const int adist_is_arm = f->b_adist == f->b_arm;
   mjtNum* xa = xf + 6 * f->b_adist;
   if (state[kStateArmOn] != 0.0) {
     const double px = sx[3 * f->s_adist], py = sx[3 * f->s_adist + 1];
@@ -209,6 +231,7 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   } else if (!adist_is_arm) {
     xa[0] = xa[1] = xa[5] = 0.0;
   }
+  if (!f->has_rcc) return;
   mjtNum* xr = xf + 6 * f->b_arm;
   xr[0] = arm0;
   xr[1] = arm1;

@@ -53,7 +53,7 @@ def test_a_four_joint_robot_gets_the_rule_s_layout(tmp_path):
 
 
 def test_a_robot_too_big_for_one_frame_is_refused_naming_frame_and_counts():
-    apps = [SimpleNamespace(name=f"arm{i}", n_links=3, end_effector="pivot" if i == 0 else "rcc"
+    apps = [SimpleNamespace(name=f"arm{i}", n_links=3, role="manipulator", end_effector="pivot" if i == 0 else "rcc"
                             if i == 1 else "none") for i in range(4)]
     scn = SimpleNamespace(scenario=SimpleNamespace(name="big"), appendages=apps)
     with pytest.raises(DatabaseError) as e:

@@ -125,3 +125,39 @@ def test_the_cepheus_urdf_runs_the_same_maneuver(stack, tmp_path):
     assert r["status"]["identical"] and r["truth"]["identical"], r
     assert r["truth"]["paired"] >= 400
 
+
+
+def test_one_arm_and_a_reaction_wheel_the_wheel_holds_the_attitude(stack, tmp_path):
+    """cepheus_wheel_unsat: one 2-joint arm holds the payload by its pivot alone (one end-effector,
+    no RCC) and the base's reaction wheel takes the whole attitude torque (law.hpp
+    allocate_to_wheels): over the bus, the thrusters' torque command is 0 in every run cycle while
+    the wheel's motor works, the base's attitude stays within 1 mrad, and the x coordinates of the
+    payload, the base and the end-effector show the designed impedance before the contact."""
+    run = stack("cepheus_wheel_unsat", "lockstep", 2.0, tmp_path / "run", plots=True)
+    scn = sc.load("cepheus_wheel_unsat")
+    wn, zeta = _designed(scn)
+    db = cantools.database.load_file(str(run / "bus.dbc"), strict=True)
+    arms = db.get_message_by_name("SENSOR_ARMS")
+    assert [s.name for s in arms.signals if s.name.startswith(("Th", "Ee"))] == [
+        "Th11_rad", "Th12_rad", "Th21_rad", "Ee1Fx_N", "Ee1Fy_N", "Ee1Nz_Nm"]
+    assert arms.get_signal_by_name("DTh21_rad_per_s").scale == 1e-3   # the wheel's coarser rate scale
+
+    s = json.loads((run / "summary.json").read_text())
+    assert s["cycles"]["cycles"] == 400 and set(s["modes"]) == {"RUN"}, (s["cycles"], s["modes"])
+    from mic_sffr.analysis import run_analysis as ra
+    from mic_sffr.telemetry import lcmlog
+    rd = ra.extract(lcmlog.read(run / "telemetry.lcmlog"))
+    run_cycles = rd.mode == 1
+    assert run_cycles.sum() >= 390
+    assert np.all(rd.cmd["base_torque_Nm"][run_cycles] == 0.0), "the thrusters kept some attitude torque"
+    wheel = rd.cmd["joint_torque_Nm"][run_cycles, 2]
+    assert np.abs(wheel).max() > 1e-3, "the wheel's motor did nothing"
+    assert np.isnan(rd.cmd["joint_torque_Nm"][:, 3:]).all()       # 3 joints: NaN beyond
+    assert np.abs(rd.truth["q"][:, 2]).max() < 1e-3                 # psi0 [rad]
+    assert ra.task_names(run) == ("x0", "y0", "psi0", "xE1", "yE1", "rw2")
+    fits = s["impedance_fit"]
+    assert "rw2" not in fits and "xE2" not in fits, list(fits)
+    for n in ("object_x", "x0", "xE1"):
+        f = fits[n]
+        assert f["failed"] is None, (n, f)
+        assert abs(f["omega_n_rad_per_s"] / wn - 1) < 0.05 and abs(f["zeta"] / zeta - 1) < 0.05, (n, f, wn, zeta)

@@ -148,7 +148,8 @@ std::string last_of(const std::string& path) {
 
 class SchemaChecker {
  public:
-  SchemaChecker(std::string top, long n_joints) : top_(std::move(top)), n_joints_(n_joints) {}
+  SchemaChecker(std::string top, long n_joints, long n_manip)
+      : top_(std::move(top)), n_joints_(n_joints), n_manip_(n_manip) {}
   const std::string& error() const { return err_; }
 
   bool table(const toml::table& t, const std::string& spath, const std::string& dotted, long links) {
@@ -281,12 +282,13 @@ class SchemaChecker {
 
   bool leaf(const toml::node& n, const sch::Key& k, const std::string& dotted, long links) {
     if (k.length == -1) return scalar(n, k, dotted);
-    const long want = k.length >= 0 ? k.length : k.length == -2 ? links : n_joints_;
+    const long want = k.length >= 0 ? k.length : k.length == -2 ? links : k.length == -3 ? n_joints_ : n_manip_;
     const toml::array* a = n.as_array();
     if (a == nullptr) return fail(&n, dotted, std::string("must be an array of ") + kind_name(k.kind) + ", got " + type_of(n));
     if (want >= 0 && static_cast<long>(a->size()) != want) {
       const char* what = k.length == -2 ? " = the number of links (length of link_r_m)"
-                         : k.length == -3 ? " = the number of joints of all appendages" : "";
+                         : k.length == -3 ? " = the number of joints of all appendages"
+                         : k.length == -4 ? " = the number of manipulators" : "";
       return fail(&n, dotted, "must have " + std::to_string(want) + " elements" + what + ", got " + std::to_string(a->size()));
     }
     if (k.length == -2 && a->empty()) return fail(&n, dotted, "must have at least one element");
@@ -297,21 +299,25 @@ class SchemaChecker {
 
   std::string top_;
   long n_joints_;
+  long n_manip_;
   std::string err_;
 };
 
 std::string check_schema(const toml::table& root, const std::string& top) {
-  long n_joints = -1;
+  long n_joints = -1, n_manip = -1;
   if (const toml::array* apps = root.get_as<toml::array>("appendage")) {
     n_joints = 0;
+    n_manip = 0;
     for (const toml::node& e : *apps) {
       const toml::table* t = e.as_table();
       const toml::array* lr = t != nullptr ? t->get_as<toml::array>("link_r_m") : nullptr;
-      if (lr == nullptr) { n_joints = -1; break; }
+      const auto role = t != nullptr ? t->get_as<std::string>("role") : nullptr;
+      if (lr == nullptr || role == nullptr) { n_joints = n_manip = -1; break; }
       n_joints += static_cast<long>(lr->size());
+      n_manip += role->get() == "manipulator" ? 1 : 0;
     }
   }
-  SchemaChecker ck(top, n_joints);
+  SchemaChecker ck(top, n_joints, n_manip);
   if (!ck.table(root, "", "", -1)) return ck.error();
   // The cross-key rules of mic_sffr/scenario/scenario.py _cross_checks (the schema holds for the file now).
   const toml::array& apps = *root.get_as<toml::array>("appendage");
@@ -333,12 +339,22 @@ std::string check_schema(const toml::table& root, const std::string& top) {
     std::size_t count = 0, idx = 0;
     for (std::size_t i = 0; i < apps.size(); ++i)
       if (apps[i].as_table()->get_as<std::string>("end_effector")->get() == ee) ++count, idx = i;
-    if (count != 1)
-      return at(root.get("appendage"), "appendage", std::string("exactly one appendage must have end_effector = '") + ee +
-                "', found " + std::to_string(count));
+    const bool pivot = std::string(ee) == "pivot";  // the pivot fixes the object; the plant has one RCC
+    if (pivot ? count != 1 : count > 1)
+      return at(root.get("appendage"), "appendage", std::string(pivot ? "exactly" : "at most") +
+                " one appendage must have end_effector = '" + ee + "', found " + std::to_string(count));
+    if (count == 0) continue;
     if (apps[idx].as_table()->get_as<std::string>("role")->get() != "manipulator")
       return at(apps[idx].as_table()->get("role"), "appendage[" + std::to_string(idx) + "].role",
                 std::string("the ") + ee + " end-effector needs role 'manipulator'");
+  }
+  for (std::size_t i = 0; i < apps.size(); ++i) {
+    const toml::table& t = *apps[i].as_table();
+    if (t.get_as<std::string>("role")->get() != "wheel") continue;
+    const toml::array& lr = *t.get_as<toml::array>("link_r_m");
+    if (lr.size() != 1 || lr[0].value_or(1.0) != 0.0)
+      return at(t.get("link_r_m"), "appendage[" + std::to_string(i) + "].link_r_m",
+                "a wheel has one joint and its CM on its axis: must be [0.0]");
   }
   const toml::table& arm = *root.at_path("disturbance.arm").as_table();
   const std::string dn = arm.get_as<std::string>("appendage")->get();
@@ -597,8 +613,11 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
           ++n_manip;
         } else if (role == "antenna") {
           a.role = Role::kAntenna;
+        } else if (role == "wheel") {
+          a.role = Role::kWheel;
         } else {
-          rd.fail(t->get("role"), tn, "role", "expected \"manipulator\" or \"antenna\", got \"" + role + "\"");
+          rd.fail(t->get("role"), tn, "role",
+                  "expected \"manipulator\", \"antenna\" or \"wheel\", got \"" + role + "\"");
           break;
         }
         const std::string ee = rd.string(*t, tn, "end_effector");
@@ -615,6 +634,8 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
           rd.fail(t->get("end_effector"), tn, "end_effector", "a manipulator needs \"pivot\" or \"rcc\"");
         if (!rd.failed() && a.role == Role::kAntenna && a.end_effector != EndEffector::kNone)
           rd.fail(t->get("end_effector"), tn, "end_effector", "an antenna has end_effector \"none\"");
+        if (!rd.failed() && a.role == Role::kWheel && a.end_effector != EndEffector::kNone)
+          rd.fail(t->get("end_effector"), tn, "end_effector", "a wheel has end_effector \"none\"");
         a.mount_radius_m = rd.non_negative(*t, tn, "mount_radius_m");
         a.mount_angle_rad = rd.number(*t, tn, "mount_angle_deg") * kDegToRad;
         const auto lr = rd.numbers(*t, tn, "link_r_m", -1);
@@ -639,8 +660,12 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
         if (rd.failed()) break;
         for (int k = 0; k < nj; ++k) {
           const auto uk = static_cast<std::size_t>(k);
-          if (!(lr[uk] > 0.0)) rd.fail(t->get("link_r_m"), tn, "link_r_m", "must be > 0");
-          if (!(ll[uk] > 0.0)) rd.fail(t->get("link_l_m"), tn, "link_l_m", "must be > 0");
+          if (!(lr[uk] >= 0.0)) rd.fail(t->get("link_r_m"), tn, "link_r_m", "must be >= 0");
+          if (!(ll[uk] >= 0.0)) rd.fail(t->get("link_l_m"), tn, "link_l_m", "must be >= 0");
+          if (a.role == Role::kWheel && lr[uk] != 0.0)
+            rd.fail(t->get("link_r_m"), tn, "link_r_m", "a wheel's CM is on its axis: must be 0");
+          if (a.role == Role::kWheel && nj != 1)
+            rd.fail(t->get("link_r_m"), tn, "link_r_m", "a wheel has exactly 1 joint");
           if (!(lm[uk] > 0.0)) rd.fail(t->get("link_mass_kg"), tn, "link_mass_kg", "must be > 0");
           if (!(li[uk] > 0.0)) rd.fail(t->get("link_inertia_kgm2"), tn, "link_inertia_kgm2", "must be > 0");
           if (!(tl[uk] > 0.0)) rd.fail(t->get("joint_torque_limit_Nm"), tn, "joint_torque_limit_Nm", "must be > 0");
@@ -663,17 +688,13 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
     c.object_initial_angle_rad = rd.number(*t, "object", "initial_angle_rad");
     const auto g = rd.numbers(*t, "object", "grasp_offset_m", -1);
     if (!rd.failed()) {
-      if (n_manip != 2) {
+      if (n_manip != 1 && n_manip != 2) {
         rd.fail(t->get("grasp_offset_m"), "object", "grasp_offset_m",
                 "the grasp layout (grasp 1 at -r_e1, grasp 2 at +r_e2 on the object's x axis) is defined for "
-                "two manipulators; this scenario has " + std::to_string(n_manip));
-      } else if (g.size() != 2) {
-        rd.fail(t->get("grasp_offset_m"), "object", "grasp_offset_m", "expected 2 entries (one per manipulator)");
-      } else if (!(g[0] > 0.0 && g[1] > 0.0)) {
-        rd.fail(t->get("grasp_offset_m"), "object", "grasp_offset_m", "must be > 0");
-      } else {
+                "one or two manipulators; this scenario has " + std::to_string(n_manip));
+      } else {  // the schema checked one entry per manipulator, each >= 0
         c.grasp_point_m[0] = {-g[0], 0.0};
-        c.grasp_point_m[1] = {g[1], 0.0};
+        if (n_manip == 2) c.grasp_point_m[1] = {g[1], 0.0};
       }
     }
   }

@@ -8,7 +8,9 @@
 
 namespace mic {
 
-enum class Role : std::uint8_t { kManipulator, kAntenna };
+/// kWheel: a reaction wheel (the base's internal momentum source): one joint, its CM on its
+/// axis (link_r_m = 0), no task of its own; it takes the base's attitude torque (docs/robots.md).
+enum class Role : std::uint8_t { kManipulator, kAntenna, kWheel };
 enum class EndEffector : std::uint8_t { kNone, kPivot, kRcc };
 
 /// Object acceleration used in the contact-force estimate, Eq. (28).

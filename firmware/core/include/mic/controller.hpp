@@ -224,6 +224,7 @@ class Controller {
     law_.qt_react.setZero(n);
     law_.qt_app.setZero(n);
     law_.Q.setZero(n);
+    q_cmd_.setZero(n);
     law_.xt_ddot_cmd.setZero(n);
     law_.fe_req.setZero(2 * model_.n_manip);
     law_.fe_model.setZero(2 * model_.n_manip);
@@ -604,12 +605,17 @@ class Controller {
     const S psi = q_(2);
     const Vec2<S> fb = rot2(psi).transpose() * law_.Q.template head<2>();
     out.saturated = 0;
+    if (model_.n_wheel > 0) {  // the wheels take the base torque first (law.hpp)
+      q_cmd_ = law_.Q;
+      allocate_to_wheels(model_, q_cmd_);
+    }
+    const VecN<S>& qc = model_.n_wheel > 0 ? q_cmd_ : law_.Q;
     const S fx = clamp_abs(fb.x(), thrust_limit_.x());
     const S fy = clamp_abs(fb.y(), thrust_limit_.y());
-    const S n0 = clamp_abs(law_.Q(2), torque_limit_);
+    const S n0 = clamp_abs(qc(2), torque_limit_);
     if (fx != fb.x()) out.saturated |= 1u;
     if (fy != fb.y()) out.saturated |= 2u;
-    if (n0 != law_.Q(2)) out.saturated |= 4u;
+    if (n0 != qc(2)) out.saturated |= 4u;
     last_saturated_ = out.saturated;
     out.base_force_body_N = {fx, fy};
     out.base_torque_Nm = n0;
@@ -617,7 +623,7 @@ class Controller {
       const auto& a = model_.app[static_cast<std::size_t>(ia)];
       for (int k = 0; k < a.n_joints; ++k) {
         const int j = a.first_col + k - 3;
-        const S tau = law_.Q(a.first_col + k);
+        const S tau = qc(a.first_col + k);
         const S lim = clamp_abs(tau, a.torque_limit[static_cast<std::size_t>(k)]);
         if (lim != tau) out.saturated |= (1u << (3 + j));
         out.joint_torque_Nm[static_cast<std::size_t>(j)] = lim;
@@ -724,6 +730,7 @@ class Controller {
   int history_ = 0;
   VecN<S> q_, qdot_;
   std::array<Vec3<S>, kMaxManipulators> fe_{};
+  VecN<S> q_cmd_;  // the law's Q after the reaction wheels took the base torque
   std::array<Vec3<S>, 2> prev_pose_{};
   Vec3<S> prev_rate_ = Vec3<S>::Zero();
   Vec2<S> last_x_ddot_cmd_ = Vec2<S>::Zero();

@@ -153,6 +153,28 @@ inline void task_errors(const Model<S>& model, const Data<S>& data, const Desire
   for (int ia = 0; ia < model.n_app; ++ia) {
     const auto& a = model.app[static_cast<std::size_t>(ia)];
     if (a.role == Role::kAntenna) out.et(a.out_row) = wrap_angle(out.et(a.out_row));
+    if (a.role == Role::kWheel) {  // a momentum source has no impedance: no error, no task
+      out.et(a.out_row) = S(0);
+      out.et_dot(a.out_row) = S(0);
+    }
+  }
+}
+
+/// Reaction wheels take the base's attitude torque (Role::kWheel, docs/robots.md "Reaction
+/// wheels"). A wheel whose CM is on its axis is dynamically decoupled from the rest of the tree
+/// but for its motor torque u, which acts +u on the wheel and -u on the base. So the motion the
+/// law asked for with base torque Q(2) and wheel torque u is obtained with base torque 0 and
+/// wheel torque u - Q(2): each wheel in turn takes what its torque limit allows, and the base's
+/// thrusters keep the rest. In: q = the law's joint-space Q; out: q with the torque moved.
+template <class S>
+inline void allocate_to_wheels(const Model<S>& model, VecN<S>& q) {
+  for (int ia = 0; ia < model.n_app; ++ia) {
+    const auto& a = model.app[static_cast<std::size_t>(ia)];
+    if (a.role != Role::kWheel) continue;
+    const S want = q(a.first_col) - q(2);            // the wheel takes all of the base torque
+    const S u_new = clamp_abs(want, a.torque_limit[0]);
+    q(2) = u_new - want;                             // what its limit leaves to the base: 0 if none
+    q(a.first_col) = u_new;
   }
 }
 

@@ -38,7 +38,7 @@ struct AppendageModel {
   int first_col = 0;     // q index of its joint 1
   int out_row = 0;       // first row of its block in Xtilde
   int n_out = 0;         // 2 (end-effector x, y) or 1 (absolute angle)
-  int manipulator = -1;  // index among the manipulators, -1 for an antenna
+  int manipulator = -1;  // index among the manipulators, -1 for an antenna or a wheel
   Vec2<S> mount_b = Vec2<S>::Zero();     // mount point in the base frame
   Vec2<S> ee_offset = Vec2<S>::Zero();   // end-effector point from the tip, last-link frame
   std::array<S, kMaxJointsPerAppendage> r{};
@@ -55,6 +55,7 @@ struct Model {
   int nq = 0;          // N, also the size of Xtilde (square Jc)
   int n_app = 0;
   int n_manip = 0;
+  int n_wheel = 0;     // reaction wheels (Role::kWheel)
   int n_bodies = 0;    // 1 + number of joints
   S base_mass = S(0);
   S base_inertia = S(0);
@@ -174,6 +175,13 @@ inline const char* build_model(const ControllerConfig& cfg, Model<S>& m) {
       a.manipulator = m.n_manip;
       m.manip_app[static_cast<std::size_t>(m.n_manip)] = ia;
       ++m.n_manip;
+    } else if (ac.role == Role::kWheel) {
+      if (ac.n_joints != 1) return "a reaction wheel needs exactly 1 joint";
+      if (!(ac.link_r_m[0] == 0.0)) return "a reaction wheel needs link_r_m = 0 (its CM on its axis)";
+      if (ac.end_effector != EndEffector::kNone) return "a reaction wheel has end_effector \"none\"";
+      a.n_out = 1;  // its absolute angle: a row of Jc, with no impedance (task_errors)
+      a.manipulator = -1;
+      ++m.n_wheel;
     } else {
       if (ac.n_joints != 1) return "an antenna needs exactly 1 joint (its output is its absolute angle)";
       a.n_out = 1;

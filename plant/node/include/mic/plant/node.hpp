@@ -183,12 +183,17 @@ class PlantNode {
     s_cm_ = mj_name2id(m_, mjOBJ_SITE, "object_cm");
     s_g1_ = mj_name2id(m_, mjOBJ_SITE, "object_grasp1");
     if (s_cm_ < 0 || s_g1_ < 0) return "no site object_cm / object_grasp1";
-    const char* diag[] = {"rcc_dx_m", "wall_penetration_m", "dist_base_on", "Ee2Fx_N", "ObjTheta_rad",
+    const char* diag[] = {"rcc_dx_m", "wall_penetration_m", "dist_base_on", "ObjTheta_rad",
                           "ObjOmega_rad_per_s", "ObjVx_m_per_s", "Ee1Fx_N"};
-    int* out[] = {&a_rcc_, &a_wall_, &a_dist_, &a_ee2_, &a_theta_, &a_omega_, &a_vel_, &a_ee1_};
-    for (std::size_t i = 0; i < 8; ++i) {
+    int* out[] = {&a_rcc_, &a_wall_, &a_dist_, &a_theta_, &a_omega_, &a_vel_, &a_ee1_};
+    for (std::size_t i = 0; i < 7; ++i) {
       if (mic_sensor_component(m_, diag[i], out[i]) != 0) return std::string("no sensor component ") + diag[i];
     }
+    // the RCC force: the plugin's first sensor (mic_forces.c; it reads 0 on a robot with no RCC)
+    a_ee2_ = -1;
+    for (int i = 0; i < m_->nsensor && a_ee2_ < 0; ++i)
+      if (m_->sensor_type[i] == mjSENS_PLUGIN) a_ee2_ = m_->sensor_adr[i];
+    if (a_ee2_ < 0) return "no mic.forces plugin sensor";
     const int id = mj_name2id(m_, mjOBJ_SENSOR, "Ee1Fx_N+Ee1Fy_N+_");
     if (id < 0) return "no EE1 force sensor";
     ee1_vec_ = m_->sensor_adr[id];
@@ -752,8 +757,10 @@ class PlantNode {
     const mjtNum* f1 = sd + ee1_vec_;
     t.ee_force_true_N[0][0] = R[0] * f1[0] + R[1] * f1[1] + R[2] * f1[2];
     t.ee_force_true_N[0][1] = R[3] * f1[0] + R[4] * f1[1] + R[5] * f1[2];
-    t.ee_force_true_N[1][0] = sd[a_ee2_];
-    t.ee_force_true_N[1][1] = sd[a_ee2_ + 1];
+    // end-effector 2 is the RCC's; a robot with one end-effector has none (NaN)
+    const bool ee2 = db::field_count::ee_force >= 6;
+    t.ee_force_true_N[1][0] = ee2 ? sd[a_ee2_] : std::numeric_limits<double>::quiet_NaN();
+    t.ee_force_true_N[1][1] = ee2 ? sd[a_ee2_ + 1] : std::numeric_limits<double>::quiet_NaN();
     t.rcc_force_N[0] = sd[a_ee2_];
     t.rcc_force_N[1] = sd[a_ee2_ + 1];
     t.rcc_deflection_m[0] = sd[a_rcc_];
