@@ -48,6 +48,20 @@ def load_plugin() -> Path:
     return path
 
 
+class Momentum(ctypes.Structure):
+    """mic_momentum of plant/sampler/mic_sampler.h."""
+    _fields_ = [("mass", ctypes.c_double), ("cm", ctypes.c_double * 2), ("p", ctypes.c_double * 2),
+                ("l_origin", ctypes.c_double), ("l_cm", ctypes.c_double), ("kinetic_energy", ctypes.c_double)]
+
+
+def momentum_of(model: mujoco.MjModel, data: mujoco.MjData, ls: float) -> Momentum:
+    """The system's momentum and energy by the native plant's one definition (mic_momentum_of:
+    needs mj_forward's position and velocity stages at data)."""
+    out = Momentum()
+    _sampler_lib().mic_momentum_of(model._address, data._address, ls, ctypes.byref(out))
+    return out
+
+
 def _sampler_lib() -> ctypes.CDLL:
     if "sampler" not in _loaded:
         path = library_path("mic_sampler")
@@ -65,6 +79,9 @@ def _sampler_lib() -> ctypes.CDLL:
         lib.mic_sampler_reseed.argtypes = [ctypes.c_void_p]
         lib.mic_sampler_normal.argtypes = [ctypes.c_void_p]
         lib.mic_sampler_normal.restype = ctypes.c_double
+        lib.mic_momentum_of.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double,
+                                        ctypes.POINTER(Momentum)]
+        lib.mic_momentum_of.restype = None
         _loaded["sampler"] = lib
     return _loaded["sampler"]
 

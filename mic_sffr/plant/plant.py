@@ -28,7 +28,7 @@ import numpy as np
 
 from . import model as mdl
 from mic_sffr.bus import load_database
-from .native import Sampler, load_plugin
+from .native import Sampler, load_plugin, momentum_of
 from mic_sffr.scenario.scenario import Scenario
 
 SENSORS_OFF = int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
@@ -273,27 +273,17 @@ class Plant:
         return out
 
     def momentum(self) -> dict:
-        """System CM, its velocity, linear momentum and angular momentum about the system CM
-        (z), computed body by body from MuJoCo's CM velocities (plus the object's internal L_s)."""
+        """System CM, its velocity, linear momentum, angular momentum about the system CM and about
+        the inertial origin (z, each plus the object's internal L_s) and kinetic energy: the native
+        node's one definition (plant/sampler/mic_sampler.h mic_momentum_of)."""
         m, d = self.model, self.data
         mujoco.mj_forward(m, d)
-        P = np.zeros(2)
-        mc = np.zeros(2)
-        M = 0.0
-        L0 = 0.0
-        vel = np.zeros(6)
-        for b in range(1, m.nbody):
-            mb = m.body_mass[b]
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, vel, 0)
-            r = d.xipos[b]
-            P += mb * vel[3:5]
-            mc += mb * r[0:2]
-            M += mb
-            L0 += mb * (r[0] * vel[4] - r[1] * vel[3]) + m.body_inertia[b, 2] * vel[2]
-        c = mc / M
-        L = L0 - (c[0] * P[1] - c[1] * P[0]) + self.scn.object.momentum_source.angular_momentum_Nms
-        return {"system_cm_m": c, "cm_velocity_m_per_s": P / M, "linear_momentum_Ns": P,
-                "angular_momentum_about_cm_Nms": float(L), "total_mass_kg": M}
+        mo = momentum_of(m, d, self.scn.object.momentum_source.angular_momentum_Nms)
+        P = np.array(mo.p[:])
+        return {"system_cm_m": np.array(mo.cm[:]), "cm_velocity_m_per_s": P / mo.mass, "linear_momentum_Ns": P,
+                "angular_momentum_about_cm_Nms": float(mo.l_cm),
+                "angular_momentum_about_origin_Nms": float(mo.l_origin),
+                "kinetic_energy_J": float(mo.kinetic_energy), "total_mass_kg": float(mo.mass)}
 
     def points(self) -> dict:
         """World positions of the named points (current state)."""

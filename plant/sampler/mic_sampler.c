@@ -143,3 +143,32 @@ void mic_sampler_sample(mic_sampler* s, const mjModel* m, const mjData* d, doubl
     out[k] = q > 0.0 ? nearbyint(v / q) * q : v;
   }
 }
+
+void mic_momentum_of(const mjModel* m, const mjData* d, double ls, mic_momentum* out) {
+  const int root = m->body_rootid[1];
+  const double c0x = d->subtree_com[3 * root], c0y = d->subtree_com[3 * root + 1];
+  double px = 0, py = 0, l = 0, e = 0, mt = 0, mx = 0, my = 0;
+  for (int b = 1; b < m->nbody; ++b) {
+    const mjtNum* cv = d->cvel + 6 * b;
+    const mjtNum* xi = d->xipos + 3 * b;
+    const double w = cv[2];
+    /* the body CM's velocity: cvel is about the subtree CM of the root, v(p) = v + w x (p - c0) */
+    const double vx = cv[3] - w * (xi[1] - c0y), vy = cv[4] + w * (xi[0] - c0x);
+    const double mb = m->body_mass[b], izz = m->body_inertia[3 * b + 2];
+    px += mb * vx;
+    py += mb * vy;
+    l += mb * (xi[0] * vy - xi[1] * vx) + izz * w;
+    e += 0.5 * (mb * (vx * vx + vy * vy) + izz * w * w);
+    mt += mb;
+    mx += mb * xi[0];
+    my += mb * xi[1];
+  }
+  out->mass = mt;
+  out->cm[0] = mx / mt;
+  out->cm[1] = my / mt;
+  out->p[0] = px;
+  out->p[1] = py;
+  out->l_origin = l + ls;
+  out->l_cm = l - (out->cm[0] * py - out->cm[1] * px) + ls;
+  out->kinetic_energy = e;
+}

@@ -68,6 +68,22 @@ double mic_sampler_normal(mic_sampler* s);
  * or -1 when no sensor lists the name. Rotation is not applied (for diagnostics sensors). */
 int mic_sensor_component(const mjModel* m, const char* name, int* adr);
 
+/* The system's momentum and energy, body by body (bodies 1..nbody-1) from MuJoCo's com-based
+ * spatial velocities (needs subtree_com, xipos and cvel: mj_forward's position and velocity
+ * stages): the one definition of the plant's ground truth, for the native node and the Python
+ * reference plant. ls: the object's internal angular momentum L_s (a constant in plane motion,
+ * not a mass property), added to both angular momenta. In the plane (z up). */
+typedef struct {
+  double mass;             /* total [kg] */
+  double cm[2];            /* system CM [m] */
+  double p[2];             /* linear momentum [N s] */
+  double l_origin;         /* angular momentum about the inertial origin [N m s] */
+  double l_cm;             /* angular momentum about the system CM [N m s] */
+  double kinetic_energy;   /* [J] */
+} mic_momentum;
+
+void mic_momentum_of(const mjModel* m, const mjData* d, double ls, mic_momentum* out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -774,25 +774,13 @@ class PlantNode {
     t.base_disturbance_torque_Nm = bon ? dist_[2] : 0.0;
     t.arm_disturbance_force_N[0] = aon ? dist_[3] : 0.0;
     t.arm_disturbance_force_N[1] = aon ? dist_[4] : 0.0;
-    // momentum and energy body by body, from the com-based spatial velocities
-    const int root = m_->body_rootid[1];
-    const double c0x = d_->subtree_com[3 * root], c0y = d_->subtree_com[3 * root + 1];
-    double px = 0, py = 0, L = 0, E = 0;
-    for (int b = 1; b < m_->nbody; ++b) {
-      const mjtNum* cv = d_->cvel + 6 * b;
-      const mjtNum* xi = d_->xipos + 3 * b;
-      const double w = cv[2];
-      const double vx = cv[3] - w * (xi[1] - c0y), vy = cv[4] + w * (xi[0] - c0x);
-      const double mb = m_->body_mass[b], izz = m_->body_inertia[3 * b + 2];
-      px += mb * vx;
-      py += mb * vy;
-      L += mb * (xi[0] * vy - xi[1] * vx) + izz * w;
-      E += 0.5 * (mb * (vx * vx + vy * vy) + izz * w * w);
-    }
-    t.linear_momentum_Ns[0] = px;
-    t.linear_momentum_Ns[1] = py;
-    t.angular_momentum_Nms = L + ls_;
-    t.kinetic_energy_J = E;
+    // momentum and energy: the one definition beside the sampler (mic_sampler.h)
+    mic_momentum mo;
+    mic_momentum_of(m_, d_, ls_, &mo);
+    t.linear_momentum_Ns[0] = mo.p[0];
+    t.linear_momentum_Ns[1] = mo.p[1];
+    t.angular_momentum_Nms = mo.l_origin;
+    t.kinetic_energy_J = mo.kinetic_energy;
     if (sink_->push(t)) {
       ++c_.truth_published;
     } else {
