@@ -24,7 +24,7 @@ def walk(schema: dict, path: str, tables: list, keys: list) -> None:
     for k, spec in schema.items():
         if "kind" in spec and isinstance(spec["kind"], str):
             n = spec.get("length")
-            length = -1 if n is None else n if isinstance(n, int) else {"links": -2, "joints": -3, "manipulators": -4}[n]
+            length = -1 if n is None else n if isinstance(n, int) else {"links": -2, "joints": -3, "end_effectors": -4}[n]
             choices = "|".join(str(c) for c in spec["choices"]) if spec.get("choices") else ""
             keys.append((path, k, spec["kind"], length, spec.get("rule") or "", choices, spec.get("max")))
             continue
@@ -54,7 +54,7 @@ def main(schema_path: str, out: str) -> None:
         "struct Table { const char* path; bool array; };",
         "/// A leaf key. kind: 'f' float (integer allowed), 'i' int, 's' str, 'b' bool.",
         "/// length: -1 scalar, n >= 0 fixed, -2 = the number of links (length of link_r_m),",
-        "/// -3 = the number of joints of all appendages, -4 = the number of manipulators. rule: \">0\", \">=0\", \">=1\", \"finite\" or \"\".",
+        "/// -3 = the number of joints of all appendages, -4 = the number of end-effectors (appendages with a grasp). rule: \">0\", \">=0\", \">=1\", \"finite\" or \"\".",
         "/// choices: '|'-separated allowed values, \"\" for any. has_max: a number key's value must be <= max.",
         "struct Key {",
         "  const char* table; const char* key; char kind; int length; const char* rule; const char* choices;",

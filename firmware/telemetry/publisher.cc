@@ -17,13 +17,13 @@ Publisher::Publisher(PublisherConfig config)
 
 Publisher::~Publisher() { stop(); }
 
-bool Publisher::start() {
+bool Publisher::start(const CycleRecord& proto) {
   if (thread_.joinable()) {
     error_ = "telemetry: Publisher already started";
     return false;
   }
   static_assert(sizeof(encode_buffer_) >= 2048, "encode buffer");
-  const int sizes[] = {mic_lcm::controller_status_t{}.getEncodedSize(),
+  const int sizes[] = {proto.status.getEncodedSize(),
                        mic_lcm::task_timing_t{}.getEncodedSize(),
                        mic_lcm::node_health_t{}.getEncodedSize()};
   for (int s : sizes) {
@@ -39,6 +39,9 @@ bool Publisher::start() {
     lcm_.reset();
     return false;
   }
+  // the robot-sized arrays of every queued record and of the popped one: sized once, here
+  cycle_queue_.fill(proto);
+  popped_cycle_ = proto;
   stop_requested_.store(false, std::memory_order_release);
   running_.store(true, std::memory_order_release);
   thread_ = std::thread([this] { run(); });

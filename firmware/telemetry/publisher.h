@@ -70,7 +70,9 @@ class Publisher {
 
   // Start-up: opens LCM and starts the publishing thread. false (with error())
   // when LCM cannot be opened (e.g. no multicast route) or already started.
-  bool start();
+  // proto: a record with the robot's array sizes (sized.h), which every record pushed
+  // later has; the queue's slots are sized from it, so a push never allocates.
+  bool start(const CycleRecord& proto = CycleRecord{});
   // Publishes what is still queued, then joins the thread. Idempotent.
   void stop();
   const char* error() const noexcept { return error_.c_str(); }

@@ -14,6 +14,10 @@
 // any thread may read. The Publisher reports that count on every task timing
 // message and in the node health message, so overflow is never silent.
 //
+// Records: plain structs, or records holding the telemetry types' robot-sized arrays
+// (std::vector, sized.h); those copy by assignment into slots that fill() sized at start-up, which
+// reuses each slot's storage, so a push or a pop never allocates after start-up either.
+//
 // Memory ordering: the producer writes the slot, then stores head with release;
 // the consumer loads head with acquire before reading the slot (and the mirror
 // for tail), the classic Lamport queue in C++11 atomics.
@@ -35,11 +39,16 @@ template <typename T, std::size_t kCapacity>
 class SpscQueue {
   static_assert(kCapacity >= 2 && (kCapacity & (kCapacity - 1)) == 0,
                 "SpscQueue capacity must be a power of two >= 2");
-  static_assert(std::is_trivially_copyable_v<T>,
-                "SpscQueue holds plain records (copied by assignment, no allocation)");
+  static_assert(std::is_copy_assignable_v<T>, "SpscQueue copies records by assignment");
 
  public:
   static constexpr std::size_t capacity() noexcept { return kCapacity; }
+
+  // Start-up, before either side runs: every slot becomes a copy of `proto` (for a record with
+  // robot-sized arrays: the sizes every later record has, so that assignment reuses the storage).
+  void fill(const T& proto) {
+    for (T& s : slots_) s = proto;
+  }
 
   // Producer thread only. Copies `item` into the queue; false (and the
   // overflow counter incremented) when the queue is full. Wait-free.

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "publisher.h"
+#include "sized.h"
 
 namespace {
 std::int64_t now_ns() {
@@ -47,7 +48,9 @@ int main(int argc, char** argv) {
   if (cycles <= 0 || rate_Hz < 0.0) usage("--cycles must be > 0 and --rate-hz >= 0");
 
   mic::telemetry::Publisher pub(cfg);
-  if (!pub.start()) {
+  mic::telemetry::CycleRecord r{};
+  mic::telemetry::size_status(r.status, 8, 5, 2);   // the paper's robot
+  if (!pub.start(r)) {
     std::fprintf(stderr, "mic_telemetry_bench: %s\n", pub.error());
     return 1;
   }
@@ -63,7 +66,6 @@ int main(int argc, char** argv) {
   const std::int64_t t0 = now_ns();
   timespec wake{};
   clock_gettime(CLOCK_MONOTONIC, &wake);
-  mic::telemetry::CycleRecord r{};
   for (long c = 0; c < cycles; ++c) {
     if (period_ns > 0) {
       wake.tv_nsec += period_ns;
@@ -71,7 +73,11 @@ int main(int argc, char** argv) {
       clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &wake, nullptr);
     }
     const std::int64_t woke = now_ns();
-    r.status.utime = (woke - t0) / 1000;
+    // the scheduled wake-up, as the controller stamps it (controller_status_t.utime): strictly
+    // increasing at any rate, also when a stall makes the next wake-ups come at once
+    const std::int64_t scheduled = period_ns > 0 ? static_cast<std::int64_t>(wake.tv_sec) * 1'000'000'000 + wake.tv_nsec
+                                                 : woke;
+    r.status.utime = (scheduled - t0) / 1000;
     r.status.cycle = c;
     r.status.sensor_plant_utime = r.status.utime;
     r.status.mode = mic_lcm::controller_status_t::MODE_RUN;

@@ -3,6 +3,7 @@
 // control-side push does not allocate, overflow reaches the published
 // messages; and over UDP multicast inside a private network namespace.
 #include "publisher.h"
+#include "sized.h"
 
 #include <gtest/gtest.h>
 
@@ -21,8 +22,14 @@
 namespace mic::telemetry {
 namespace {
 
-CycleRecord make_record(std::int64_t cycle) {
+CycleRecord sized_record() {
   CycleRecord r{};
+  size_status(r.status, 8, 5, 2);   // the paper's robot
+  return r;
+}
+
+// The values of cycle `cycle`, written into a sized record's elements (no allocation).
+void fill_record(CycleRecord& r, std::int64_t cycle) {
   r.status.utime = 1000 * cycle;
   r.status.cycle = cycle;
   r.status.mode = mic_lcm::controller_status_t::MODE_RUN;
@@ -33,6 +40,11 @@ CycleRecord make_record(std::int64_t cycle) {
   r.timing.cycle = cycle;
   r.timing.period_ns = 1'000'000;
   r.timing.execution_ns = 12'345;
+}
+
+CycleRecord make_record(std::int64_t cycle) {
+  CycleRecord r = sized_record();
+  fill_record(r, cycle);
   return r;
 }
 
@@ -51,13 +63,14 @@ TEST(Publisher, FileLogHasEveryRecordOnceInOrder) {
     PublisherConfig cfg;
     cfg.lcm_url = "file://" + path + "?mode=w";
     Publisher pub(cfg);
-    ASSERT_TRUE(pub.start()) << pub.error();
+    ASSERT_TRUE(pub.start(sized_record())) << pub.error();
     // this thread plays the control task (no counter under TSan: the rest of the test, the
     // publishing thread against the control thread, is what TSan is for)
+    CycleRecord r = sized_record();   // the control task's record, sized at start-up
     if (MIC_ALLOC_COUNTER_AVAILABLE) mic::testing::start_counting_allocs();
     std::int64_t accepted = 0;
     for (std::int64_t c = 0; c < kN; ++c) {
-      CycleRecord r = make_record(c);
+      fill_record(r, c);
       accepted += pub.try_push(r) ? 1 : 0;
     }
     // Health after every cycle record is out, so its counter is exact.
@@ -128,7 +141,7 @@ TEST(Publisher, OverflowIsCountedAndPublished) {
     cfg.lcm_url = "file://" + path + "?mode=w";
     cfg.poll_period = std::chrono::microseconds(200'000);  // consumer asleep most of the time
     Publisher pub(cfg);
-    ASSERT_TRUE(pub.start()) << pub.error();
+    ASSERT_TRUE(pub.start(sized_record())) << pub.error();
     std::this_thread::sleep_for(std::chrono::milliseconds(20));  // thread is now sleeping
     for (std::int64_t c = 0; c < kPushes; ++c) accepted += pub.try_push(make_record(c)) ? 1 : 0;
     dropped = pub.overflows();
@@ -199,7 +212,7 @@ TEST(PublisherUdpm, SubscriberReceivesEveryCycle) {
   PublisherConfig cfg;
   cfg.lcm_url = url;
   Publisher pub(cfg);
-  ASSERT_TRUE(pub.start()) << pub.error();
+  ASSERT_TRUE(pub.start(sized_record())) << pub.error();
   for (std::int64_t c = 0; c < kN; ++c) {
     ASSERT_TRUE(pub.try_push(make_record(c)));
     std::this_thread::sleep_for(std::chrono::microseconds(200));

@@ -95,5 +95,34 @@ TEST(SpscQueue, PushPopDoNotAllocate) {
   EXPECT_GT(q->overflows(), 0u);  // the loop did exercise the full path
 }
 
+// Property: a record holding robot-sized arrays (std::vector, sized.h) pushes and pops without
+// allocating once fill() sized the slots like it: assignment reuses each slot's storage.
+TEST(SpscQueue, SizedRecordsPushAndPopWithoutAllocatingAfterFill) {
+  MIC_REQUIRE_ALLOC_COUNTER();
+  struct Rec {
+    std::int64_t k = 0;
+    std::vector<double> a;
+    std::vector<std::vector<double>> b;
+  };
+  Rec proto;
+  proto.a.assign(8, 0.0);
+  proto.b.assign(3, std::vector<double>(2, 0.0));
+  auto q = std::make_unique<SpscQueue<Rec, 64>>();
+  q->fill(proto);
+  Rec in = proto, out = proto;
+  mic::testing::start_counting_allocs();
+  for (std::int64_t i = 0; i < 1000; ++i) {
+    in.k = i;
+    in.a[7] = static_cast<double>(i);
+    in.b[2][1] = -static_cast<double>(i);
+    q->try_push(in);
+    if (i % 2 == 0 && q->try_pop(out)) {
+      EXPECT_EQ(out.a[7], static_cast<double>(out.k));
+      EXPECT_EQ(out.b[2][1], -static_cast<double>(out.k));
+    }
+  }
+  EXPECT_EQ(mic::testing::stop_counting_allocs(), 0);
+}
+
 }  // namespace
 }  // namespace mic::telemetry

@@ -12,10 +12,8 @@ rule of mic_sffr/scenario/scenario.py and of the C++ loader):
 - the antenna is kept (``--no-antenna`` drops it), so q has 3 + 2 N (+ 1) entries;
 - the per-joint sensor arrays (``[sensors.joint_angle]``, ``[sensors.joint_rate]``) and the
   per-joint model-error scales (``[plant_truth]``) are resized with base.toml's per-joint values.
-N = 1 cannot be a valid mic_sffr scenario: its schema needs exactly one pivot and one RCC
-end-effector (the paper's two-arm grasp), and the arm disturbance names arm 2. The file
-is still written (arm 1 with the pivot only) and its validation error is reported, so a
-core that accepts it can still be timed.
+N = 1 is arm 1 alone, holding the object by its pivot (the one-manipulator grasp layout): its
+grasp offset and weight are arm 1's, and the arm disturbance names arm 1.
 
 The core's scenario loader does not accept these files beyond N = 2 (an appendage with
 ``end_effector = "none"`` must be a one-joint antenna, and the object's grasp layout is defined
@@ -109,6 +107,10 @@ def scenario_text(n_arms: int, out_dir: Path, antenna: bool = True, base: Path =
         for k, v in src.items():
             L.append(f"{k} = {_toml_value([v[0]] * n_j)}")
         L.append("")
+    if n_arms == 1:                   # one manipulator: its pivot holds the object alone
+        L += ["[object]", f"grasp_offset_m = {_toml_value(raw['object']['grasp_offset_m'][:1])}", "",
+              "[controller]", f"grasp_weights = {_toml_value(raw['controller']['grasp_weights'][:1])}", "",
+              "[disturbance.arm]", f'appendage = "{arm1["name"]}"', ""]
     L.append("[plant_truth]")         # the per-joint model-error scales, resized likewise (base.toml's first value)
     for k in ("link_mass_scale", "link_inertia_scale"):
         L.append(f"{k} = {_toml_value([raw['plant_truth'][k][0]] * n_j)}")

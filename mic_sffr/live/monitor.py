@@ -21,7 +21,7 @@ import signal
 import sys
 import time
 
-from mic_sffr.analysis.run_analysis import TASK_NAMES as TASK  # X~ of MIC_CONTROLLER_STATUS (NaN beyond a robot's)
+from mic_sffr.analysis.run_analysis import TASK_NAMES, task_names  # X~ of MIC_CONTROLLER_STATUS
 from mic_sffr.telemetry import telemetry_types as tt
 
 MODE = {num: name for name, num in tt.node_states().items()}  # the DBC NodeState table
@@ -45,7 +45,12 @@ def _v(xs, fmt="{:+.3e}"):
 
 
 class Monitor:
-    def __init__(self):
+    def __init__(self, run_dir: str | None = None):
+        """run_dir: the running stack's folder (tools/join-stack gives MIC_STACK_RUN_DIR): its
+        scenario names the robot's task coordinates; without it, the paper's robot's names."""
+        import os
+        run_dir = run_dir if run_dir is not None else os.environ.get("MIC_STACK_RUN_DIR")
+        self.task_names = (task_names(run_dir) if run_dir else None) or TASK_NAMES
         self.chan = tt.channels()
         self.latest: dict[str, object] = {}
         self.count: dict[str, int] = {c: 0 for c in self.chan}
@@ -87,10 +92,11 @@ class Monitor:
                        f"   angle err {s.object_angle_error_rad:+.3e} rad")
             out.append(f"base        pos {_v(s.base_position_m, '{:+.4f}')} m  psi {s.base_angle_rad:+.4f} rad"
                        f"   desired {_v(s.base_desired_position_m, '{:+.4f}')} m")
-            out.append("task e~     " + "  ".join(f"{n} {e:+.2e}" for n, e in zip(TASK, s.task_error) if math.isfinite(e)))
-            out.append(f"forces      Fc est {_v(s.contact_force_est_N, '{:+8.2f}')} N"
-                       f"   EE1 meas {_v(s.ee_force_measured_N[0], '{:+7.2f}')} req {_v(s.ee_force_required_N[0], '{:+7.2f}')}"
-                       f"   EE2 meas {_v(s.ee_force_measured_N[1], '{:+7.2f}')} req {_v(s.ee_force_required_N[1], '{:+7.2f}')} N")
+            out.append("task e~     " + "  ".join(f"{n} {e:+.2e}" for n, e in zip(self.task_names, s.task_error)
+                                                  if math.isfinite(e)))
+            out.append(f"forces      Fc est {_v(s.contact_force_est_N, '{:+8.2f}')} N" + "".join(
+                f"   EE{i + 1} meas {_v(s.ee_force_measured_N[i], '{:+7.2f}')} req {_v(s.ee_force_required_N[i], '{:+7.2f}')}"
+                for i in range(s.n_ee)) + " N")
             out.append(f"commands    F body {_v(s.base_force_cmd_N, '{:+7.2f}')} N  tau0 {s.base_torque_cmd_Nm:+6.2f} N m"
                        f"  joints {_v(s.joint_torque_cmd_Nm, '{:+6.2f}')} N m  saturated 0x{s.saturation_mask & 0xFFFF:02x}")
         else:

@@ -47,14 +47,14 @@ def _element_schema(lcm_type: str) -> dict:
 
 def json_schema(cls) -> dict:
     """The JSON Schema of one generated LCM class: every field required, no others; arrays of
-    their fixed dimensions."""
+    their fixed dimensions, or of any length for a robot-sized one (its count is the field that
+    names it, n_task, n_ee, ...; lcm_types/)."""
     props = {}
     for name, lcm_type, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
         s = _element_schema(lcm_type)
         for d in reversed(dims or ()):
-            if not isinstance(d, int):
-                raise tt.TelemetryTypesError(f"{cls.__name__}.{name}: variable-length array {dims}")
-            s = {"type": "array", "items": s, "minItems": d, "maxItems": d}
+            s = ({"type": "array", "items": s, "minItems": d, "maxItems": d} if isinstance(d, int) else
+                 {"type": "array", "items": s, "description": f"{d} elements"})
         props[name] = s
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": cls.__name__,
             "description": f"mic_lcm.{cls.__name__}, generated from lcm_types/{cls.__name__}.lcm "

@@ -320,7 +320,7 @@ class _Checker:
         if n is not None and len(v) != n:
             what = {"links": "the number of links (length of link_r_m)",
                     "joints": "the number of joints of all appendages",
-                    "manipulators": "the number of manipulators"}.get(str(spec.length), "")
+                    "end_effectors": "the number of end-effectors"}.get(str(spec.length), "")
             self.fail(p, f"must have {n} elements{' = ' + what if what else ''}, got {len(v)}")
         if spec.length == "links" and len(v) == 0:
             self.fail(p, "must have at least one element")
@@ -686,14 +686,14 @@ def load(name_or_path: str | os.PathLike, overrides: dict | None = None) -> Scen
                 origin[p] = f"{top} (+overrides)"
     ck = _Checker(origin, top)
     # the joint count of all appendages sets the length of the per-joint sensor arrays
-    n_joints = n_manip = None
+    n_joints = n_ee = None
     if isinstance(data.get("appendage"), list):
         try:
             n_joints = sum(len(a["link_r_m"]) for a in data["appendage"])
-            n_manip = sum(a["role"] == "manipulator" for a in data["appendage"])
+            n_ee = sum(a["end_effector"] != "none" for a in data["appendage"])
         except (TypeError, KeyError):
-            n_joints = n_manip = None
-    ck.table(data, SCHEMA, (), {"joints": n_joints, "manipulators": n_manip})
+            n_joints = n_ee = None
+    ck.table(data, SCHEMA, (), {"joints": n_joints, "end_effectors": n_ee})
     _cross_checks(data, ck)
 
     S = SCHEMA

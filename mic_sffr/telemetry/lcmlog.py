@@ -9,7 +9,8 @@ through this module and nothing else.
     st.n, st["utime"], st["object_error_m"][:, 0], st.log_utime
 
 Each Channel has one array per field of its generated type, shape
-(n, *field dims) (``ee_force_measured_N``: (n, 2, 2)), and ``log_utime`` (n,),
+(n, *field dims) (``ee_force_measured_N``: (n, E, 2) for a robot of E end-effectors: a
+robot-sized array takes its message's count, n_task, n_ee, ...), and ``log_utime`` (n,),
 the logger's receive time in microseconds. Channels not listed in
 lcm_types/channels.txt are decoded when their fingerprint is one of ours
 (``Log.unlisted``), else counted in ``Log.undecodable`` {channel: count};
@@ -116,8 +117,15 @@ def read(path, channels: list[str] | None = None, strict: bool = False) -> Log:
         times.setdefault(ch, []).append(ev.timestamp)
     for ch, msgs in rows.items():
         cls = cls_of[ch]
+        # a robot-sized array has one length in a log (one robot): its count from the first
+        # message, and a message with other counts is an error naming it
+        sizes = tt.sizes_of(msgs[0])
+        for k, m in enumerate(msgs):
+            if tt.sizes_of(m) != sizes:
+                raise ValueError(f"{path}: channel {ch!r}: message {k} has counts {tt.sizes_of(m)}, the first "
+                                 f"{sizes}: one log holds one robot")
         arrays = {}
-        for name, dtype, shape in tt.field_arrays_spec(cls):
+        for name, dtype, shape in tt.field_arrays_spec(cls, sizes):
             arrays[name] = np.array([getattr(m, name) for m in msgs], dtype=dtype).reshape((len(msgs),) + shape)
         log.channels[ch] = Channel(ch, cls.__name__, arrays, np.array(times[ch], dtype=np.int64))
     return log

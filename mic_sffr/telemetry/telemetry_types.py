@@ -12,7 +12,7 @@ Where the generated package is looked for, first match wins:
 
 API: ``DEFAULT_URL``, ``channels()`` -> {channel: class}, ``types()`` ->
 {type name: class}, ``class_for_fingerprint(data)``, ``decode(channel, data)``,
-``field_arrays_spec(cls)``, ``sample_message(cls, seed)``.
+``field_arrays_spec(cls, sizes)``, ``count_fields(cls)``, ``sizes_of(msg)``, ``sample_message(cls, seed, sizes)``.
 """
 from __future__ import annotations
 
@@ -162,23 +162,58 @@ _NUMPY_DTYPE = {"int8_t": "int8", "int16_t": "int16", "int32_t": "int32", "int64
                 "float": "float32", "double": "float64", "boolean": "bool", "byte": "uint8"}
 
 
-def field_arrays_spec(cls) -> list[tuple[str, str, tuple[int, ...]]]:
-    """[(field, numpy dtype, fixed shape)] of a generated class."""
+def field_arrays_spec(cls, sizes: dict[str, int] | None = None) -> list[tuple[str, str, tuple[int, ...]]]:
+    """[(field, numpy dtype, shape)] of a generated class. A robot-sized array's dimension is the
+    name of its count field (lcm_types/: n_task, n_joints, n_ee, n_q), resolved from ``sizes``
+    ({count field: value}, e.g. a message's own counts); without it such a field is an error."""
     spec = []
     for name, tname, dims in zip(cls.__slots__, cls.__typenames__, cls.__dimensions__):
-        if tname not in _NUMPY_DTYPE or (dims and not all(isinstance(d, int) for d in dims)):
-            raise TelemetryTypesError(f"{cls.__name__}.{name}: type {tname} {dims} has no fixed numpy form")
-        spec.append((name, _NUMPY_DTYPE[tname], tuple(dims or ())))
+        if tname not in _NUMPY_DTYPE:
+            raise TelemetryTypesError(f"{cls.__name__}.{name}: type {tname} has no numpy form")
+        shape = []
+        for d in dims or ():
+            if isinstance(d, int):
+                shape.append(d)
+            elif sizes is not None and d in sizes:
+                shape.append(int(sizes[d]))
+            else:
+                raise TelemetryTypesError(f"{cls.__name__}.{name}: dimension {d!r} needs its count "
+                                          f"(have {sorted(sizes or {})})")
+        spec.append((name, _NUMPY_DTYPE[tname], tuple(shape)))
     return spec
 
 
-def sample_message(cls, seed: int = 0):
+def count_fields(cls) -> list[str]:
+    """The count fields of a class's robot-sized arrays, in declaration order."""
+    out: list[str] = []
+    for dims in cls.__dimensions__:
+        for d in dims or ():
+            if not isinstance(d, int) and d not in out:
+                out.append(d)
+    return out
+
+
+def sizes_of(msg) -> dict[str, int]:
+    """{count field: value} of one message."""
+    return {c: int(getattr(msg, c)) for c in count_fields(type(msg))}
+
+
+#: the counts sample_message gives a robot-sized array unless told: the paper's robot's
+PAPER_SIZES = {"n_task": 8, "n_q": 8, "n_joints": 5, "n_ee": 2}
+
+
+def sample_message(cls, seed: int = 0, sizes: dict[str, int] | None = None):
     """A message with every field set to a distinct value derived from the
-    field index and ``seed`` (exactly representable), for round-trip tests."""
+    field index and ``seed`` (exactly representable), for round-trip tests; its robot-sized
+    arrays of ``sizes`` (default PAPER_SIZES), their count fields set to match."""
     import numpy as np
 
+    sizes = {c: (sizes or PAPER_SIZES).get(c, 3) for c in count_fields(cls)}
     msg = cls()
-    for i, (name, dtype, shape) in enumerate(field_arrays_spec(cls)):
+    for i, (name, dtype, shape) in enumerate(field_arrays_spec(cls, sizes)):
+        if name in sizes:
+            setattr(msg, name, sizes[name])
+            continue
         base = (seed * 97 + i * 7 + 1)
         n = int(np.prod(shape)) if shape else 1
         vals = np.arange(base, base + n).reshape(shape) if shape else np.array(base)

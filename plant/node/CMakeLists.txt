@@ -24,7 +24,7 @@ add_custom_command(OUTPUT ${_test_model}
           ${MIC_REPO_ROOT}/scenarios/fig4_mdes_1.toml
   WORKING_DIRECTORY ${MIC_REPO_ROOT} COMMENT "mic_sffr.plant mjcf fig4_mdes_1 (node tests)" VERBATIM)
 add_executable(mic_plant_tests tests/test_node.cpp ${_test_model})
-target_include_directories(mic_plant_tests PRIVATE include)
+target_include_directories(mic_plant_tests PRIVATE include ${MIC_REPO_ROOT}/firmware/telemetry)
 target_link_libraries(mic_plant_tests PRIVATE mic_bus mic_lcm_types_cpp mic_sampler_static mujoco::mujoco
                       GTest::gtest_main mic_warnings)
 target_compile_definitions(mic_plant_tests PRIVATE MIC_TEST_MODEL="${_test_model}"

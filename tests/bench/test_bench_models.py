@@ -64,13 +64,14 @@ def test_model_text_round_trip(scn):
 
 
 def test_scaling_scenarios(tmp_path):
-    """N = 2, 4, 8 are valid mic_sffr scenarios with 3 + 2N + 1 DOF (antenna kept); N = 2 has
-    base.toml's appendages; N = 1 is written but rejected (no RCC grasp), with the reason."""
+    """N = 1, 2, 4, 8 are valid mic_sffr scenarios with 3 + 2N + 1 DOF (antenna kept); N = 2 has
+    base.toml's appendages; N = 1 holds the object by its pivot alone (one end-effector)."""
     rows = {r["arms"]: r for r in scaling.generate(tmp_path, (1, 2, 4, 8))}
-    for n in (2, 4, 8):
+    for n in (1, 2, 4, 8):
         assert rows[n]["valid_for_plant_sim"], rows[n]["error"]
         assert rows[n]["dof"] == 3 + 2 * n + 1
-    assert rows[1]["valid_for_plant_sim"] is False and "rcc" in rows[1]["error"]
+    one = pb._scenario(tmp_path / "arms1.toml")
+    assert [a.end_effector for a in one.appendages] == ["pivot", "none"] and one.rcc_arm is None
     base = tomllib.loads(scaling.BASE.read_text())["appendage"]
     two = tomllib.loads((tmp_path / "arms2.toml").read_text())["appendage"]
     assert two == base

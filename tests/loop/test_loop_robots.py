@@ -62,10 +62,15 @@ def test_a_four_joint_robot_runs_on_its_own_bus_with_the_designed_impedance(stac
         assert f["failed"] is None, (n, f)
         assert abs(f["omega_n_rad_per_s"] / wn - 1) < 0.05 and abs(f["zeta"] / zeta - 1) < 0.05, (n, f, wn, zeta)
 
-    # the plant's truth holds the robot's 7 coordinates, NaN in the LCM array's eighth slot
+    # the telemetry is sized by the robot: the truth holds its 7 coordinates, the status its 7 task
+    # coordinates, 4 joint torques and 2 end-effectors (lcm_types/: n_q, n_task, n_joints, n_ee)
     from mic_sffr.telemetry import lcmlog
-    q = np.asarray(lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH"])["MIC_PLANT_TRUTH"]["q"])
-    assert np.isfinite(q[:, :7]).all() and np.isnan(q[:, 7]).all()
+    log = lcmlog.read(run / "telemetry.lcmlog", ["MIC_PLANT_TRUTH", "MIC_CONTROLLER_STATUS"])
+    q = np.asarray(log["MIC_PLANT_TRUTH"]["q"])
+    assert q.shape[1] == 7 and np.isfinite(q).all() and (log["MIC_PLANT_TRUTH"]["n_q"] == 7).all()
+    st = log["MIC_CONTROLLER_STATUS"]
+    assert st["task_error"].shape[1:] == (7,) and st["joint_torque_cmd_Nm"].shape[1:] == (4,)
+    assert st["ee_force_measured_N"].shape[1:] == (2, 2)
 
     # make robots (mic_sffr/experiments/robots_report.py) reads this run as its record says: the bus from its
     # bus.dbc, each fit's deviation the summary's fit against the designed impedance
@@ -152,7 +157,8 @@ def test_one_arm_and_a_reaction_wheel_the_wheel_holds_the_attitude(stack, tmp_pa
     assert np.all(rd.cmd["base_torque_Nm"][run_cycles] == 0.0), "the thrusters kept some attitude torque"
     wheel = rd.cmd["joint_torque_Nm"][run_cycles, 2]
     assert np.abs(wheel).max() > 1e-3, "the wheel's motor did nothing"
-    assert np.isnan(rd.cmd["joint_torque_Nm"][:, 3:]).all()       # 3 joints: NaN beyond
+    assert rd.cmd["joint_torque_Nm"].shape[1] == 3                 # the telemetry has the robot's 3 joints
+    assert rd.truth["ee_force_true_N"].shape[1:] == (1, 2)          # and its one end-effector
     assert np.abs(rd.truth["q"][:, 2]).max() < 1e-3                 # psi0 [rad]
     assert ra.task_names(run) == ("x0", "y0", "psi0", "xE1", "yE1", "rw2")
     fits = s["impedance_fit"]

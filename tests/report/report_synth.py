@@ -211,6 +211,7 @@ def write_run(path, cfg: SynthCfg) -> dict:
         st.base_desired_position_m = [float(s["xb_des"][k]), cfg.y_base_m]
         st.base_position_m = [float(s["xb_des"][k] - e_all[k, 2]), cfg.y_base_m - float(e_all[k, 3])]
         st.base_angle_rad = -float(e_all[k, 4])
+        st.n_task, st.n_ee, st.n_joints = 8, 2, 5      # the paper's robot (robot-sized arrays)
         st.task_error = [float(x) for x in e_all[k, 2:]]
         st.task_error_rate = [float(x) for x in v_all[k, 2:]]
         fprev = s["fcx"][k - 1] if k else 0.0      # the estimate lags one cycle (finite difference)
@@ -241,7 +242,9 @@ def write_run(path, cfg: SynthCfg) -> dict:
         q = [0.0] * 8
         q[0] = float(s["xb_des"][k] - s["lin_e"][k, 1])
         q[1] = cfg.y_base_m - float(s["lin_e"][k, 2])
-        pt.q = q
+        pt.n_q, pt.q, pt.qdot = 8, q, [0.0] * 8
+        pt.n_joints, pt.joint_torque_applied_Nm = 5, [0.0] * 5
+        pt.n_ee, pt.ee_force_true_N = 2, [[0.0, 0.0], [0.0, 0.0]]
         pt.object_position_m = [float(xd[0] - s["ex"][k]), float(xd[1] - s["lin_e"][k, 0])]
         pt.object_angle_rad = float(s["theta"][k])
         pt.saturation_mask = int(sat[k])

@@ -34,20 +34,33 @@ def test_monitor_shows_live_stream(build, netns):
     assert total and int(total.group(1)) == 1500 + 1, text.splitlines()[-1]
 
 
-def test_monitor_names_only_the_task_coordinates_the_robot_has(build):
-    """A robot with fewer task coordinates than MIC_CONTROLLER_STATUS holds sends NaN in the others
-    (two_arm_fig4: no antenna, no phi3): the monitor's task line names the ones it has, by
-    run_analysis's names (the one list), and leaves the NaN slot out."""
-    import math
+def test_monitor_names_only_the_task_coordinates_the_robot_has(build, tmp_path):
+    """MIC_CONTROLLER_STATUS carries the robot's task coordinates (n_task, robot-sized arrays):
+    the monitor names them by run_analysis's names (the one list): the paper's robot's without a
+    run folder (two_arm_fig4: 7, no phi3), the robot of the running stack's scenario with one
+    (cepheus_wheel: the wheel's rw2, one end-effector)."""
+    import json
 
     from mic_sffr.live import monitor
     from mic_sffr.analysis.run_analysis import TASK_NAMES
+    from mic_sffr.scenario import scenario as sc
 
-    m = monitor.Monitor()
-    cls = m.chan["MIC_CONTROLLER_STATUS"]
-    msg = cls()
-    msg.task_error = [0.001 * (i + 1) for i in range(7)] + [math.nan]
-    m.on_message("MIC_CONTROLLER_STATUS", msg.encode())
-    line = next(ln for ln in m.render().splitlines() if ln.startswith("task e~"))
+    def task_line(m, n_task, n_ee):
+        cls = m.chan["MIC_CONTROLLER_STATUS"]
+        msg = cls()
+        msg.n_task, msg.task_error, msg.task_error_rate = n_task, [0.001 * (i + 1) for i in range(n_task)], [0.0] * n_task
+        msg.n_ee, msg.ee_force_measured_N, msg.ee_force_required_N = n_ee, [[1.0, 2.0]] * n_ee, [[3.0, 4.0]] * n_ee
+        m.on_message("MIC_CONTROLLER_STATUS", msg.encode())
+        lines = m.render().splitlines()
+        return (next(ln for ln in lines if ln.startswith("task e~")), next(ln for ln in lines if ln.startswith("forces")))
+
+    line, forces = task_line(monitor.Monitor(run_dir=""), 7, 2)
     assert [w for w in line.split()[2::2]] == list(TASK_NAMES[:7]), line
-    assert "phi3" not in line and "nan" not in line
+    assert "phi3" not in line and "EE2 meas" in forces
+
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "scenario.json").write_text(json.dumps(sc.load("cepheus_wheel").to_dict()))
+    line, forces = task_line(monitor.Monitor(run_dir=str(run)), 6, 1)
+    assert [w for w in line.split()[2::2]] == ["x0", "y0", "psi0", "xE1", "yE1", "rw2"], line
+    assert "EE1 meas" in forces and "EE2" not in forces

@@ -30,14 +30,20 @@ def _fields(path: Path):
 
 @pytest.mark.parametrize("path", LCM_FILES, ids=lambda p: p.name)
 def test_lcm_conventions(path):
-    """Drake/LCM habit (STYLE.md): utime first, fixed-size arrays, every field
-    commented, every non-boolean field's comment carries its [unit]."""
+    """Drake/LCM habit (STYLE.md): utime first, every field commented, every non-boolean field's
+    comment carries its [unit]; arrays of a fixed size, or robot-sized: a dimension that names an
+    integer count field n_* declared before it (lcm_types/README.md)."""
     fields = _fields(path)
     assert fields, f"{path}: no fields parsed"
     assert fields[0][:2] == ("int64_t", "utime"), f"{path}: first field must be int64_t utime"
+    counts = set()
     for tname, name, dims, comment in fields:
         assert tname != "string", f"{path}: {name}: strings are variable-length"
-        assert all(d.isdigit() for d in dims), f"{path}: {name}{dims}: arrays must have a fixed size"
+        for d in dims:
+            assert d.isdigit() or d in counts, \
+                f"{path}: {name}{dims}: a dimension is a number or a count field n_* declared before it"
+        if name.startswith("n_") and not dims and tname.startswith("int"):
+            counts.add(name)
         assert comment, f"{path}: field {name} has no comment"
         if tname != "boolean":
             assert re.search(r"\[[^\]]+\]", comment), f"{path}: field {name}: comment names no [unit]"

@@ -153,7 +153,9 @@ int main(int argc, char** argv) {
   mic::telemetry::PublisherConfig pc;
   pc.lcm_url = opt.lcm_url;
   mic::telemetry::Publisher telemetry(pc);
-  if (!telemetry.start()) return startup_error(telemetry.error());
+  auto rec = std::make_unique<mic::telemetry::CycleRecord>();
+  mic::app::size_record(*rec);  // the robot's array sizes, once: no heap in the cycle
+  if (!telemetry.start(*rec)) return startup_error(telemetry.error());
 
   const double period_s = 1.0 / rate_hz;
   const auto period_ns = static_cast<std::int64_t>(std::llround(period_s * 1e9));
@@ -171,7 +173,6 @@ int main(int argc, char** argv) {
   cc.stop = &g_stop;
   auto snapshot = std::make_unique<Seqlock<StatusSnapshot>>();
   auto cycle = std::make_unique<ControlCycle<Scalar>>(*bus, *ctl, cc, &mic::bus::monotonic_ns, snapshot.get());
-  auto rec = std::make_unique<mic::telemetry::CycleRecord>();
   mic_lcm::node_health_t health{};
 
   struct sigaction sa {};

@@ -42,6 +42,7 @@ struct Rig {
     cfg.lockstep_timeout_s = 0.002;  // the fake answers at once: an empty queue is a timeout
     plant = std::make_unique<FakePlant>(PlantState::from(sc.config), cfg.period_s);
     cycle = std::make_unique<ControlCycle<double>>(*plant, *ctl, cfg);
+    size_record(rec);
   }
 
   CycleResult step() {

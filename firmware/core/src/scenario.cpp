@@ -288,7 +288,7 @@ class SchemaChecker {
     if (want >= 0 && static_cast<long>(a->size()) != want) {
       const char* what = k.length == -2 ? " = the number of links (length of link_r_m)"
                          : k.length == -3 ? " = the number of joints of all appendages"
-                         : k.length == -4 ? " = the number of manipulators" : "";
+                         : k.length == -4 ? " = the number of end-effectors" : "";
       return fail(&n, dotted, "must have " + std::to_string(want) + " elements" + what + ", got " + std::to_string(a->size()));
     }
     if (k.length == -2 && a->empty()) return fail(&n, dotted, "must have at least one element");
@@ -311,10 +311,10 @@ std::string check_schema(const toml::table& root, const std::string& top) {
     for (const toml::node& e : *apps) {
       const toml::table* t = e.as_table();
       const toml::array* lr = t != nullptr ? t->get_as<toml::array>("link_r_m") : nullptr;
-      const auto role = t != nullptr ? t->get_as<std::string>("role") : nullptr;
-      if (lr == nullptr || role == nullptr) { n_joints = n_manip = -1; break; }
+      const auto ee = t != nullptr ? t->get_as<std::string>("end_effector") : nullptr;
+      if (lr == nullptr || ee == nullptr) { n_joints = n_manip = -1; break; }
       n_joints += static_cast<long>(lr->size());
-      n_manip += role->get() == "manipulator" ? 1 : 0;
+      n_manip += ee->get() != "none" ? 1 : 0;   // the end-effectors: one grasp each
     }
   }
   SchemaChecker ck(top, n_joints, n_manip);

@@ -147,7 +147,10 @@ constexpr auto kTelemetryPoll = std::chrono::milliseconds(2);
 /// that publishes with liblcm.
 class Telemetry final : public mic::plant::TelemetrySink {
  public:
-  bool start(const std::string& url, std::string& err) {
+  /// proto: a truth record with the robot's array sizes; the queue's slots are sized from it.
+  bool start(const std::string& url, const mic_lcm::plant_truth_t& proto, std::string& err) {
+    truth_.fill(proto);
+    popped_ = proto;
     lcm_ = std::make_unique<lcm::LCM>(url);
     if (!lcm_->good()) {
       err = "LCM: cannot open '" + url + "' (udpm needs a multicast route: run it inside tools/netns-run)";
@@ -168,7 +171,7 @@ class Telemetry final : public mic::plant::TelemetrySink {
 
  private:
   void run() {
-    mic_lcm::plant_truth_t t;
+    mic_lcm::plant_truth_t& t = popped_;
     mic_lcm::node_health_t h;
     for (bool last = false;;) {
       bool any = false;
@@ -200,6 +203,7 @@ class Telemetry final : public mic::plant::TelemetrySink {
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> published_{0}, errors_{0};
   mic::telemetry::SpscQueue<mic_lcm::plant_truth_t, 2048> truth_;
+  mic_lcm::plant_truth_t popped_;
   mic::telemetry::SpscQueue<mic_lcm::node_health_t, 64> health_;
 };
 
@@ -362,12 +366,12 @@ int main(int argc, char** argv) {
   const std::int8_t transport = bus_spec.rfind("udp", 0) == 0 ? mic_lcm::node_health_t::TRANSPORT_UDP_MULTICAST
                                                               : mic_lcm::node_health_t::TRANSPORT_SOCKETCAN;
   auto telemetry = std::make_unique<Telemetry>();
-  if (o.telemetry) {
-    std::string e;
-    if (!telemetry->start(o.lcm_url, e)) return startup_error(e);
-  }
   auto node = std::make_unique<mic::plant::PlantNode>(m, d, *bus, o.telemetry ? telemetry.get() : nullptr);
   if (std::string e = node->configure(cfg, transport); !e.empty()) return startup_error(o.model + ": " + e);
+  if (o.telemetry) {
+    std::string e;
+    if (!telemetry->start(o.lcm_url, node->truth_record(), e)) return startup_error(e);
+  }
 
   struct sigaction sa {};
   sa.sa_handler = on_signal;

@@ -36,17 +36,16 @@
 #include "mic/controller.hpp"
 #include "mic_lcm/node_health_t.hpp"
 #include "publisher.h"  // mic::telemetry::CycleRecord
+#include "sized.h"
 
 namespace mic::app {
 
-/// Capacities of controller_status_t's per-task and per-joint arrays (lcm_types/).
-inline constexpr int kLcmTask = static_cast<int>(sizeof(mic_lcm::controller_status_t::task_error) / sizeof(double));
-inline constexpr int kLcmJoints =
-    static_cast<int>(sizeof(mic_lcm::controller_status_t::joint_torque_cmd_Nm) / sizeof(double));
-static_assert(kBusJoints <= kLcmJoints,
-              "the bus carries more joints than controller_status_t.joint_torque_cmd_Nm holds (lcm_types/)");
-static_assert(3 + kBusJoints <= kLcmTask,   // the task has the robot's nq coordinates (Output::n_task)
-              "the robot has more task coordinates than controller_status_t.task_error holds (lcm_types/)");
+/// The cycle record of this build's robot (the bus's joints and end-effectors: frames.hpp), its
+/// telemetry arrays sized once at start-up (telemetry/sized.h): the task has the robot's
+/// 3 + joints coordinates (Jc is square; check_fits_bus holds the scenario to the bus's counts).
+inline void size_record(telemetry::CycleRecord& r) {
+  telemetry::size_status(r.status, 3 + kBusJoints, kBusJoints, kBusManipulators);
+}
 
 struct CycleConfig {
   double period_s = 1e-3;             ///< T = 1 / rate
@@ -426,10 +425,14 @@ class ControlCycle {
       st.base_desired_position_m[i] = des.xt.size() > i ? d(des.xt(i)) : 0.0;
       st.contact_force_est_N[i] = d(out_.contact_force_est[u]);
       st.base_force_cmd_N[i] = d(out_.base_force_body_N[u]);
+    }
+    // the record's arrays have the robot's sizes (size_record at start-up): elements only
+    for (int i = 0; i < st.n_ee; ++i) {
       for (int c = 0; c < 2; ++c) {
         const auto e = static_cast<std::size_t>(2 * i + c);
-        st.ee_force_measured_N[i][c] = d(out_.ee_force_measured_N[e]);
-        st.ee_force_required_N[i][c] = d(out_.ee_force_required_N[e]);
+        const auto ui = static_cast<std::size_t>(i), uc = static_cast<std::size_t>(c);
+        st.ee_force_measured_N[ui][uc] = d(out_.ee_force_measured_N[e]);
+        st.ee_force_required_N[ui][uc] = d(out_.ee_force_required_N[e]);
       }
     }
     st.object_angle_rad = d(meas_.object_pose[2]);
@@ -437,17 +440,17 @@ class ControlCycle {
     st.object_angle_error_rad = d(ctl_.trajectory().object_angle - meas_.object_pose[2]);
     st.base_angle_rad = d(meas_.base_pose[2]);
     st.base_desired_angle_rad = d(ctl_.trajectory().base_angle);
-    // the LCM arrays hold kLcmTask / kLcmJoints; entries beyond the robot's are NaN (no such coordinate)
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    for (int i = 0; i < kLcmTask; ++i) {
-      const bool has = i < out_.n_task;
-      st.task_error[i] = has ? d(out_.task_error[static_cast<std::size_t>(i)]) : nan;
-      st.task_error_rate[i] = has ? d(out_.task_error_rate[static_cast<std::size_t>(i)]) : nan;
+    for (int i = 0; i < st.n_task; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      st.task_error[u] = d(out_.task_error[u]);
+      st.task_error_rate[u] = d(out_.task_error_rate[u]);
     }
     st.contact_torque_est_Nm = d(out_.contact_force_est[2]);
     st.base_torque_cmd_Nm = d(out_.base_torque_Nm);
-    for (int j = 0; j < kLcmJoints; ++j)
-      st.joint_torque_cmd_Nm[j] = j < kBusJoints ? d(out_.joint_torque_Nm[static_cast<std::size_t>(j)]) : nan;
+    for (int j = 0; j < st.n_joints; ++j) {
+      const auto u = static_cast<std::size_t>(j);
+      st.joint_torque_cmd_Nm[u] = d(out_.joint_torque_Nm[u]);
+    }
     st.saturation_mask = static_cast<std::int16_t>(out_.saturated & 0x7fffu);
     const auto& gov = ctl_.governor();
     st.governor_active = gov.active ? 1 : 0;

@@ -52,6 +52,7 @@
 #include "mic_lcm/node_health_t.hpp"
 #include "mic_lcm/plant_truth_t.hpp"
 #include "mic_sampler.h"
+#include "sized.h"  // firmware/telemetry
 
 namespace mic::plant {
 
@@ -80,10 +81,9 @@ inline constexpr const char* kCommandSignals[] = {MIC_CAN_SIGNALS_CMD_ACTUATORS(
 /// the bus carries (the DBC's MicField joint_angle group, firmware/can/README.md).
 inline constexpr int kBusJoints = db::field_count::joint_angle;
 inline constexpr int kBusQ = 3 + kBusJoints;
-static_assert(kBusQ <= static_cast<int>(sizeof(mic_lcm::plant_truth_t::q) / sizeof(double)),
-              "the bus carries more joints than plant_truth_t.q holds (lcm_types/plant_truth_t.lcm)");
-static_assert(kBusJoints <= static_cast<int>(sizeof(mic_lcm::plant_truth_t::joint_torque_applied_Nm) / sizeof(double)),
-              "the bus carries more joints than plant_truth_t.joint_torque_applied_Nm holds");
+inline constexpr int kBusEe = db::field_count::ee_force / 3;  // end-effector force sensors
+static_assert(kBusEe <= 2, "the plant models a pivot and at most one RCC: at most 2 end-effectors");
+static_assert(kBusQ <= 127, "plant_truth_t counts its q in an int8_t (lcm_types/plant_truth_t.lcm)");
 #undef MIC_PLANT_NAME
 
 // The messages addressed to the plant: what on_frame() dispatches.
@@ -198,11 +198,9 @@ class PlantNode {
     if (id < 0) return "no EE1 force sensor";
     ee1_vec_ = m_->sensor_adr[id];
     for (int i = 0; i < 4; ++i) dist_[i] = 0.0;
-    // truth entries beyond the robot's joints (the LCM arrays' capacity): NaN, no such joint
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    for (int i = kBusQ; i < static_cast<int>(sizeof truth_.q / sizeof(double)); ++i) truth_.q[i] = truth_.qdot[i] = nan;
-    for (int i = kBusJoints; i < static_cast<int>(sizeof truth_.joint_torque_applied_Nm / sizeof(double)); ++i)
-      truth_.joint_torque_applied_Nm[i] = nan;
+    // the truth's arrays have the robot's sizes, set once here (telemetry/sized.h): a cycle writes
+    // elements only
+    mic::telemetry::size_truth(truth_, kBusQ, kBusJoints, kBusEe);
     reset();
     return {};
   }
@@ -228,6 +226,9 @@ class PlantNode {
   double t_s() const noexcept { return static_cast<double>(k_) * dt(); }
   bool finished() const noexcept { return finished_; }
   const NodeCounters& counters() const noexcept { return c_; }
+  /// The truth record, sized for the robot by configure(): the prototype of a telemetry queue's
+  /// slots (SpscQueue::fill), so that pushing it never allocates.
+  const mic_lcm::plant_truth_t& truth_record() const noexcept { return truth_; }
   const mic::bus::E2EMonitor& monitor() const noexcept { return monitor_; }
   bool command_timeout() const noexcept {
     return tripped_ || wall_watchdog_ ||
@@ -757,10 +758,10 @@ class PlantNode {
     const mjtNum* f1 = sd + ee1_vec_;
     t.ee_force_true_N[0][0] = R[0] * f1[0] + R[1] * f1[1] + R[2] * f1[2];
     t.ee_force_true_N[0][1] = R[3] * f1[0] + R[4] * f1[1] + R[5] * f1[2];
-    // end-effector 2 is the RCC's; a robot with one end-effector has none (NaN)
-    const bool ee2 = db::field_count::ee_force >= 6;
-    t.ee_force_true_N[1][0] = ee2 ? sd[a_ee2_] : std::numeric_limits<double>::quiet_NaN();
-    t.ee_force_true_N[1][1] = ee2 ? sd[a_ee2_ + 1] : std::numeric_limits<double>::quiet_NaN();
+    if (kBusEe >= 2) {  // end-effector 2 is the RCC's; a robot with one end-effector has none
+      t.ee_force_true_N[1][0] = sd[a_ee2_];
+      t.ee_force_true_N[1][1] = sd[a_ee2_ + 1];
+    }
     t.rcc_force_N[0] = sd[a_ee2_];
     t.rcc_force_N[1] = sd[a_ee2_ + 1];
     t.rcc_deflection_m[0] = sd[a_rcc_];
