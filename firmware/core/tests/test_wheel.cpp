@@ -97,7 +97,10 @@ TEST(ReactionWheel, TheLoaderRefusesAWheelOffItsAxisOrWithAGraspNamingTheKey) {
   EXPECT_FALSE(off.ok);
   EXPECT_NE(off.error.find("appendage[1].link_r_m"), std::string::npos) << off.error;
   EXPECT_NE(off.error.find("on its axis"), std::string::npos) << off.error;
-  const ScenarioResult grasp = load_scenario(write_variant("wheel_grasp", wheel_table("0.0", "rcc")));
+  // two grasps, so that each has its offset and weight: what remains wrong is the wheel's grasp
+  const ScenarioResult grasp = load_scenario(write_variant(
+      "wheel_grasp", wheel_table("0.0", "rcc") + "[object]\ngrasp_offset_m = [0.0, 0.1]\n"
+                                                  "[controller]\ngrasp_weights = [1.0, 1.0]\n"));
   EXPECT_FALSE(grasp.ok);
   EXPECT_NE(grasp.error.find("appendage[1].role"), std::string::npos) << grasp.error;   // a grasp is a manipulator's
   const ScenarioResult good = load_scenario(write_variant("wheel_good", wheel_table("0.0", "none")));
