@@ -23,8 +23,14 @@ setup: .venv/.requirements.sha256  ## install Debian packages (root) and the pin
     firmware/arm/apt-packages.txt tools/bootstrap.sh tools/apt-install.sh
 	bash tools/bootstrap.sh
 
-build: setup  ## configure and build the firmware (CMake, Ninja)
-	cmake -S firmware -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
+# A build folder configured from another source folder (firmware/, before the root CMakeLists.txt)
+# is configured again from scratch; what it built stays until rebuilt.
+cmake_home = if [ -f $(1)/CMakeCache.txt ] && ! grep -qx "CMAKE_HOME_DIRECTORY:INTERNAL=$(abspath .)" $(1)/CMakeCache.txt; \
+  then echo "$(1) was configured from another source folder: configuring it again"; rm -rf $(1)/CMakeCache.txt $(1)/CMakeFiles; fi
+
+build: setup  ## configure and build the controller and the plant (CMake, Ninja)
+	@$(call cmake_home,$(BUILD_DIR))
+	cmake -S . -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) \
 	      -DPython3_EXECUTABLE=$(abspath $(PY)) >/dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
@@ -182,7 +188,7 @@ soak: build-quiet  ## 10 min real time: messages lost, RSS and fd growth per pro
 # Sanitizer builds (clang-14) in their own build dirs: ctest, then a 5 s lockstep closed loop.
 # -O1 with line tables only: the usual sanitizer build, and about half the compile time of -O2 -g
 # on the Eigen-heavy sources (a -O2 -g ASan TU took over 3 min here)
-SAN_CMAKE = cmake -S firmware -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
+SAN_CMAKE = cmake -S . -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_COMPILER=clang-14 \
   -DCMAKE_CXX_COMPILER=clang++-14 -DPython3_EXECUTABLE=$(abspath $(PY)) \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
@@ -191,6 +197,7 @@ SAN_CMAKE = cmake -S firmware -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE
 SAN_ENV = MIC_PY_NATIVE_DIR=$(abspath $(BUILD_DIR)) UBSAN_OPTIONS=suppressions=$(abspath tools/sanitizers/ubsan.supp):print_stacktrace=1:halt_on_error=1 \
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 TSAN_OPTIONS=halt_on_error=1:second_deadlock_stack=1
 test-asan: build  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
+	@$(call cmake_home,build/asan)
 	$(SAN_CMAKE) -B build/asan -DCMAKE_C_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer" \
 	  -DCMAKE_CXX_FLAGS="-fsanitize=address,undefined -fno-omit-frame-pointer" \
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
@@ -199,6 +206,7 @@ test-asan: build  ## ASan+UBSan build (build/asan): ctest + a 5 s lockstep loop
 	$(SAN_ENV) MIC_BUILD_DIR=$(abspath build/asan) $(PY) -m mic_sffr.stack.run_stack --scenario fig4_mdes_1 --mode lockstep \
 	  --bus udp --duration 5 --no-plots --run-dir runs/sanitizers/asan-loop
 test-tsan: build  ## TSan build (build/tsan): ctest + a 5 s lockstep loop (task, telemetry queue, status threads)
+	@$(call cmake_home,build/tsan)
 	$(SAN_CMAKE) -B build/tsan -DCMAKE_C_FLAGS="-fsanitize=thread" -DCMAKE_CXX_FLAGS="-fsanitize=thread" \
 	  -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" >/dev/null
 	cmake --build build/tsan -j $(JOBS)

@@ -1,6 +1,6 @@
 # LCM telemetry types of the project (lcm_types/*.lcm), generated at build time
 # by the pinned `lcm` wheel's lcm-gen, for C++, Python and Java. Included from
-# firmware/CMakeLists.txt; outputs go to ${CMAKE_CURRENT_BINARY_DIR}
+# the root CMakeLists.txt; outputs go to ${CMAKE_CURRENT_BINARY_DIR}
 # (build/firmware/lcm_types), never into the source tree.
 #
 # Targets:

@@ -1,7 +1,7 @@
 # The native plant: the mic.forces MuJoCo engine plugin, the sensor sampler and the plant node
 # (mic_plant), all against the C library of the pinned mujoco wheel (mujoco-core ships the headers
 # and libmujoco.so.<version>, but no unversioned link and no CMake config: it is imported here by
-# its versioned path, with an RPATH). Added by firmware/CMakeLists.txt beside the firmware parts:
+# its versioned path, with an RPATH). Added by the root CMakeLists.txt beside the firmware parts:
 # the plant shares firmware/can (codec), firmware/bus (drivers, E2E) and the LCM types.
 execute_process(
   COMMAND ${Python3_EXECUTABLE} -c

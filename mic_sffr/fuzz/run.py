@@ -46,7 +46,7 @@ def have_clang() -> str | None:
 def build(build_dir: Path, py: str, jobs: int) -> None:
     cxx = have_clang()
     cc = cxx.replace("clang++", "clang")
-    cfg = ["cmake", "-S", str(ROOT / "firmware"), "-B", str(build_dir), "-G", "Ninja",
+    cfg = ["cmake", "-S", str(ROOT), "-B", str(build_dir), "-G", "Ninja",
            "-DCMAKE_BUILD_TYPE=RelWithDebInfo", f"-DCMAKE_C_COMPILER={cc}", f"-DCMAKE_CXX_COMPILER={cxx}",
            "-DMIC_FUZZ=ON", f"-DPython3_EXECUTABLE={py}"]
     subprocess.run(cfg, check=True, stdout=subprocess.DEVNULL)

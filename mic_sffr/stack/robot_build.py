@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import fcntl
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -65,9 +66,14 @@ def _build(scn, base: Path, out: Path, text: str, log) -> Path:
     dbc = out / "robot.dbc"
     if not dbc.exists() or dbc.read_bytes() != text.encode():
         dbc.write_bytes(text.encode())   # only when it changed: the codec's rebuild follows its time stamp
+    if _cache_value(out, "CMAKE_HOME_DIRECTORY", None) not in (None, str(REPO)):
+        # configured from another source folder (firmware/ before the root CMakeLists.txt)
+        for stale in ("CMakeCache.txt", "build.ninja"):
+            (out / stale).unlink(missing_ok=True)
+        shutil.rmtree(out / "CMakeFiles", ignore_errors=True)
     if not (out / "build.ninja").exists():
         print(f"robot_build: {scn.scenario.name}: configuring the nodes for its bus in {out}", file=log)
-        r = subprocess.run(["cmake", "-S", str(REPO / "firmware"), "-B", str(out), "-G", "Ninja",
+        r = subprocess.run(["cmake", "-S", str(REPO), "-B", str(out), "-G", "Ninja",
                             f"-DCMAKE_BUILD_TYPE={_cache_value(base, 'CMAKE_BUILD_TYPE', 'Release')}",
                             f"-DPython3_EXECUTABLE={sys.executable}", f"-DMIC_DBC={dbc}"],
                            capture_output=True, text=True)

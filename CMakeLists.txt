@@ -1,7 +1,11 @@
-# Firmware of the MIC controller: header-only control core, bus layer,
-# telemetry, and the controller application. Driven by the top-level Makefile.
+# The project's one CMake build: the controller firmware (firmware/), the native plant (plant/)
+# beside it on the same bus and telemetry libraries, and the generated telemetry types
+# (lcm_types/). Driven by the top-level Makefile (`make build`: cmake -S . -B build/firmware).
+# Each part keeps its binary folder under the build folder by its own name (build/firmware/app,
+# build/firmware/plant, ...), which the tools and tests find through mic_sffr/paths.py.
+# The Cortex-M7 image is a project of its own (firmware/arm/target, cross toolchain).
 cmake_minimum_required(VERSION 3.25)
-project(mic_firmware LANGUAGES C CXX)
+project(mic_sffr LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -20,7 +24,7 @@ add_library(mic_warnings INTERFACE)
 target_compile_options(mic_warnings INTERFACE
   -Wall -Wextra -Werror -Wconversion -Wdouble-promotion -Wshadow -Wpedantic)
 
-set(MIC_REPO_ROOT ${CMAKE_CURRENT_SOURCE_DIR}/..)
+set(MIC_REPO_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 set(MIC_SCENARIO_DIR ${MIC_REPO_ROOT}/scenarios)
 
 # The project's version, one source: VERSION at the root (pyproject.toml reads it too). The
@@ -28,22 +32,17 @@ set(MIC_SCENARIO_DIR ${MIC_REPO_ROOT}/scenarios)
 file(STRINGS ${MIC_REPO_ROOT}/VERSION MIC_SFFR_VERSION LIMIT_COUNT 1)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${MIC_REPO_ROOT}/VERSION)
 file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/generated/mic_version.h
-     CONTENT "// generated from VERSION by firmware/CMakeLists.txt\n#pragma once\n#define MIC_SFFR_VERSION \"@MIC_SFFR_VERSION@\"\n")
+     CONTENT "// generated from VERSION by CMakeLists.txt\n#pragma once\n#define MIC_SFFR_VERSION \"@MIC_SFFR_VERSION@\"\n")
 add_library(mic_version INTERFACE)
 target_include_directories(mic_version INTERFACE ${CMAKE_BINARY_DIR}/generated)
 
 # LCM telemetry types (generated C++/Python/Java), before the parts that use them.
-if(EXISTS ${MIC_REPO_ROOT}/lcm_types/CMakeLists.txt)
-  add_subdirectory(${MIC_REPO_ROOT}/lcm_types ${CMAKE_BINARY_DIR}/lcm_types)
-endif()
+add_subdirectory(lcm_types ${CMAKE_BINARY_DIR}/lcm_types)
 
-# Each part lives in its own folder and adds itself when present.
-foreach(part testing core can bus telemetry app bench arm fuzz)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/CMakeLists.txt)
-    add_subdirectory(${part})
-  endif()
+# The firmware's parts, each in its own folder.
+foreach(part testing core can bus telemetry app arm fuzz)
+  add_subdirectory(firmware/${part} ${CMAKE_BINARY_DIR}/${part})
 endforeach()
 
-# The native plant (plugin, sampler, node): a host program beside the firmware, on the same bus
-# and telemetry libraries.
-add_subdirectory(${MIC_REPO_ROOT}/plant ${CMAKE_BINARY_DIR}/plant_build)
+# The native plant (plugin, sampler, node): a host program beside the firmware.
+add_subdirectory(plant ${CMAKE_BINARY_DIR}/plant_build)
