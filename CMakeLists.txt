@@ -40,7 +40,7 @@ target_include_directories(mic_version INTERFACE ${CMAKE_BINARY_DIR}/generated)
 add_subdirectory(lcm_types ${CMAKE_BINARY_DIR}/lcm_types)
 
 # The firmware's parts, each in its own folder.
-foreach(part testing core can bus telemetry app arm fuzz)
+foreach(part testing runtime core can bus telemetry app arm fuzz)
   add_subdirectory(firmware/${part} ${CMAKE_BINARY_DIR}/${part})
 endforeach()
 

@@ -10,7 +10,7 @@ add_library(mic_bus STATIC
   src/secoc.cpp)
 target_include_directories(mic_bus PUBLIC include)
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
-target_link_libraries(mic_bus PUBLIC mic_can_codec PRIVATE OpenSSL::Crypto mic_warnings)
+target_link_libraries(mic_bus PUBLIC mic_can_codec mic_runtime PRIVATE OpenSSL::Crypto mic_warnings)
 
 # mic_bus_probe: send / receive test traffic on any transport (interop tests, debugging).
 add_executable(mic_bus_probe tools/mic_bus_probe.cpp)
@@ -35,8 +35,7 @@ add_executable(mic_bus_tests
   tests/test_factory.cpp
   tests/test_fault_driver.cpp
   tests/test_secoc.cpp
-  tests/test_udp_loopback.cpp
-  tests/test_cpu_latency.cpp)
+  tests/test_udp_loopback.cpp)
 target_link_libraries(mic_bus_tests PRIVATE mic_bus mic_alloc_counter mic_warnings GTest::gtest_main
                       nlohmann_json::nlohmann_json)
 target_compile_definitions(mic_bus_tests PRIVATE

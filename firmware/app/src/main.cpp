@@ -29,6 +29,8 @@
 #include "mic/app/status.hpp"
 #include "mic/bus/factory.hpp"
 #include "mic/rt/cpu_latency.hpp"
+#include "mic/rt/realtime.hpp"
+#include "transport.h"
 #include "mic/scenario.hpp"
 #include "mic_version.h"
 #include "publisher.h"
@@ -65,48 +67,6 @@ extern "C" void on_signal(int) { g_stop.store(true, std::memory_order_relaxed); 
 int startup_error(const std::string& what) {
   std::fprintf(stderr, "mic_controller: %s\n", what.c_str());
   return 2;
-}
-
-struct RtState {
-  bool fifo = false;
-  bool mlocked = false;
-  bool idle_polling = false;  ///< cpu_dma_latency 0 held (real time only)
-};
-
-/// SCHED_FIFO for the calling (control) thread and mlockall, when permitted;
-/// one warning line on stderr naming what failed otherwise. Threads created
-/// before this call (telemetry, status) keep SCHED_OTHER.
-RtState setup_realtime(int priority, mic::rt::CpuLatencyRequest* qos) {
-  RtState r;
-  std::string why;
-  if (qos != nullptr) {
-    const std::string note = qos->hold(0);
-    r.idle_polling = qos->held();
-    if (!r.idle_polling) why += note;
-  }
-  if (::mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
-    r.mlocked = true;
-  } else {
-    why += std::string(why.empty() ? "" : "; ") + "mlockall: " + std::strerror(errno);
-  }
-  sched_param sp{};
-  sp.sched_priority = priority;
-  const int e = ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &sp);
-  if (e == 0) {
-    r.fifo = true;
-  } else {
-    why += std::string(why.empty() ? "" : "; ") + "SCHED_FIFO " + std::to_string(priority) + ": " + std::strerror(e);
-  }
-  if (!why.empty()) {
-    std::fprintf(stderr,
-                 "mic_controller: warning: running without full real-time set-up (%s); needs root or "
-                 "CAP_SYS_NICE/CAP_IPC_LOCK, --no-rt silences this\n",
-                 why.c_str());
-  }
-  // Touch the stack the loop will use so that no page fault happens in it.
-  volatile unsigned char stack[256 * 1024];
-  for (std::size_t i = 0; i < sizeof(stack); i += 4096) stack[i] = 0;
-  return r;
 }
 
 timespec to_timespec(std::int64_t ns) {
@@ -168,8 +128,7 @@ int main(int argc, char** argv) {
       std::max(1L, std::lround(mic::can::db::hb_controller::kCycleTime_ms * 1e-3 / period_s)));
   cc.sensor_deadline_frac = opt.sensor_deadline_frac;
   cc.lockstep_timeout_s = opt.lockstep_timeout_s;
-  cc.transport = bus_spec.rfind("udp", 0) == 0 ? mic_lcm::node_health_t::TRANSPORT_UDP_MULTICAST
-                                               : mic_lcm::node_health_t::TRANSPORT_SOCKETCAN;
+  cc.transport = mic::telemetry::transport_of(bus_spec);
   cc.stop = &g_stop;
   auto snapshot = std::make_unique<Seqlock<StatusSnapshot>>();
   auto cycle = std::make_unique<ControlCycle<Scalar>>(*bus, *ctl, cc, &mic::bus::monotonic_ns, snapshot.get());
@@ -205,7 +164,17 @@ int main(int argc, char** argv) {
 
   // real time: idle CPUs poll while the task runs (mic/rt/cpu_latency.hpp: what cyclictest does)
   mic::rt::CpuLatencyRequest qos;
-  const RtState rt = opt.rt ? setup_realtime(opt.priority, opt.lockstep ? nullptr : &qos) : RtState{};
+  // SCHED_FIFO for the calling (control) thread, mlockall, cpu_dma_latency 0 in real time
+  // (mic/rt/realtime.hpp, the set-up the plant makes too); threads created before keep SCHED_OTHER
+  mic::rt::RealtimeSetup rt;
+  if (opt.rt) {
+    rt = mic::rt::setup_realtime({opt.priority, -1, true}, opt.lockstep ? nullptr : &qos);
+    if (!rt.failed.empty())
+      std::fprintf(stderr,
+                   "mic_controller: warning: running without full real-time set-up (%s); needs root or "
+                   "CAP_SYS_NICE/CAP_IPC_LOCK, --no-rt silences this\n",
+                   rt.failed.c_str());
+  }
 
   // ---- the periodic task (no heap, no exceptions from here) ---------------
   const auto n_releases = static_cast<std::uint64_t>(std::llround(duration_s * rate_hz));

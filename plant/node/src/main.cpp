@@ -37,6 +37,9 @@
 #include "mic/bus/factory.hpp"
 #include "mic/plant/node.hpp"
 #include "mic/rt/cpu_latency.hpp"
+#include "mic/rt/histogram.hpp"
+#include "mic/rt/realtime.hpp"
+#include "transport.h"  // firmware/telemetry
 #include "mic_lcm_channels.h"
 #include "mic_version.h"
 #include "spsc_queue.h"
@@ -207,74 +210,13 @@ class Telemetry final : public mic::plant::TelemetrySink {
   mic::telemetry::SpscQueue<mic_lcm::node_health_t, 64> health_;
 };
 
-/// Durations in 1 us bins up to 20 ms (beyond: the last bin), percentiles from the counts.
-struct Histogram {
-  static constexpr std::size_t kBins = 20000;
-  std::array<std::uint32_t, kBins> bins{};
-  std::uint64_t n = 0;
-  double sum_us = 0, max_us = 0;
-  void add(std::int64_t ns) noexcept {
-    const double us = static_cast<double>(ns) * 1e-3;
-    const auto b = static_cast<std::size_t>(std::clamp<std::int64_t>(ns / 1000, 0, kBins - 1));
-    ++bins[b];
-    ++n;
-    sum_us += us;
-    max_us = std::max(max_us, us);
-  }
-  double quantile_us(double q) const noexcept {
-    if (n == 0) return 0.0;
-    const auto want = static_cast<std::uint64_t>(std::ceil(q * static_cast<double>(n)));
-    std::uint64_t acc = 0;
-    for (std::size_t i = 0; i < kBins; ++i) {
-      acc += bins[i];
-      if (acc >= std::max<std::uint64_t>(want, 1)) return static_cast<double>(i) + 0.5;
-    }
-    return static_cast<double>(kBins);
-  }
-  std::string json() const {
-    if (n == 0) return "null";
-    char b[256];
-    std::snprintf(b, sizeof b, "{\"n\": %llu, \"mean\": %.2f, \"p50\": %.1f, \"p99\": %.1f, \"max\": %.1f}",
-                  static_cast<unsigned long long>(n), sum_us / static_cast<double>(n), quantile_us(0.5),
-                  quantile_us(0.99), max_us);
-    return b;
-  }
-};
+/// Durations in 1 us bins up to 20 ms (beyond: the overflow bin): the node runtime's histogram.
+using Histogram = mic::rt::DurationHistogram<20000>;
 
 std::int64_t thread_cpu_ns() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
-std::string realtime_setup(int priority, int cpu, mic::rt::CpuLatencyRequest& qos) {
-  std::string notes;
-  auto add = [&](const std::string& s) { notes += (notes.empty() ? "" : ", ") + s; };
-  if (cpu >= 0) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    CPU_SET(cpu, &set);
-    add(sched_setaffinity(0, sizeof set, &set) == 0 ? "affinity cpu " + std::to_string(cpu)
-                                                    : std::string("affinity failed: ") + std::strerror(errno));
-  }
-  ::prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);
-  if (priority > 0) {
-    add(::mlockall(MCL_CURRENT | MCL_FUTURE) == 0 ? "mlockall" : std::string("mlockall failed: ") + std::strerror(errno));
-    sched_param sp{};
-    sp.sched_priority = priority;
-    const int e = ::pthread_setschedparam(::pthread_self(), SCHED_FIFO, &sp);
-    if (e == 0) {
-      add("SCHED_FIFO " + std::to_string(priority));
-    } else {
-      add("SCHED_FIFO " + std::to_string(priority) + " failed: " + std::strerror(e));
-      std::fprintf(stderr, "mic_plant: warning: no SCHED_FIFO %d (%s; needs root or CAP_SYS_NICE)\n", priority,
-                   std::strerror(e));
-    }
-    add(qos.hold(0));
-    volatile unsigned char stack[256 * 1024];  // pre-fault the stack the loop uses
-    for (std::size_t i = 0; i < sizeof stack; i += 4096) stack[i] = 0;
-  }
-  return notes;
 }
 
 /// Names of E2E outcomes in the summary, as the Python tools spell them (E2EResult names).
@@ -363,8 +305,7 @@ int main(int argc, char** argv) {
   const std::string bus_spec = mic::bus::resolve_bus_spec(o.bus);
   std::unique_ptr<mic::bus::Driver> bus = mic::bus::open_driver(o.bus, bus_err);
   if (!bus) return startup_error("bus: " + bus_err);
-  const std::int8_t transport = bus_spec.rfind("udp", 0) == 0 ? mic_lcm::node_health_t::TRANSPORT_UDP_MULTICAST
-                                                              : mic_lcm::node_health_t::TRANSPORT_SOCKETCAN;
+  const std::int8_t transport = mic::telemetry::transport_of(bus_spec);
   auto telemetry = std::make_unique<Telemetry>();
   auto node = std::make_unique<mic::plant::PlantNode>(m, d, *bus, o.telemetry ? telemetry.get() : nullptr);
   if (std::string e = node->configure(cfg, transport); !e.empty()) return startup_error(o.model + ": " + e);
@@ -379,7 +320,15 @@ int main(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
   mic::rt::CpuLatencyRequest qos;  // held until exit
-  const std::string rt = o.lockstep ? std::string() : realtime_setup(o.rt_priority, o.cpu, qos);
+  // the node runtime's set-up (mic/rt/realtime.hpp, the controller's too); real time only
+  std::string rt;
+  if (!o.lockstep) {
+    const mic::rt::RealtimeSetup s = mic::rt::setup_realtime({o.rt_priority, o.cpu, true}, &qos);
+    rt = s.done + (s.failed.empty() ? "" : (s.done.empty() ? "failed: " : "; failed: ") + s.failed);
+    if (!s.failed.empty())
+      std::fprintf(stderr, "mic_plant: warning: real-time set-up incomplete (%s; needs root or CAP_SYS_NICE)\n",
+                   s.failed.c_str());
+  }
   std::fprintf(stderr, "mic_plant: listening: model %s (scenario %s), %s, bus %s, duration %g s, telemetry %s\n",
                o.model.c_str(), scenario.c_str(), o.lockstep ? "lockstep" : "realtime", bus->name(), cfg.duration_s,
                o.telemetry ? "on" : "off");

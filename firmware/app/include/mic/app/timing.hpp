@@ -8,6 +8,8 @@
 #include <cstdint>
 #include <limits>
 
+#include "mic/rt/histogram.hpp"
+
 namespace mic::app {
 
 /// The absolute release grid of the real-time task: release r is scheduled at
@@ -39,59 +41,8 @@ inline std::int32_t saturate_ns(std::int64_t ns) noexcept {
   return static_cast<std::int32_t>(ns);
 }
 
-/// Histogram of a duration with 1 us bins from 0 to kBins-1 us and one
-/// overflow bin; negative samples land in bin 0. One writer (the control
-/// task); the bins are relaxed atomics so the status thread may read
-/// percentiles at any time (approximate while the writer runs, exact after).
-class DurationHistogram {
- public:
-  static constexpr std::size_t kBins = 4096;  // 0 .. 4.095 ms, then overflow
-
-  void add(std::int64_t ns) noexcept {
-    std::size_t b = 0;
-    if (ns > 0) {
-      const auto us = static_cast<std::uint64_t>(ns / 1000);
-      b = us < kBins ? static_cast<std::size_t>(us) : kBins;
-    }
-    bump(bins_[b]);
-    bump64(count_);
-    if (ns > max_ns_.load(std::memory_order_relaxed)) max_ns_.store(ns, std::memory_order_relaxed);
-    sum_ns_.store(sum_ns_.load(std::memory_order_relaxed) + ns, std::memory_order_relaxed);
-  }
-
-  std::uint64_t count() const noexcept { return count_.load(std::memory_order_relaxed); }
-  std::int64_t max_ns() const noexcept { return max_ns_.load(std::memory_order_relaxed); }
-  double mean_us() const noexcept {
-    const std::uint64_t n = count();
-    return n == 0 ? 0.0 : static_cast<double>(sum_ns_.load(std::memory_order_relaxed)) / 1000.0 / static_cast<double>(n);
-  }
-
-  /// Upper edge (us) of the bin holding quantile q in [0, 1]: the smallest
-  /// b + 1 such that at least q of the samples are < (b + 1) us. The overflow
-  /// bin reports the maximum. -1 when empty.
-  double quantile_us(double q) const noexcept {
-    const std::uint64_t n = count();
-    if (n == 0) return -1.0;
-    const double want = q * static_cast<double>(n);
-    std::uint64_t acc = 0;
-    for (std::size_t b = 0; b < kBins; ++b) {
-      acc += bins_[b].load(std::memory_order_relaxed);
-      if (static_cast<double>(acc) >= want && acc > 0) return static_cast<double>(b + 1);
-    }
-    return static_cast<double>(max_ns()) / 1000.0;
-  }
-
- private:
-  static void bump(std::atomic<std::uint32_t>& a) noexcept {
-    a.store(a.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  }
-  static void bump64(std::atomic<std::uint64_t>& a) noexcept {
-    a.store(a.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  }
-  std::array<std::atomic<std::uint32_t>, kBins + 1> bins_{};
-  std::atomic<std::uint64_t> count_{0};
-  std::atomic<std::int64_t> max_ns_{std::numeric_limits<std::int64_t>::min()};
-  std::atomic<std::int64_t> sum_ns_{0};
-};
+/// The duration histogram of the control task's statistics: the node runtime's (mic/rt/histogram.hpp),
+/// 1 us bins up to 4.095 ms.
+using DurationHistogram = mic::rt::DurationHistogram<4096>;
 
 }  // namespace mic::app
