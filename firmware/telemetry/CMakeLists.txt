@@ -1,12 +1,14 @@
-# Telemetry of the controller: SPSC queue (header-only) and the LCM Publisher.
+# Telemetry of both nodes: SPSC queue, robot-sized records and the LCM publisher (header-only).
 if(NOT TARGET mic_lcm_types_cpp)
   message(WARNING "firmware/telemetry: lcm_types not configured (mic_lcm_types_cpp missing): skipped")
   return()
 endif()
 
-add_library(mic_telemetry STATIC publisher.cc)
-target_include_directories(mic_telemetry PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mic_telemetry PUBLIC mic_lcm_types_cpp Threads::Threads PRIVATE mic_warnings)
+# header-only: the queue, the robot-sized records (sized.h), the publisher template (publisher.h)
+# of both nodes, the transport rule (transport.h)
+add_library(mic_telemetry INTERFACE)
+target_include_directories(mic_telemetry INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mic_telemetry INTERFACE mic_lcm_types_cpp Threads::Threads)
 
 add_executable(mic_telemetry_bench telemetry_bench.cc)
 target_link_libraries(mic_telemetry_bench PRIVATE mic_telemetry mic_warnings)

@@ -1,7 +1,7 @@
 # mic_plant: the native plant node (include/mic/plant/node.hpp is the cycle, src/main.cpp the process).
 add_executable(mic_plant src/main.cpp)
 target_include_directories(mic_plant PRIVATE include ${MIC_REPO_ROOT}/firmware/telemetry)
-target_link_libraries(mic_plant PRIVATE mic_bus mic_lcm_types_cpp mic_sampler_static mujoco::mujoco
+target_link_libraries(mic_plant PRIVATE mic_bus mic_telemetry mic_lcm_types_cpp mic_sampler_static mujoco::mujoco
                       Threads::Threads mic_version mic_warnings)
 set_target_properties(mic_plant PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${MIC_PLANT_OUT}
                       BUILD_RPATH ${_mj_dir})

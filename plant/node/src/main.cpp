@@ -42,7 +42,7 @@
 #include "transport.h"  // firmware/telemetry
 #include "mic_lcm_channels.h"
 #include "mic_version.h"
-#include "spsc_queue.h"
+#include "publisher.h"  // firmware/telemetry
 
 namespace {
 
@@ -141,73 +141,32 @@ std::string custom_text(const mjModel* m, const char* name) {
   return id >= 0 ? std::string(m->text_data + m->text_adr[id]) : std::string("?");
 }
 
-/// The publishing thread's poll of empty queues: 2 ms holds 2 (4 kHz: 8) truth records of the
-/// queue's 2048 and wakes 500 times a second, where 300 us woke 3333 (a cost on two host cores, and
-/// in user-mode Linux's one vCPU, where each wake-up is a host context switch).
-constexpr auto kTelemetryPoll = std::chrono::milliseconds(2);
-
-/// Telemetry of the plant: lock-free queues filled by the node, drained by a SCHED_OTHER thread
-/// that publishes with liblcm.
+/// Telemetry of the plant: the node runtime's publisher (firmware/telemetry/publisher.h, the
+/// controller's too) for its truth and health records, behind the node's sink seam.
 class Telemetry final : public mic::plant::TelemetrySink {
  public:
   /// proto: a truth record with the robot's array sizes; the queue's slots are sized from it.
   bool start(const std::string& url, const mic_lcm::plant_truth_t& proto, std::string& err) {
-    truth_.fill(proto);
-    popped_ = proto;
-    lcm_ = std::make_unique<lcm::LCM>(url);
-    if (!lcm_->good()) {
-      err = "LCM: cannot open '" + url + "' (udpm needs a multicast route: run it inside tools/netns-run)";
+    mic::telemetry::PublisherConfig c;
+    c.lcm_url = url;
+    c.health_channel = mic_lcm::channels::kMIC_HEALTH_PLANT;
+    pub_ = std::make_unique<mic::telemetry::TruthPublisher>(c);
+    if (!pub_->start(proto)) {
+      err = pub_->error();
       return false;
     }
-    thread_ = std::thread([this] { run(); });
     return true;
   }
   void stop() {
-    if (!thread_.joinable()) return;
-    stop_.store(true, std::memory_order_release);
-    thread_.join();
+    if (pub_) pub_->stop();
   }
-  bool push(const mic_lcm::plant_truth_t& t) noexcept override { return truth_.try_push(t); }
-  bool push(const mic_lcm::node_health_t& h) noexcept override { return health_.try_push(h); }
-  std::uint64_t published() const noexcept { return published_.load(); }
-  std::uint64_t errors() const noexcept { return errors_.load(); }
+  bool push(const mic_lcm::plant_truth_t& t) noexcept override { return pub_->try_push(t); }
+  bool push(const mic_lcm::node_health_t& h) noexcept override { return pub_->try_push(h); }
+  std::uint64_t published() const noexcept { return pub_ ? pub_->published() : 0; }
+  std::uint64_t errors() const noexcept { return pub_ ? pub_->publish_errors() : 0; }
 
  private:
-  void run() {
-    mic_lcm::plant_truth_t& t = popped_;
-    mic_lcm::node_health_t h;
-    for (bool last = false;;) {
-      bool any = false;
-      while (truth_.try_pop(t)) {
-        any = true;
-        count(lcm_->publish(mic_lcm::channels::kMIC_PLANT_TRUTH, &t));
-      }
-      while (health_.try_pop(h)) {
-        any = true;
-        h.telemetry_published = static_cast<std::int64_t>(published_.load());
-        h.telemetry_overflows = static_cast<std::int64_t>(truth_.overflows() + health_.overflows());
-        h.telemetry_errors = static_cast<std::int64_t>(errors_.load());
-        count(lcm_->publish(mic_lcm::channels::kMIC_HEALTH_PLANT, &h));
-      }
-      if (last) break;  // the pass after the producer stopped found the queues drained
-      if (!any) {
-        // stop() comes after the node's last push: one more pass empties the queues
-        if (stop_.load(std::memory_order_acquire)) last = true;
-        else std::this_thread::sleep_for(kTelemetryPoll);
-      }
-    }
-  }
-  void count(int rc) {
-    if (rc == 0) published_.fetch_add(1);
-    else errors_.fetch_add(1);
-  }
-  std::unique_ptr<lcm::LCM> lcm_;
-  std::thread thread_;
-  std::atomic<bool> stop_{false};
-  std::atomic<std::uint64_t> published_{0}, errors_{0};
-  mic::telemetry::SpscQueue<mic_lcm::plant_truth_t, 2048> truth_;
-  mic_lcm::plant_truth_t popped_;
-  mic::telemetry::SpscQueue<mic_lcm::node_health_t, 64> health_;
+  std::unique_ptr<mic::telemetry::TruthPublisher> pub_;
 };
 
 /// Durations in 1 us bins up to 20 ms (beyond: the overflow bin): the node runtime's histogram.
