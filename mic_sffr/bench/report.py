@@ -312,6 +312,15 @@ def _secoc_lines(d: Path) -> list[str]:
             + f" (`{r['command']}`). Per control cycle each node signs or verifies two frames."]
 
 
+def core_of(row: dict, k: str) -> str:
+    """A core timing cell: median / p99 in us, or why it was not measured."""
+    c = row.get(k) or {}
+    if not c.get("measured"):
+        return f"not measured: {c.get('reason', '?')}"
+    s = c["per_cycle_ns"]
+    return f"{s['median'] / 1e3:.2f} / {s['p99'] / 1e3:.2f}"
+
+
 def section6(d: Path, out: Path) -> list[str]:
     sc, r = _load(d, "scaling.json")
     L = ["## 6. Compute growth with the number of arms", ""]
@@ -328,12 +337,8 @@ def section6(d: Path, out: Path) -> list[str]:
         L += ["| arms | DOF | mic_sffr valid | core double median / p99 (us) | core float median / p99 (us) | "
               "Pinocchio CRBA+NLE+Jac median / p99 (us) |", "|---|---|---|---|---|---|"]
     for row in sc["runs"]:
-        def core(k):
-            c = row.get(k) or {}
-            if not c.get("measured"):
-                return f"not measured: {c.get('reason', '?')}"
-            s = c["per_cycle_ns"]
-            return f"{s['median'] / 1e3:.2f} / {s['p99'] / 1e3:.2f}"
+        def core(k, row=row):
+            return core_of(row, k)
         p = row.get("pinocchio")
         ps = f"{p['all']['median']:.2f} / {p['all']['p99']:.2f} ({p['impl']})" if p and "all" in p else \
             f"not measured: {(p or {}).get('reason', 'no Pinocchio run')}"
@@ -345,6 +350,23 @@ def section6(d: Path, out: Path) -> list[str]:
             continue
         valid = "yes" if row["valid_for_plant_sim"] else f"no ({str(row.get('error', '')).split(': ')[-1]})"
         L.append(f"| {row['arms']} | {row['dof']} | {valid} | {core('double')} | {core('float')} | {ps} |")
+    robots = sc.get("robots") or []
+    if robots:
+        L += ["", "Every robot of scenarios/ (one row per distinct tree; mic_sffr/bench/scaling.py robot_trees): "
+              "the core on its own scenario (`mic_bench_core --scenario`, the whole law), Pinocchio's "
+              "CRBA + NLE + frame Jacobians on the same tree.", "",
+              "| robot (scenarios) | appendages | DOF | core double median / p99 (us) | core float median / p99 (us) | "
+              "Pinocchio median / p99 (us) | ratio core double / Pinocchio |", "|---|---|---|---|---|---|---|"]
+        for row in robots:
+            p = row.get("pinocchio")
+            ps = f"{p['all']['median']:.2f} / {p['all']['p99']:.2f} ({p['impl']})" if p and "all" in p else \
+                f"not measured: {(p or {}).get('reason', 'no Pinocchio run')}"
+            c = row.get("double") or {}
+            ratio = (f"{c['per_cycle_ns']['median'] / 1e3 / p['all']['median']:.2f}x"
+                     if c.get("measured") and p and "all" in p and p["all"]["median"] else "-")
+            names = row["scenarios"][0] + (f" (+{len(row['scenarios']) - 1})" if len(row["scenarios"]) > 1 else "")
+            L.append(f"| {names} | {', '.join(row['appendages'])} | {row['dof']} | {core_of(row, 'double')} | "
+                     f"{core_of(row, 'float')} | {ps} | {ratio} |")
     return L
 
 

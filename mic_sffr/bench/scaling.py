@@ -210,6 +210,31 @@ def pin_row(path, calls: int) -> dict:
         return dict(reason=f"{type(e).__name__}: {e}")
 
 
+def robot_trees() -> list[dict]:
+    """One row per distinct robot tree among scenarios/*.toml (the base's and each appendage's
+    geometry and inertia: the compute does not depend on limits, gains or the maneuver): its
+    first scenario's path, every scenario sharing it, its DOF. A scenario naming a URDF robot is
+    left out: it resolves to the same tree as its TOML twin (tests/scenario/test_urdf.py)."""
+    import dataclasses
+    import tomllib
+    from mic_sffr.scenario import scenario as sc
+    rows: dict[str, dict] = {}
+    for p in sorted((REPO / "scenarios").glob("*.toml")):
+        if p.name == "base.toml" or "robot" in tomllib.loads(p.read_text()):
+            continue
+        scn = sc.load(p)
+        geo = [scn.base.mass_kg, scn.base.inertia_kgm2] + [
+            {k: v for k, v in dataclasses.asdict(a).items()
+             if k not in ("name", "joint_torque_limit_Nm", "initial_joint_angle_rad")} for a in scn.appendages]
+        key = json.dumps(geo, sort_keys=True)
+        if key not in rows:
+            rows[key] = dict(path=str(p), scenarios=[], dof=len(scn.derived.q0),
+                             appendages=[f"{a.role} ({a.n_links} joint{'s' if a.n_links > 1 else ''})"
+                                         for a in scn.appendages])
+        rows[key]["scenarios"].append(scn.scenario.name)
+    return list(rows.values())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="scaling scenarios (N arms of two joints) and their core timing")
     ap.add_argument("--out", type=Path, help="directory for the TOML files (default: a temp dir)")
@@ -250,8 +275,15 @@ def main(argv=None) -> int:
                 else dict(reason="no valid mic_sffr scenario" if a.pin_calls else "--pin-calls 0")
         print(f"arms {r['arms']}: {r['dof']} DOF ({r['tree']} tree); core double: "
               f"{r['double'].get('per_cycle_ns', {}).get('median', 'not measured: ' + r['double'].get('reason', ''))} ns")
+    robots = robot_trees()
+    for r in robots:   # every robot of scenarios/: the core on its own scenario, Pinocchio on its tree
+        r["double"] = bench_core(a.bench, Path(r["path"]), a.cycles, "double")
+        r["float"] = bench_core(a.bench, Path(r["path"]), a.cycles, "float")
+        r["pinocchio"] = pin_row(Path(r["path"]), a.pin_calls) if a.pin_calls else dict(reason="--pin-calls 0")
+        print(f"robot {r['scenarios'][0]}: {r['dof']} DOF; core double: "
+              f"{r['double'].get('per_cycle_ns', {}).get('median', 'not measured: ' + r['double'].get('reason', ''))} ns")
     res = dict(tool="mic_sffr/bench/scaling.py", dir=str(out), bench=str(a.bench), tree=a.tree, runs=rows,
-               core_measured=any(r["double"]["measured"] for r in rows))
+               robots=robots, core_measured=any(r["double"]["measured"] for r in rows))
     if a.json:
         a.json.parent.mkdir(parents=True, exist_ok=True)
         a.json.write_text(json.dumps(res, indent=2) + "\n")

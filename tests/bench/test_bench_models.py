@@ -104,3 +104,19 @@ def test_report_marks_missing_sections(tmp_path):
     assert "not measured: no loop yet" in text
     assert "| 2.00 | 1.00 | 2.00 |" in text
     assert "not measured: " in text.split("## 5.")[1].split("## 6.")[0]  # busload.json missing
+
+
+def test_robot_trees_one_row_per_distinct_tree():
+    """make bench's per-robot compute rows (section 6): one per distinct tree of scenarios/ (the
+    limits and the maneuver do not change the compute): the paper's ten cases and their _unsat
+    twins share one, a URDF scenario is its TOML twin's tree and is not repeated, and the
+    one-arm Cepheus with its wheel has 3 + 2 + 1 DOF."""
+    rows = scaling.robot_trees()
+    by_first = {r["scenarios"][0]: r for r in rows}
+    paper = next(r for r in rows if "fig4_mdes_1" in r["scenarios"])
+    assert {"fig4_mdes_1_unsat", "fig5_mdes_0p15", "fig5_mdes_1p0_unsat"} <= set(paper["scenarios"])
+    assert paper["dof"] == 8
+    assert not any(n.startswith("urdf_") for r in rows for n in r["scenarios"])
+    assert by_first["cepheus_wheel"]["dof"] == 6 and by_first["cepheus_wheel"]["scenarios"] == [
+        "cepheus_wheel", "cepheus_wheel_unsat"]
+    assert len({r["path"] for r in rows}) == len(rows)
