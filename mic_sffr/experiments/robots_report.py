@@ -35,6 +35,32 @@ def designed(ctl: dict) -> tuple[float, float]:
     return math.sqrt(k / m), d / (2.0 * math.sqrt(k * m))
 
 
+def wheel_figures(robot, run_dir: Path) -> list[dict]:
+    """Per reaction wheel of the robot (docs/robots.md "Reaction wheels"), from the run's telemetry
+    over its run cycles: the share of them in which the thrusters' torque command is exactly 0
+    (the wheel took all of it), the largest wheel torque commanded, and from the truth the largest
+    base attitude |psi0| and wheel speed reached."""
+    import numpy as np
+
+    from mic_sffr.telemetry import lcmlog
+    out = []
+    joint = 0
+    for ap in robot.appendages:
+        if ap.role == "wheel":
+            log = lcmlog.read(run_dir / "telemetry.lcmlog", ["MIC_CONTROLLER_STATUS", "MIC_PLANT_TRUTH"])
+            st, tr = log["MIC_CONTROLLER_STATUS"], log["MIC_PLANT_TRUTH"]
+            run = st["mode"] == st["mode"].dtype.type(1)   # MODE_RUN
+            n = int(run.sum())
+            out.append(dict(name=ap.name, run_cycles=n,
+                            base_torque_zero_share=float((st["base_torque_cmd_Nm"][run] == 0.0).mean()) if n else None,
+                            wheel_torque_max_Nm=float(np.abs(st["joint_torque_cmd_Nm"][run, joint]).max()) if n else None,
+                            limit_Nm=ap.joint_torque_limit_Nm[0],
+                            psi0_max_rad=float(np.abs(tr["q"][:, 2]).max()),
+                            speed_max_rad_per_s=float(np.abs(tr["qdot"][:, 3 + joint]).max())))
+        joint += ap.n_links
+    return out
+
+
 def robot_row(name: str, run_dir: Path, link: str | None = None) -> dict:
     """What the report shows of one run (its summary.json, scenario.json, bus.dbc, run.json; its
     scenario.toml when a campaign ran it, else scenario ``name``); ``link``: the run folder as the
@@ -68,7 +94,7 @@ def robot_row(name: str, run_dir: Path, link: str | None = None) -> dict:
         eq27 = dict(force_N=st["force_N"], asked_N=-(ctl["stiffness_N_per_m"] * st["error_m"]
                                                       + ctl["damping_Ns_per_m"] * st["error_rate_m_per_s"]))
     robot = load(run_dir / "scenario.toml" if (run_dir / "scenario.toml").exists() else name)
-    return dict(scenario=name, link=link or name, joints=len(joint_tags(robot)),
+    return dict(scenario=name, link=link or name, joints=len(joint_tags(robot)), wheels=wheel_figures(robot, run_dir),
                 end_effectors=sum(a.end_effector != "none" for a in robot.appendages),
                 rate_hz=ctl["rate_Hz"], sensor_arms_bytes=lengths["SENSOR_ARMS"], cmd_bytes=lengths["CMD_ACTUATORS"],
                 own_bus=layout_id(db) != "mic",
@@ -103,6 +129,18 @@ def markdown(rows: list[dict], what: dict[str, str]) -> str:
                  + (f"{e['force_N']:+.2f} N vs {e['asked_N']:+.2f} N" if e else "-") + " | "
                  + " / ".join(f"{100 * k[g]:.1f} %" if k.get(g) is not None else "-"
                               for g in ("thrust", "base_torque", "joints")) + " |")
+    wheels = [(r["scenario"], w) for r in rows for w in r.get("wheels") or []]
+    if wheels:
+        L += ["", "## Reaction wheels", "",
+              "The law's base torque goes to the wheel first and the thrusters keep what the wheel's torque "
+              "limit leaves (docs/robots.md). Over the run cycles:", "",
+              "| scenario | wheel | thrusters' torque command 0 | largest wheel torque (limit) | largest base "
+              "attitude abs(psi0) | largest wheel speed |", "|---|---|---|---|---|---|"]
+        for name, w in wheels:
+            z = "-" if w["base_torque_zero_share"] is None else f"{100 * w['base_torque_zero_share']:.1f} % of {w['run_cycles']}"
+            t = "-" if w["wheel_torque_max_Nm"] is None else f"{w['wheel_torque_max_Nm']:.4g} N m ({w['limit_Nm']:g})"
+            L.append(f"| {name} | {w['name']} | {z} | {t} | {1e3 * w['psi0_max_rad']:.3f} mrad | "
+                     f"{w['speed_max_rad_per_s']:.1f} rad/s |")
     L += ["", "## Free response before the contact against the designed impedance", ""]
     for r in rows:
         d = r["designed"]

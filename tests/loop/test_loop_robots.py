@@ -167,3 +167,9 @@ def test_one_arm_and_a_reaction_wheel_the_wheel_holds_the_attitude(stack, tmp_pa
         f = fits[n]
         assert f["failed"] is None, (n, f)
         assert abs(f["omega_n_rad_per_s"] / wn - 1) < 0.05 and abs(f["zeta"] / zeta - 1) < 0.05, (n, f, wn, zeta)
+    # make robots' wheel table reads the same from the run
+    from mic_sffr.experiments import robots_report as rr
+    (w,) = rr.robot_row("cepheus_wheel_unsat", run)["wheels"]
+    assert w["base_torque_zero_share"] == 1.0 and w["run_cycles"] == int(run_cycles.sum())
+    assert w["wheel_torque_max_Nm"] == np.abs(wheel).max() and w["psi0_max_rad"] < 1e-3
+    assert "| cepheus_wheel_unsat | wheel | 100.0 % of" in rr.markdown([rr.robot_row("cepheus_wheel_unsat", run)], {})
