@@ -1,5 +1,6 @@
 """What reaches past the wall. The plant's wall ([obstacle] x_m) acts on one point of the object
-([obstacle] contact_point: its grasp edge or its CM); nothing else feels it. A body whose geometry
+([obstacle] contact_point: its grasp edge or its CM), and with [obstacle] contact_bodies = "all"
+on every link and the base too; with the paper's "object" nothing else feels it. A body whose geometry
 passes the wall anyway (an arm link that swings past it while the object is held off) moves
 through it unopposed: this module finds such bodies in a run, from its ground truth, so the run's
 summary and verdict say so instead of letting a drawing show it.
@@ -60,11 +61,12 @@ def geom_max_x(m, d, g: int) -> float:
 
 
 def reach(model, truth, x_wall_m: float, contact_point: str = "grasp2", stride: int = 10,
-          tol_m: float = 1e-3) -> dict:
+          tol_m: float = 1e-3, contact_bodies: str = "object") -> dict:
     """Every body whose geometry passes x_wall_m by more than tol_m in the truth samples (every
     `stride`-th): first and last time, deepest pass and when, the share of sampled time. `model`:
     the plant's MjModel or the path of its MJCF (a run's plant.xml); `truth`: MIC_PLANT_TRUTH
-    columns (utime, q, object_angle_rad)."""
+    columns (utime, q, object_angle_rad). contact_bodies = "all" ([obstacle]): every body is a
+    modeled contact (the wall pushes it back; its pass is the spring's penetration)."""
     import mujoco
     if isinstance(model, (str, Path)):
         from mic_sffr.plant.native import load_plugin
@@ -103,15 +105,24 @@ def reach(model, truth, x_wall_m: float, contact_point: str = "grasp2", stride: 
     for b, e in sorted(bodies.items(), key=lambda kv: kv[1]["first_t_s"]):
         out["bodies"][m.body(b).name] = dict(e, max_m=round(e["max_m"], 4),
                                              share=round(e["samples"] / len(idx), 4),
-                                             modeled=(b == modeled))
+                                             modeled=(b == modeled or contact_bodies == "all"))
+    out["contact_bodies"] = contact_bodies
     return out
 
 
 def verdict_line(r: dict | None) -> str | None:
     """One line for the run's verdict: the bodies that pass the wall unopposed (not the modeled
-    one), or None when nothing does."""
+    one), or with contact_bodies = "all" the bodies the wall pushed back; None when nothing does."""
     if not r:
         return None
+    if r.get("contact_bodies") == "all":
+        hit = sorted(r["bodies"].items(), key=lambda ne: -ne[1]["max_m"])
+        if not hit:
+            return None
+        parts = ", ".join(f"{n} from t = {e['first_t_s']:.2f} s (pressed {1e3 * e['max_m']:.1f} mm in at "
+                          f"{e['max_at_s']:.2f} s)" for n, e in hit[:3])
+        more = f" and {len(hit) - 3} more (summary.json past_obstacle)" if len(hit) > 3 else ""
+        return f"wall at x = {r['x_wall_m']:g} m touched (contact_bodies = all: every body feels it): {parts}{more}"
     free = sorted(((n, e) for n, e in r["bodies"].items() if not e["modeled"]), key=lambda ne: -ne[1]["max_m"])
     if not free:
         return None
@@ -133,4 +144,5 @@ def for_run(run_dir: Path, truth) -> dict | None:
     ob = json.loads(scn.read_text()).get("obstacle")
     if not ob or ob.get("x_m") is None:
         return None
-    return reach(model, truth, float(ob["x_m"]), ob.get("contact_point", "grasp2"))
+    return reach(model, truth, float(ob["x_m"]), ob.get("contact_point", "grasp2"),
+                 contact_bodies=ob.get("contact_bodies", "object"))

@@ -74,6 +74,29 @@ def object_inertial(scn: Scenario) -> tuple[float, tuple[float, float], float]:
     return m, cm, izz
 
 
+#: the radius of a link's drawn capsule, which is also its contact radius against the wall
+#: (obstacle.contact_bodies = "all")
+LINK_RADIUS_M = 0.03
+
+
+def wall_contact_points(scn: Scenario) -> list[tuple[str, float]]:
+    """(site, radius) of every point the wall acts on besides the object's contact point, with
+    obstacle.contact_bodies = "all": each link capsule's two ends (its joint site and the next
+    joint's, the last its tip) with the capsule's radius, a reaction wheel's centre with its disc's,
+    and the base's four corners (radius 0); none for "object" (the paper). The largest x of a
+    capsule is at one of its ends, so a link's deepest point is always one of these."""
+    if scn.obstacle.contact_bodies != "all":
+        return []
+    out = [(f"base_corner{k}", 0.0) for k in range(1, 5)]
+    for ap in scn.appendages:
+        if ap.role == "wheel":
+            out.append((f"{ap.name}_joint1", _wheel_radius(ap)))
+            continue
+        out += [(f"{ap.name}_joint{k + 1}", LINK_RADIUS_M) for k in range(ap.n_links)]
+        out.append((f"{ap.name}_tip", LINK_RADIUS_M))
+    return out
+
+
 def _wheel_radius(ap) -> float:
     """The drawn radius of a reaction wheel: that of a uniform disc of its mass and inertia."""
     return math.sqrt(2.0 * ap.link_inertia_kgm2[0] / ap.link_mass_kg[0])
@@ -109,6 +132,9 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
     half = max([a.mount_radius_m for a in scn.appendages if a.mount_radius_m > 0] or [0.5])
     w(f'      <geom type="box" size="{_f(half)} {_f(half)} 0.05"/>')
     w('      <site name="base_cm" pos="0 0 0"/>')
+    if scn.obstacle.contact_bodies == "all":   # the base's corners touch the wall too
+        for k, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, -1), (-1, 1)), start=1):
+            w(f'      <site name="base_corner{k}" pos="{_v(sx * half, sy * half, 0)}"/>')
     dp = scn.disturbance.base.point_body_m
     w(f'      <site name="base_disturbance" pos="{_v(dp[0], dp[1], 0)}"/>')
     off = scn.derived.rcc_offset_link_m
@@ -131,7 +157,7 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
                 w(f'{ind}  <geom type="box" pos="{_v(_wheel_radius(ap) / 2, 0, 0.021)}" '
                   f'size="{_v(_wheel_radius(ap) / 2, 0.005, 0.001)}" rgba="0.9 0.9 0.2 1"/>')
             else:
-                w(f'{ind}  <geom type="capsule" fromto="0 0 0 {_v(r + l, 0, 0)}" size="0.03"/>')
+                w(f'{ind}  <geom type="capsule" fromto="0 0 0 {_v(r + l, 0, 0)}" size="{_f(LINK_RADIUS_M)}"/>')
             w(f'{ind}  <site name="{ap.name}_joint{i + 1}" pos="0 0 0"/>')
             closers.append(f"{ind}</body>")
             ind += "  "
@@ -273,6 +299,10 @@ def _write_extension(scn: Scenario, w) -> None:
         "arm_dist_trigger_x": _f(da.trigger_base_x_m),
         "wall_site": {"grasp2": "object_grasp2", "cm": "object_cm"}[ob.contact_point],
     }
+    extra = wall_contact_points(scn)
+    if extra:   # absent for the paper's "object": its MJCF stays as it was
+        cfg["wall_extra_sites"] = " ".join(n for n, _ in extra)
+        cfg["wall_extra_radii"] = _v(*(r for _, r in extra))
     w('  <extension>')
     w(f'    <plugin plugin="{PLUGIN}">')
     w(f'      <instance name="{PLUGIN_INSTANCE}">')

@@ -428,6 +428,7 @@ class Obstacle:
     x_m: float
     stiffness_N_per_m: float
     contact_point: str
+    contact_bodies: str = "object"
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,10 @@
  *    RCC sensor reads 0;
  *  - the obstacle: a unilateral spring on x at one object site, `wall_site` (frictionless point
  *    contact): grasp point 2, the object's right edge, in the paper's case; its CM in a trace
- *    experiment (scenario key obstacle.contact_point);
+ *    experiment (scenario key obstacle.contact_point); with obstacle.contact_bodies = "all" also
+ *    at every site of the optional `wall_extra_sites` (each link capsule's ends, a wheel's centre,
+ *    the base's corners), a point of radius `wall_extra_radii` (the capsule's): penetration
+ *    x_site + radius - x_wall, force -k penetration on x at the site's body, at the site's x + radius;
  *  - disturbances: inertial-frame step wrenches on the base (at a body point) and at a joint of an
  *    arm, switched on (latched) once the base CM's x reaches a trigger, checked at the end of every
  *    physics step (the `advance` callback), so a step is integrated with one switch state.
@@ -40,12 +43,12 @@ static const char* const kAttributes[] = {
     "arm_dist_body",  "rcc_stiffness",     "rcc_damping",       "wall_x",
     "wall_stiffness", "base_dist_enabled", "base_dist_force",   "base_dist_torque",
     "base_dist_trigger_x", "arm_dist_enabled", "arm_dist_force", "arm_dist_trigger_x",
-    "wall_site",
+    "wall_site",      "wall_extra_sites",  "wall_extra_radii",
 };
 #define N_ATTR ((int)(sizeof(kAttributes) / sizeof(kAttributes[0])))
 
 enum { kStateBaseOn = 0, kStateArmOn, kStateBaseSince, kStateArmSince, kStateCount };
-enum { kSensorRcc = 3, kSensorDiag = 8 };
+enum { kSensorRcc = 3, kSensorDiag = 8, kMaxExtra = 64 };
 
 typedef struct {
   int has_rcc;
@@ -53,6 +56,9 @@ typedef struct {
   double kx, ky, bx, by, xw, kw;
   int db_on, da_on;
   double dbx, dby, dbn, db_trig, dax, day, da_trig;
+  int n_extra;                                   /* wall_extra_sites: count, sites, their bodies */
+  int s_extra[kMaxExtra], b_extra[kMaxExtra];
+  double r_extra[kMaxExtra];
 } Forces;
 
 static void warn(const char* what, const char* key, const char* value) {
@@ -95,6 +101,34 @@ static int numbers(const mjModel* m, int instance, const char* key, double* out,
 static int empty(const mjModel* m, int instance, const char* key) {
   const char* v = mj_getPluginConfig(m, instance, key);
   return v != NULL && v[0] == '\0';
+}
+
+/* The optional wall_extra_sites (site names, space-separated) and wall_extra_radii (one each). */
+static int parse_extra(const mjModel* m, int instance, Forces* f) {
+  f->n_extra = 0;
+  const char* names = mj_getPluginConfig(m, instance, "wall_extra_sites");
+  if (!names || !names[0]) return 0;
+  char buf[4096];
+  if (strlen(names) >= sizeof buf) {
+    warn("too long", "wall_extra_sites", names);
+    return -1;
+  }
+  strcpy(buf, names);
+  for (char* tok = strtok(buf, " "); tok; tok = strtok(NULL, " ")) {
+    if (f->n_extra == kMaxExtra) {
+      warn("more than 64 sites", "wall_extra_sites", names);
+      return -1;
+    }
+    const int id = mj_name2id(m, mjOBJ_SITE, tok);
+    if (id < 0) {
+      warn("no such site in the model", "wall_extra_sites", tok);
+      return -1;
+    }
+    f->s_extra[f->n_extra] = id;
+    f->b_extra[f->n_extra] = m->site_bodyid[id];
+    ++f->n_extra;
+  }
+  return numbers(m, instance, "wall_extra_radii", f->r_extra, f->n_extra);
 }
 
 static int parse(const mjModel* m, int instance, Forces* f) {
@@ -143,7 +177,7 @@ static int parse(const mjModel* m, int instance, Forces* f) {
   f->dax = fa[0];
   f->day = fa[1];
   f->da_trig = ta[0];
-  return 0;
+  return parse_extra(m, instance, f);
 }
 
 /* The RCC and wall state at the current positions and velocities (needs site_xpos, site_xmat,
@@ -183,6 +217,12 @@ static void rcc_wall(const Forces* f, const mjData* d, double* out) {
 }
 
 static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
+  /* the bodies of the extra wall sites: cleared first, then the rows below assign theirs, then
+   * each extra contact adds (a body may carry several contact points, or be one assigned below) */
+  for (int i = 0; i < f->n_extra; ++i) {
+    mjtNum* x = d->xfrc_applied + 6 * f->b_extra[i];
+    x[0] = x[1] = x[5] = 0.0;
+  }
   double s[8];
   rcc_wall(f, d, s);
   const double fx = s[4], fy = s[5], fw = s[7];
@@ -231,11 +271,22 @@ static void passive(const Forces* f, const mjData* d, const mjtNum* state) {
   } else if (!adist_is_arm) {
     xa[0] = xa[1] = xa[5] = 0.0;
   }
-  if (!f->has_rcc) return;
-  mjtNum* xr = xf + 6 * f->b_arm;
-  xr[0] = arm0;
-  xr[1] = arm1;
-  xr[5] = arm2;
+  if (f->has_rcc) {
+    mjtNum* xr = xf + 6 * f->b_arm;
+    xr[0] = arm0;
+    xr[1] = arm1;
+    xr[5] = arm2;
+  }
+  for (int i = 0; i < f->n_extra; ++i) {
+    const double px = sx[3 * f->s_extra[i]] + f->r_extra[i], py = sx[3 * f->s_extra[i] + 1];
+    const double pen = px - f->xw;
+    if (pen <= 0.0) continue;
+    const double fe = -f->kw * pen;
+    const int b = f->b_extra[i];
+    mjtNum* x = xf + 6 * b;
+    x[0] += fe;
+    x[5] += -(py - xi[3 * b + 1]) * fe;   /* about the body's CM: (p - c) x (fe, 0) */
+  }
 }
 
 /* ------------------------------------------------------------------ plugin callbacks */

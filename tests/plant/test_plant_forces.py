@@ -133,3 +133,40 @@ def test_obstacle_acts_at_its_contact_point(make_plant, point, site):
         assert abs(moment) > 1e-3 * abs(fw) * 0.2   # the turned object's edge is off the CM in y
     else:
         assert abs(d[5]) < 1e-9
+
+
+@pytest.mark.parametrize("bodies", ["object", "all"])
+def test_the_wall_pushes_every_body_only_with_contact_bodies_all(make_plant, bodies):
+    """[obstacle] contact_bodies: "object" (the paper) leaves a link past the wall untouched; "all"
+    gives each of its capsule ends (radius LINK_RADIUS_M) past the wall the unilateral spring
+    -k (x + r - x_wall) on x, about the link's CM, and the system's linear momentum changes by the
+    sum of the wall's forces (dP/dt over one 0.1 ms step from rest). The base's corners likewise."""
+    from mic_sffr.plant import model as mdl
+    base = scenario.load("cepheus_wheel")
+    tip = base.derived.grasp1_m[0]          # arm1's tip (= the payload's CM, which the wall also touches)
+    xw = tip - 0.01
+    p = make_plant({"obstacle": {"x_m": xw, "contact_bodies": bodies}}, name="cepheus_wheel")
+    m, d = p.model, p.data
+    mujoco.mj_forward(m, d)
+    k = p.scn.obstacle.stiffness_N_per_m
+    want = {}
+    for site, r in mdl.wall_contact_points(p.scn):
+        s = m.site(site).id
+        pen = d.site_xpos[s][0] + r - xw
+        if pen > 0:
+            b = int(m.site_bodyid[s])
+            f, n = want.get(b, (0.0, 0.0))
+            want[b] = (f - k * pen, n + (d.site_xpos[s][1] - d.xipos[b][1]) * k * pen)
+    link2 = m.body("arm1_link2").id
+    if bodies == "object":
+        assert not mdl.wall_contact_points(p.scn) and not want
+        assert d.xfrc_applied[link2][[0, 5]].tolist() == [0.0, 0.0]
+        return
+    assert link2 in want, "the forearm's tip is past the wall: a contact"
+    for b, (f, n) in want.items():
+        assert d.xfrc_applied[b][0] == pytest.approx(f, rel=1e-12) and d.xfrc_applied[b][5] == pytest.approx(n, rel=1e-9)
+    total = sum(f for f, _ in want.values()) + p.ground_truth()["contact"]["force_on_object_N"][0]
+    P0 = p.ground_truth()["linear_momentum_Ns"]
+    p.step_to(1e-4)
+    dP = (p.ground_truth()["linear_momentum_Ns"] - P0) / 1e-4
+    assert dP[0] == pytest.approx(total, rel=5e-3)

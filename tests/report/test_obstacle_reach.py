@@ -109,3 +109,19 @@ def test_the_verdict_names_the_unmodeled_bodies_deepest_first():
     assert "acts on the object's grasp2 point only" in line
     r["bodies"] = {"object": r["bodies"]["object"]}
     assert orr.verdict_line(r) is None and orr.verdict_line(None) is None
+
+
+def test_with_contact_bodies_all_every_body_is_a_modeled_contact_and_the_verdict_says_it_touched():
+    """[obstacle] contact_bodies = "all": the wall pushes every body back (plant/plugin/mic_forces.c
+    wall_extra_sites), so what passes it is the spring's penetration, not a body going through:
+    reach() marks each as modeled, and the verdict names what touched the wall, deepest first."""
+    scn = scenario.load("cepheus_wheel")
+    m = pm.build_model(scn)
+    d = mujoco.MjData(m)
+    right = max(orr.geom_max_x(m, d, g) for g in range(m.ngeom) if m.geom_bodyid[g] != 0)
+    t = _keyframe_truth(scn, m, 20)
+    r = orr.reach(m, t, right - 0.02, stride=1, contact_bodies="all")
+    assert r["bodies"] and all(e["modeled"] for e in r["bodies"].values()), r
+    line = orr.verdict_line(r)
+    assert line.startswith(f"wall at x = {right - 0.02:g} m touched (contact_bodies = all"), line
+    assert orr.verdict_line(orr.reach(m, t, right - 0.02, stride=1))   # "object": the same pass is unopposed
