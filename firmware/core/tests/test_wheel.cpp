@@ -5,8 +5,10 @@
 //    acceleration of H qdd = Q - C unchanged except the wheel's, whose absolute acceleration
 //    changes by -Q(2) / I_w (random states, to 1e-9 relative);
 //  - a wheel takes at most its torque limit, and the base keeps exactly the rest;
+//  - in safe the wheel coasts (torque 0: braking it would spin the base) while the arm's joints
+//    get their damping;
 //  - the loader refuses a wheel whose CM is off its axis or that has an end-effector, by key.
-#include "common.hpp"
+#include "plant.hpp"
 
 #include <fstream>
 
@@ -72,6 +74,33 @@ TEST(ReactionWheel, TakesAtMostItsTorqueLimitAndTheBaseKeepsTheRest) {
       EXPECT_EQ(moved(2), 0.0) << t2;
     }
   }
+}
+
+TEST(ReactionWheel, InSafeTheWheelCoastsAndTheArmIsDamped) {
+  const ControllerConfig cfg = load_or_die("cepheus_wheel_unsat");
+  ASSERT_GT(cfg.safe_joint_damping_Nms_per_rad, 0.0);
+  Controller<double> ctl;
+  ASSERT_EQ(ctl.configure(cfg), nullptr);
+  TestPlant plant(cfg);
+  PlantState s = plant.initial(cfg);
+  s.qd.setConstant(0.1);
+  PlantInput u;
+  u.Q.setZero(plant.model.nq);
+  const Measurements<double> m = measure<double>(s, u, plant.model.n_manip);
+  ctl.step(m, 0.0, 0.005);
+  Measurements<double> bad = m;
+  bad.joint_status.fresh = false;
+  Output<double> o;
+  for (int k = 1; k <= cfg.safe_after_missed_cycles; ++k) o = ctl.step(bad, 0.005 * k, 0.005);
+  ASSERT_EQ(o.mode, Mode::kSafe);
+  o = ctl.step(m, 1.0, 0.005);   // latched in safe, rates valid: the damping acts
+  ASSERT_EQ(o.mode, Mode::kSafe);
+  const int w = wheel_col(plant.model) - 3;
+  for (int j = 0; j < o.n_joints; ++j) {
+    const double want = j == w ? 0.0 : -cfg.safe_joint_damping_Nms_per_rad * 0.1;
+    EXPECT_DOUBLE_EQ(o.joint_torque_Nm[static_cast<std::size_t>(j)], want) << "joint " << j;
+  }
+  EXPECT_EQ(o.base_torque_Nm, 0.0);
 }
 
 std::string write_variant(const std::string& name, const std::string& body) {

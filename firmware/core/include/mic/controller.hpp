@@ -640,7 +640,9 @@ class Controller {
       const auto& a = model_.app[static_cast<std::size_t>(ia)];
       for (int k = 0; k < a.n_joints; ++k) {
         const int col = a.first_col + k;
-        const S tau = rates_valid && isfinite(qdot_(col)) ? -safe_damping_ * qdot_(col) : S(0);
+        // a reaction wheel coasts: braking it would hand its momentum to the base, which would spin
+        const S tau = a.role != Role::kWheel && rates_valid && isfinite(qdot_(col)) ? -safe_damping_ * qdot_(col)
+                                                                                   : S(0);
         out.joint_torque_Nm[static_cast<std::size_t>(col - 3)] =
             clamp_abs(tau, a.torque_limit[static_cast<std::size_t>(k)]);
       }
