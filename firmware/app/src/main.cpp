@@ -7,10 +7,6 @@
 // scenario, controller configure, bus, LCM, status thread, SCHED_FIFO +
 // mlockall. After that the loop allocates nothing and throws nothing: the
 // cycle, clock_nanosleep and the Publisher's lock-free try_push only.
-#include <pthread.h>
-#include <sched.h>
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cerrno>

@@ -634,8 +634,6 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
           rd.fail(t->get("end_effector"), tn, "end_effector", "a manipulator needs \"pivot\" or \"rcc\"");
         if (!rd.failed() && a.role == Role::kAntenna && a.end_effector != EndEffector::kNone)
           rd.fail(t->get("end_effector"), tn, "end_effector", "an antenna has end_effector \"none\"");
-        if (!rd.failed() && a.role == Role::kWheel && a.end_effector != EndEffector::kNone)
-          rd.fail(t->get("end_effector"), tn, "end_effector", "a wheel has end_effector \"none\"");
         a.mount_radius_m = rd.non_negative(*t, tn, "mount_radius_m");
         a.mount_angle_rad = rd.number(*t, tn, "mount_angle_deg") * kDegToRad;
         const auto lr = rd.numbers(*t, tn, "link_r_m", -1);
@@ -662,10 +660,6 @@ ScenarioResult load_scenario_impl(const std::string& path, const std::string_vie
           const auto uk = static_cast<std::size_t>(k);
           if (!(lr[uk] >= 0.0)) rd.fail(t->get("link_r_m"), tn, "link_r_m", "must be >= 0");
           if (!(ll[uk] >= 0.0)) rd.fail(t->get("link_l_m"), tn, "link_l_m", "must be >= 0");
-          if (a.role == Role::kWheel && lr[uk] != 0.0)
-            rd.fail(t->get("link_r_m"), tn, "link_r_m", "a wheel's CM is on its axis: must be 0");
-          if (a.role == Role::kWheel && nj != 1)
-            rd.fail(t->get("link_r_m"), tn, "link_r_m", "a wheel has exactly 1 joint");
           if (!(lm[uk] > 0.0)) rd.fail(t->get("link_mass_kg"), tn, "link_mass_kg", "must be > 0");
           if (!(li[uk] > 0.0)) rd.fail(t->get("link_inertia_kgm2"), tn, "link_inertia_kgm2", "must be > 0");
           if (!(tl[uk] > 0.0)) rd.fail(t->get("joint_torque_limit_Nm"), tn, "joint_torque_limit_Nm", "must be > 0");

@@ -13,10 +13,6 @@
 // simulation diverged (MuJoCo's instability warning; the run ends there, one line on stderr
 // names the plant time), 130 on SIGINT/SIGTERM; a `summary {json}` line on stdout at exit.
 #include <dlfcn.h>
-#include <pthread.h>
-#include <sched.h>
-#include <sys/mman.h>
-#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
