@@ -96,26 +96,28 @@ def task_names_of(appendages) -> tuple[str, ...]:
     return tuple(out)
 
 
-def task_names(run_dir) -> tuple[str, ...] | None:
-    """task_names_of the run's robot (RUN_DIR/scenario.json); None without the file."""
+def _run_appendages(run_dir) -> list[dict] | None:
+    """The appendages of the run's resolved scenario (RUN_DIR/scenario.json); None without it."""
     import json
     p = Path(run_dir) / "scenario.json"
-    if not p.exists():
-        return None
-    return task_names_of(json.loads(p.read_text())["appendages"])
+    return json.loads(p.read_text())["appendages"] if p.exists() else None
+
+
+def task_names(run_dir) -> tuple[str, ...] | None:
+    """task_names_of the run's robot (RUN_DIR/scenario.json); None without the file."""
+    apps = _run_appendages(run_dir)
+    return None if apps is None else task_names_of(apps)
 
 
 def joint_names(run_dir) -> tuple[str, ...] | None:
     """The joints' q names of the run's robot, from its resolved scenario (RUN_DIR/scenario.json)
     by the one naming rule (mic_sffr.plant.model.joint_tags); None without the file."""
-    import json
     from types import SimpleNamespace
 
     from mic_sffr.plant.model import joint_tags
-    p = Path(run_dir) / "scenario.json"
-    if not p.exists():
+    apps = _run_appendages(run_dir)
+    if apps is None:
         return None
-    apps = json.loads(p.read_text())["appendages"]
     robot = SimpleNamespace(appendages=[SimpleNamespace(name=a["name"], n_links=len(a["link_r_m"])) for a in apps])
     return tuple(f"th{tag}" for tag, _, _ in joint_tags(robot))
 

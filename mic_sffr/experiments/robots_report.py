@@ -43,14 +43,17 @@ def wheel_figures(robot, run_dir: Path) -> list[dict]:
     import numpy as np
 
     from mic_sffr.telemetry import lcmlog
+    from mic_sffr.telemetry import telemetry_types as tt
+    if not any(ap.role == "wheel" for ap in robot.appendages):
+        return []
+    log = lcmlog.read(run_dir / "telemetry.lcmlog", ["MIC_CONTROLLER_STATUS", "MIC_PLANT_TRUTH"])
+    st, tr = log["MIC_CONTROLLER_STATUS"], log["MIC_PLANT_TRUTH"]
+    run = st["mode"] == tt.types()["controller_status_t"].MODE_RUN
+    n = int(run.sum())
     out = []
     joint = 0
     for ap in robot.appendages:
         if ap.role == "wheel":
-            log = lcmlog.read(run_dir / "telemetry.lcmlog", ["MIC_CONTROLLER_STATUS", "MIC_PLANT_TRUTH"])
-            st, tr = log["MIC_CONTROLLER_STATUS"], log["MIC_PLANT_TRUTH"]
-            run = st["mode"] == st["mode"].dtype.type(1)   # MODE_RUN
-            n = int(run.sum())
             out.append(dict(name=ap.name, run_cycles=n,
                             base_torque_zero_share=float((st["base_torque_cmd_Nm"][run] == 0.0).mean()) if n else None,
                             wheel_torque_max_Nm=float(np.abs(st["joint_torque_cmd_Nm"][run, joint]).max()) if n else None,

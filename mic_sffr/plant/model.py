@@ -153,9 +153,10 @@ def build_mjcf(scn: Scenario, with_object: bool = True, plant: bool = True) -> s
               f'diaginertia="{_inertia(ap.link_inertia_kgm2[i] * tr.link_inertia_scale[j])}"/>')
             j += 1
             if ap.role == "wheel":      # a rotor on its axis: drawn as a disc with a mark
-                w(f'{ind}  <geom type="cylinder" size="{_f(_wheel_radius(ap))} 0.02" rgba="0.3 0.3 0.35 1"/>')
-                w(f'{ind}  <geom type="box" pos="{_v(_wheel_radius(ap) / 2, 0, 0.021)}" '
-                  f'size="{_v(_wheel_radius(ap) / 2, 0.005, 0.001)}" rgba="0.9 0.9 0.2 1"/>')
+                rw = _wheel_radius(ap)
+                w(f'{ind}  <geom type="cylinder" size="{_f(rw)} 0.02" rgba="0.3 0.3 0.35 1"/>')
+                w(f'{ind}  <geom type="box" pos="{_v(rw / 2, 0, 0.021)}" '
+                  f'size="{_v(rw / 2, 0.005, 0.001)}" rgba="0.9 0.9 0.2 1"/>')
             else:
                 w(f'{ind}  <geom type="capsule" fromto="0 0 0 {_v(r + l, 0, 0)}" size="{_f(LINK_RADIUS_M)}"/>')
             w(f'{ind}  <site name="{ap.name}_joint{i + 1}" pos="0 0 0"/>')

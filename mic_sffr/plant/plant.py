@@ -28,6 +28,7 @@ import numpy as np
 
 from . import model as mdl
 from mic_sffr.bus import load_database
+from mic_sffr.bus.robot_dbc import grasping
 from .native import Sampler, load_plugin, momentum_of
 from mic_sffr.scenario.scenario import Scenario
 
@@ -100,7 +101,7 @@ def _groups(scn: Scenario) -> dict[str, tuple[str, ...]]:
         "object_rate": ("ObjVx_m_per_s", "ObjVy_m_per_s", "ObjOmega_rad_per_s"),
         # one group per end-effector (the grasping appendages: ee1 the pivot, ee2 the RCC)
         **{f"ee{e}": (f"Ee{e}Fx_N", f"Ee{e}Fy_N", f"Ee{e}Nz_Nm")
-           for e in range(1, 1 + sum(a.end_effector != "none" for a in scn.appendages))},
+           for e in range(1, 1 + len(grasping(scn)))},
     }
 
 

@@ -119,9 +119,11 @@ def read(path, channels: list[str] | None = None, strict: bool = False) -> Log:
         cls = cls_of[ch]
         # a robot-sized array has one length in a log (one robot): its count from the first
         # message, and a message with other counts is an error naming it
+        counts = tt.count_fields(cls)
         sizes = tt.sizes_of(msgs[0])
+        first = [sizes[c] for c in counts]
         for k, m in enumerate(msgs):
-            if tt.sizes_of(m) != sizes:
+            if [getattr(m, c) for c in counts] != first:
                 raise ValueError(f"{path}: channel {ch!r}: message {k} has counts {tt.sizes_of(m)}, the first "
                                  f"{sizes}: one log holds one robot")
         arrays = {}
